@@ -1,0 +1,145 @@
+"""What a force model and an integrator are, and the registries that name them.
+
+``systems/`` registers the built-in ones when it is imported; the world looks them up here by
+name, so the core of ``ecs/`` never imports ``systems/``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TYPE_CHECKING, ClassVar, TypeVar
+
+import numpy as np
+
+from ecs.schedule import Stage
+
+if TYPE_CHECKING:
+    from ecs.storage import Columns, State
+    from ecs.world import World
+
+ForceFunction = Callable[["State", np.ndarray], None]
+"""``forces(state, out)``: clear ``out`` (float64, (N, 3), N) and sum every force at ``state``."""
+
+
+class ForceModel:
+    """A force law: built from a world's components, evaluated on any state.
+
+    Subclasses set ``name`` and ``requires`` (component types whose presence activates the model),
+    build their parameter arrays in ``__init__`` and add forces in ``accumulate``. A model reads
+    only the state it is given, never the world's, so integrators can evaluate it anywhere.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.FORCE
+    order: ClassVar[int] = 0
+    velocity_dependent: ClassVar[bool] = False
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        """True when ``world`` has what this model acts on (else it is left out of the schedule)."""
+        raise NotImplementedError
+
+    def __init__(self, world: World) -> None:
+        raise NotImplementedError
+
+    def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        """Add this model's force (N) at ``position`` (m) and ``velocity`` (m/s) into ``force``.
+
+        All three are float64 arrays of shape (N, 3), rows in entity-id order.
+        """
+        raise NotImplementedError
+
+    def potential_energy(self, position: np.ndarray) -> float:
+        """Potential energy (J) at ``position``; 0 for non-conservative models."""
+        return 0.0
+
+    def describe(self) -> str:
+        """A short phrase for ``--explain``: what the model acts on."""
+        return self.name
+
+    def stiffest(self) -> tuple[float, str] | None:
+        """The highest angular frequency (rad/s) this model can drive, and what drives it.
+
+        Used to predict the largest stable dt and to explain a blow-up; None if not oscillatory.
+        """
+        return None
+
+
+class Integrator:
+    """A time-stepping method: advances a world's columns by ``dt`` in place.
+
+    ``step`` receives the columns, whose ``force`` already holds the forces at the current state
+    (the force stage ran), and ``forces``, which evaluates forces at any other state.
+    ``evaluations_per_step`` counts force-stage evaluations, that one included.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.INTEGRATE
+    order: ClassVar[int] = 0
+    evaluations_per_step: ClassVar[int] = 1
+    stable_omega_dt: ClassVar[float] = 2.0
+    """Largest omega * dt for which the method is stable on an undamped oscillator."""
+    summary: ClassVar[str] = ""
+
+    def __init__(self, count: int) -> None:
+        """Allocate scratch arrays for ``count`` particles (called again after each rebuild)."""
+
+    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+        raise NotImplementedError
+
+
+class PostStep:
+    """A system of the integrate stage that runs after the integrator (damping, for one).
+
+    Like a force model it declares ``wanted`` and is built from the world; ``advance`` changes the
+    columns after the integrator's step of ``dt`` seconds.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.INTEGRATE
+    order: ClassVar[int] = 1
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        raise NotImplementedError
+
+    def __init__(self, world: World) -> None:
+        raise NotImplementedError
+
+    def advance(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+AutoSystem = type[ForceModel] | type[PostStep]
+
+SYSTEMS: dict[str, AutoSystem] = {}
+"""Systems a world schedules by itself when ``wanted`` says its components are present."""
+
+INTEGRATORS: dict[str, type[Integrator]] = {}
+
+S = TypeVar("S", bound=AutoSystem)
+I = TypeVar("I", bound=type[Integrator])  # noqa: E741
+
+
+def register_system(cls: S) -> S:
+    """Class decorator: every world schedules ``cls`` when ``cls.wanted(world)`` is true."""
+    SYSTEMS[cls.name] = cls
+    return cls
+
+
+def register_integrator(cls: I) -> I:
+    """Class decorator: make an integrator selectable by ``cls.name``."""
+    INTEGRATORS[cls.name] = cls
+    return cls
+
+
+def integrator_class(name: str) -> type[Integrator]:
+    """The integrator registered as ``name``; ``ValueError`` listing the known ones otherwise."""
+    try:
+        return INTEGRATORS[name]
+    except KeyError:
+        known = ", ".join(sorted(INTEGRATORS))
+        raise ValueError(f"unknown integrator {name!r} (known: {known})") from None

@@ -1,0 +1,99 @@
+"""Columnar storage: one float64 array per quantity, one row per particle, rows in entity-id order.
+
+The columns are rebuilt only when the world's structure changes (an entity or component is added
+or removed). A rebuild copies every particle's current values into fresh columns and re-points its
+``Position``, ``Velocity`` and ``Force`` components at their rows, so after it a component's
+``value`` is a view: writing ``position.value[2] = 1.0`` writes the column.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from components import Force, Mass, Position, Velocity
+
+
+@dataclass
+class State:
+    """The changing state of N particles.
+
+    ``position``: float64, shape (N, 3), m. ``velocity``: float64, shape (N, 3), m/s.
+    An integrator reads a state and writes the next one in place; force models read any state,
+    so multi-stage integrators can evaluate forces at intermediate states.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+
+    def copy(self) -> State:
+        """A deep copy (the arrays are copied)."""
+        return State(self.position.copy(), self.velocity.copy())
+
+    def assign(self, other: State) -> None:
+        """Copy ``other``'s values into this state's arrays (which stay the same objects)."""
+        np.copyto(self.position, other.position)
+        np.copyto(self.velocity, other.velocity)
+
+    @property
+    def count(self) -> int:
+        """Number of particles N."""
+        return self.position.shape[0]
+
+
+@dataclass
+class Columns:
+    """The particle columns and the parameters every integrator needs.
+
+    ``entity_ids``: int64, shape (N,), ascending. ``state``: positions and velocities.
+    ``force``: float64, shape (N, 3), N, the accumulator. ``mass``: float64, shape (N,), kg
+    (``inf`` for immovable). ``inverse_mass``: float64, shape (N,), 1/kg (0 for immovable).
+    """
+
+    entity_ids: np.ndarray
+    state: State
+    force: np.ndarray
+    mass: np.ndarray
+    inverse_mass: np.ndarray
+
+    @property
+    def count(self) -> int:
+        return int(self.entity_ids.shape[0])
+
+    def rows(self, entities: np.ndarray | list[int]) -> np.ndarray:
+        """Row indices (int64) of ``entities``; ``ValueError`` names one that is no particle."""
+        entities = np.asarray(entities, dtype=np.int64)
+        rows = np.searchsorted(self.entity_ids, entities)
+        rows = np.minimum(rows, max(self.count - 1, 0))
+        if self.count == 0 or not np.array_equal(self.entity_ids[rows], entities):
+            missing = entities[(self.count == 0) | (self.entity_ids[rows] != entities)]
+            raise ValueError(f"entity {int(missing[0])} is not a particle of this world")
+        return rows
+
+
+Particle = tuple[int, Position, Velocity, Force, Mass]
+
+
+def build_columns(particles: list[Particle]) -> Columns:
+    """Fresh columns for ``particles`` (sorted by entity id), re-pointing their state components.
+
+    This is the one per-entity Python loop of the engine; it runs on structural change only.
+    """
+    particles = sorted(particles, key=lambda p: p[0])
+    n = len(particles)
+    position = np.zeros((n, 3))
+    velocity = np.zeros((n, 3))
+    force = np.zeros((n, 3))
+    mass = np.empty(n)
+    for row, (_, pos, vel, frc, m) in enumerate(particles):
+        position[row] = pos.value
+        velocity[row] = vel.value
+        force[row] = frc.value
+        mass[row] = m.kg
+        pos.value = position[row]
+        vel.value = velocity[row]
+        frc.value = force[row]
+    inverse_mass = np.where(np.isinf(mass), 0.0, 1.0 / np.where(np.isinf(mass), 1.0, mass))
+    entity_ids = np.array([p[0] for p in particles], dtype=np.int64)
+    return Columns(entity_ids, State(position, velocity), force, mass, inverse_mass)

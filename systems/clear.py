@@ -1,0 +1,31 @@
+"""The clear stage: zero the force accumulator before the force models add to it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecs.registry import register_system
+from ecs.schedule import Stage
+from ecs.world import World
+
+
+@register_system
+class ClearForces:
+    """Zero the force accumulator, float64 (N, 3), N; always scheduled."""
+
+    name = "clear-forces"
+    stage = Stage.CLEAR
+    order = 0
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return True
+
+    def __init__(self, world: World) -> None:
+        pass
+
+    def clear(self, force: np.ndarray) -> None:
+        force.fill(0.0)
+
+    def describe(self) -> str:
+        return "zero the force accumulators"

@@ -1,0 +1,47 @@
+"""Cyclone-style damping: after each step, v *= d ** dt, d the fraction of velocity kept per second.
+
+It runs in the integrate stage after the integrator, so multi-stage integrators see undamped
+intermediate states, and it is applied the same way whichever integrator runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components import Damping
+from ecs.registry import ForceFunction, PostStep, register_system
+from ecs.storage import Columns
+from ecs.world import World
+
+
+@register_system
+class DampingStep(PostStep):
+    """Scale the velocity of every particle with a :class:`~components.Damping` by d ** dt."""
+
+    name = "damping"
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return any(d.keep_per_second != 1.0 for _, d in world.query(Damping))
+
+    def __init__(self, world: World) -> None:
+        items = world.query(Damping)
+        for entity, item in items:
+            if not (0.0 < item.keep_per_second <= 1.0):
+                raise ValueError(
+                    f"entity {entity}: damping must be in (0, 1], got {item.keep_per_second}"
+                )
+        self.entities = np.array([e for e, _ in items], dtype=np.int64)
+        self.rows = world.columns.rows(self.entities)
+        self.keep_per_second = np.array([d.keep_per_second for _, d in items], dtype=np.float64)
+        self._dt = np.nan
+        self._factor = np.ones_like(self.keep_per_second)
+
+    def advance(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+        if dt != self._dt:
+            self._factor = (self.keep_per_second**dt)[:, None]
+            self._dt = dt
+        columns.state.velocity[self.rows] *= self._factor
+
+    def describe(self) -> str:
+        return f"{len(self.entities)} damped particles"

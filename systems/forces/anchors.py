@@ -1,0 +1,88 @@
+"""Anchored springs: f = -k (L - l) u from a particle to a fixed point, d = p - point.
+
+As for free springs, a compressed anchor pushes, a bungee only pulls, and a particle exactly on
+its anchor (L = 0) feels no force rather than NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from components import Anchor
+from ecs.registry import ForceModel, register_system
+from ecs.world import World
+from systems.forces.springs import spring_energy
+
+
+@njit(cache=True)
+def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
+    """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
+    for s in range(rows.shape[0]):
+        i = rows[s]
+        dx = position[i, 0] - point[s, 0]
+        dy = position[i, 1] - point[s, 1]
+        dz = position[i, 2] - point[s, 2]
+        length = np.sqrt(dx * dx + dy * dy + dz * dz)
+        stretch = length - rest_length[s]
+        if length == 0.0 or (bungee[s] and stretch <= 0.0):
+            continue
+        scale = -stiffness[s] * stretch / length
+        force[i, 0] += scale * dx
+        force[i, 1] += scale * dy
+        force[i, 2] += scale * dz
+
+
+@register_system
+class Anchors(ForceModel):
+    """All :class:`~components.Anchor` components of a world."""
+
+    name = "anchors"
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return bool(world.query(Anchor))
+
+    def __init__(self, world: World) -> None:
+        anchors = world.query(Anchor)
+        for entity, anchor in anchors:
+            _check_anchor(entity, anchor)
+        columns = world.columns
+        self.entities = np.array([e for e, _ in anchors], dtype=np.int64)
+        self.rows = columns.rows(self.entities)
+        self.point = np.array([a.point for _, a in anchors], dtype=np.float64).reshape(-1, 3)
+        self.stiffness = np.array([a.stiffness for _, a in anchors], dtype=np.float64)
+        self.rest_length = np.array([a.rest_length for _, a in anchors], dtype=np.float64)
+        self.bungee = np.array([a.bungee for _, a in anchors], dtype=np.bool_)
+        self.inverse_mass = columns.inverse_mass[self.rows]
+        self.labels = [world.label(int(e)) for e in self.entities]
+
+    def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        accumulate_anchors(
+            position, self.rows, self.point, self.stiffness, self.rest_length, self.bungee, force
+        )
+
+    def potential_energy(self, position: np.ndarray) -> float:
+        separation = position[self.rows] - self.point
+        return spring_energy(separation, self.stiffness, self.rest_length, self.bungee)
+
+    def stiffest(self) -> tuple[float, str] | None:
+        omega = np.sqrt(self.stiffness * self.inverse_mass)
+        s = int(np.argmax(omega))
+        return float(omega[s]), f"the anchor of {self.labels[s]} (k = {self.stiffness[s]:g} N/m)"
+
+    def describe(self) -> str:
+        return f"{len(self.entities)} anchored springs"
+
+
+def _check_anchor(entity: int, anchor: Anchor) -> None:
+    if not np.all(np.isfinite(anchor.point)):
+        raise ValueError(
+            f"entity {entity}: anchor point must be finite, got {anchor.point.tolist()}"
+        )
+    for field in ("stiffness", "rest_length"):
+        value = getattr(anchor, field)
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(
+                f"entity {entity}: anchor {field} must be finite and >= 0, got {value}"
+            )

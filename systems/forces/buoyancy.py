@@ -1,0 +1,84 @@
+"""Buoyancy (Archimedes, linear submersion): f = (0, 0, rho V g q) with g = |gravity|.
+
+For a particle of half-height s whose centre is at height z below a surface at h, the submerged
+fraction is q = 1 for z <= h - s, 0 for z >= h + s, and (h + s - z) / (2 s) between: continuous at
+both boundaries. The force points up (+z) and includes g, unlike the seed's slide.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from components import Buoyancy
+from ecs.registry import ForceModel, register_system
+from ecs.world import World
+
+
+def submerged_fraction(z: np.ndarray, surface: np.ndarray, half_height: np.ndarray) -> np.ndarray:
+    """q in [0, 1] for centres at height ``z`` (m); all arrays of shape (B,)."""
+    return np.clip((surface + half_height - z) / (2.0 * half_height), 0.0, 1.0)
+
+
+@register_system
+class BuoyancyForce(ForceModel):
+    """All :class:`~components.Buoyancy` components of a world."""
+
+    name = "buoyancy"
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return bool(world.query(Buoyancy))
+
+    def __init__(self, world: World) -> None:
+        items = world.query(Buoyancy)
+        for entity, item in items:
+            _check_buoyancy(entity, item)
+        self.entities = np.array([e for e, _ in items], dtype=np.int64)
+        self.rows = world.columns.rows(self.entities)
+        self.surface = np.array([b.liquid_height for _, b in items], dtype=np.float64)
+        self.half_height = np.array([b.max_depth for _, b in items], dtype=np.float64)
+        self.g = float(np.linalg.norm(world.gravity))
+        # Force when fully submerged, N: the weight of the displaced liquid, rho V g.
+        self.full_force = np.array(
+            [b.liquid_density * b.volume * self.g for _, b in items], dtype=np.float64
+        )
+        inverse_mass = world.columns.inverse_mass[self.rows]
+        self.heave_omega2 = self.full_force * inverse_mass / (2.0 * self.half_height)
+
+    def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        q = submerged_fraction(position[self.rows, 2], self.surface, self.half_height)
+        force[self.rows, 2] += self.full_force * q
+
+    def potential_energy(self, position: np.ndarray) -> float:
+        # U(z) = integral from z to h + s of F dz': B (h + s - z)^2 / (4 s) while partly submerged,
+        # B s + B (h - s - z) below; zero out of the liquid. So F = -dU/dz.
+        z = position[self.rows, 2]
+        s = self.half_height
+        depth = np.clip(self.surface + s - z, 0.0, None)
+        partial = np.minimum(depth, 2.0 * s)
+        energy = self.full_force * (partial * partial / (4.0 * s) + (depth - partial))
+        return float(energy.sum())
+
+    def stiffest(self) -> tuple[float, str] | None:
+        if not self.heave_omega2.size:
+            return None
+        b = int(np.argmax(self.heave_omega2))
+        return float(
+            np.sqrt(self.heave_omega2[b])
+        ), f"buoyancy heave of entity {int(self.entities[b])}"
+
+    def describe(self) -> str:
+        return f"{len(self.entities)} buoyant particles (g = {self.g:g} m/s^2)"
+
+
+def _check_buoyancy(entity: int, item: Buoyancy) -> None:
+    if not (np.isfinite(item.max_depth) and item.max_depth > 0.0):
+        raise ValueError(f"entity {entity}: buoyancy max_depth must be > 0, got {item.max_depth}")
+    for field in ("volume", "liquid_density"):
+        value = getattr(item, field)
+        if not (np.isfinite(value) and value >= 0.0):
+            raise ValueError(
+                f"entity {entity}: buoyancy {field} must be finite and >= 0, got {value}"
+            )
+    if not np.isfinite(item.liquid_height):
+        raise ValueError(f"entity {entity}: buoyancy liquid_height must be finite")

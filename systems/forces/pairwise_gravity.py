@@ -1,0 +1,116 @@
+"""Newtonian gravity among particles marked ``Gravitating``, with Plummer softening.
+
+f_a = -G m_a m_b d / (L^2 + eps^2)^(3/2), d = p_a - p_b, f_b = -f_a. Each pair is visited once, in
+a fixed order, with O(1) memory: thousands of bodies need no N x N matrix. Coincident bodies
+without softening (L = 0, eps = 0) exert nothing on each other rather than NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from components import Gravitating
+from ecs.registry import ForceModel, register_system
+from ecs.world import World
+
+
+@njit(cache=True)
+def accumulate_pairs(position, rows, mass, G, softening2, force):  # noqa: N803
+    """Add pairwise gravity among ``rows`` (int64 (K,)) into ``force``; ``mass`` is (K,), kg."""
+    n = rows.shape[0]
+    for a in range(n):
+        i = rows[a]
+        xi = position[i, 0]
+        yi = position[i, 1]
+        zi = position[i, 2]
+        gm = G * mass[a]
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        for b in range(a + 1, n):
+            j = rows[b]
+            dx = xi - position[j, 0]
+            dy = yi - position[j, 1]
+            dz = zi - position[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz + softening2
+            if r2 == 0.0:
+                continue
+            scale = gm * mass[b] / (r2 * np.sqrt(r2))
+            fx -= scale * dx
+            fy -= scale * dy
+            fz -= scale * dz
+            force[j, 0] += scale * dx
+            force[j, 1] += scale * dy
+            force[j, 2] += scale * dz
+        force[i, 0] += fx
+        force[i, 1] += fy
+        force[i, 2] += fz
+
+
+@njit(cache=True)
+def pair_energy(position, rows, mass, G, softening2):  # noqa: N803
+    """Potential energy -sum G m_a m_b / sqrt(L^2 + eps^2) over pairs, J."""
+    energy = 0.0
+    n = rows.shape[0]
+    for a in range(n):
+        i = rows[a]
+        for b in range(a + 1, n):
+            j = rows[b]
+            dx = position[i, 0] - position[j, 0]
+            dy = position[i, 1] - position[j, 1]
+            dz = position[i, 2] - position[j, 2]
+            r2 = dx * dx + dy * dy + dz * dz + softening2
+            if r2 > 0.0:
+                energy -= G * mass[a] * mass[b] / np.sqrt(r2)
+    return energy
+
+
+@register_system
+class PairwiseGravity(ForceModel):
+    """Gravity among the world's :class:`~components.Gravitating` particles only."""
+
+    name = "pairwise-gravity"
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return bool(world.query(Gravitating))
+
+    def __init__(self, world: World) -> None:
+        self.entities = np.array([e for e, _ in world.query(Gravitating)], dtype=np.int64)
+        columns = world.columns
+        self.rows = columns.rows(self.entities)
+        self.mass = columns.mass[self.rows].copy()
+        immovable = self.entities[np.isinf(self.mass)]
+        if immovable.size:
+            raise ValueError(
+                f"entity {int(immovable[0])}: an immovable (infinite-mass) particle cannot be "
+                "gravitating: its pull would be infinite"
+            )
+        self.G = float(world.gravitational_constant)
+        self.softening = float(world.softening)
+        if not (np.isfinite(self.G) and self.G >= 0.0):
+            raise ValueError(f"pairwise gravity: G must be finite and >= 0, got {self.G}")
+        if not (np.isfinite(self.softening) and self.softening >= 0.0):
+            raise ValueError(
+                f"pairwise gravity: softening must be finite and >= 0, got {self.softening}"
+            )
+
+    def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        accumulate_pairs(position, self.rows, self.mass, self.G, self.softening**2, force)
+
+    def potential_energy(self, position: np.ndarray) -> float:
+        return float(pair_energy(position, self.rows, self.mass, self.G, self.softening**2))
+
+    def stiffest(self) -> tuple[float, str] | None:
+        # Inside a softened core the pull is harmonic, omega^2 = G M / eps^3; without softening
+        # close encounters have no bound, so no finite frequency describes them.
+        if self.softening == 0.0 or self.rows.size < 2:
+            return None
+        omega = float(np.sqrt(self.G * self.mass.sum() / self.softening**3))
+        return omega, f"softened gravity core (eps = {self.softening:g} m)"
+
+    def describe(self) -> str:
+        n = len(self.entities)
+        pairs = n * (n - 1) // 2
+        return f"{n} gravitating bodies, {pairs} pairs, G = {self.G:g}, eps = {self.softening:g} m"

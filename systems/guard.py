@@ -1,0 +1,89 @@
+"""The blow-up guard: stop a run whose state is non-finite or too large to record as float32.
+
+It runs first in the record stage, so a bad frame is never recorded. The error names the frame,
+the particle and the likely cause: dt against the stiffest part of the model.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ecs.errors import BlowUpError
+from ecs.registry import register_system
+from ecs.schedule import Stage
+from ecs.world import World
+
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+@njit(cache=True)
+def first_bad_row(position, velocity, limit):
+    """(row, 0 for position / 1 for velocity) of the first bad value, or (-1, -1)."""
+    for i in range(position.shape[0]):
+        for k in range(3):
+            p = position[i, k]
+            if not (abs(p) <= limit):  # also catches NaN
+                return i, 0
+        for k in range(3):
+            v = velocity[i, k]
+            if not (abs(v) <= limit):
+                return i, 1
+    return -1, -1
+
+
+def stiffest_part(world: World) -> tuple[float, str] | None:
+    """The highest angular frequency (rad/s) among the active force models, and its source."""
+    candidates = [model.stiffest() for model in world.force_models()]
+    candidates = [c for c in candidates if c is not None and np.isfinite(c[0])]
+    return max(candidates, key=lambda c: c[0]) if candidates else None
+
+
+def likely_cause(world: World, dt: float) -> str:
+    """A phrase comparing omega dt of the stiffest part with the integrator's stability limit."""
+    integrator = world.active_integrator()
+    stiffest = stiffest_part(world)
+    if stiffest is None:
+        return f"dt = {dt:g} s; no spring or other oscillating model explains it"
+    omega, what = stiffest
+    limit = integrator.stable_omega_dt
+    if limit == 0.0:
+        return (
+            f"{integrator.name} is unstable on any undamped oscillation; the stiffest is {what}, "
+            f"omega dt = {omega * dt:.3g} (try semi-implicit-euler)"
+        )
+    return (
+        f"likely cause: dt = {dt:g} s against {what}: omega dt = {omega * dt:.3g}, "
+        f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s)"
+    )
+
+
+@register_system
+class BlowUpGuard:
+    """Raise :class:`~ecs.errors.BlowUpError` on a non-finite or float32-overflowing state."""
+
+    name = "blow-up-guard"
+    stage = Stage.RECORD
+    order = -1
+
+    @classmethod
+    def wanted(cls, world: World) -> bool:
+        return True
+
+    def __init__(self, world: World) -> None:
+        pass
+
+    def observe(self, world: World) -> None:
+        state = world.columns.state
+        row, which = first_bad_row(state.position, state.velocity, FLOAT32_MAX)
+        if row < 0:
+            return
+        dt = world.last_dt
+        entity = int(world.columns.entity_ids[row])
+        quantity = "position" if which == 0 else "velocity"
+        error = BlowUpError(world.frame, entity, int(row), quantity, likely_cause(world, dt))
+        error.args = (error.message(world.label(entity)),)
+        raise error
+
+    def describe(self) -> str:
+        return "stop on non-finite or float32-overflowing state"

@@ -1,0 +1,23 @@
+"""Explicit Euler, exactly the seed's ``Update``: p += v dt, then v += a dt (a from the old state).
+
+First order; on an undamped oscillator its energy grows by (1 + (omega dt)^2) every step, so it is
+never stable there: it is here as the seed's method and as the baseline of the study.
+"""
+
+from __future__ import annotations
+
+from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.storage import Columns
+from systems.integrators.kernels import drift_kick
+
+
+@register_integrator
+class ExplicitEuler(Integrator):
+    name = "explicit-euler"
+    evaluations_per_step = 1
+    stable_omega_dt = 0.0
+    summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
+
+    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+        state = columns.state
+        drift_kick(state.position, state.velocity, columns.inverse_mass, columns.force, dt)

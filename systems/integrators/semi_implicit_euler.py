@@ -1,0 +1,23 @@
+"""Semi-implicit (symplectic) Euler: v += a dt, then p += v dt with the new velocity.
+
+First order like explicit Euler and as cheap, but symplectic: energy stays bounded on an
+oscillator while omega dt < 2. The default integrator.
+"""
+
+from __future__ import annotations
+
+from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.storage import Columns
+from systems.integrators.kernels import kick_drift
+
+
+@register_integrator
+class SemiImplicitEuler(Integrator):
+    name = "semi-implicit-euler"
+    evaluations_per_step = 1
+    stable_omega_dt = 2.0
+    summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
+
+    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+        state = columns.state
+        kick_drift(state.position, state.velocity, columns.inverse_mass, columns.force, dt)

@@ -1,0 +1,104 @@
+"""Integrators against analytic solutions: projectile, oscillator order, energy behaviour."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from components import Mass, Position, Velocity
+from ecs import World
+from ecs.registry import INTEGRATORS
+from tests.helpers import (
+    INTEGRATOR_ORDERS,
+    exact_oscillator_x,
+    observed_order,
+    oscillator,
+    oscillator_energy,
+    run_for,
+)
+
+G = np.array([0.0, 0.0, -9.807])
+
+
+def projectile(integrator: str, h: float, t: float) -> np.ndarray:
+    world = World(gravity=G, integrator=integrator)
+    world.spawn(Position(0.0, 0.0, 10.0), Velocity(3.0, 0.0, 20.0), Mass(2.0))
+    run_for(world, t, h)
+    return world.positions[0].copy()
+
+
+def test_every_registered_integrator_is_covered():
+    assert set(INTEGRATORS) >= set(INTEGRATOR_ORDERS)
+
+
+@pytest.mark.parametrize("integrator", ["velocity-verlet", "rk4"])
+def test_projectile_exact_for_second_and_fourth_order(integrator):
+    t, h = 2.0, 0.1
+    exact = np.array([0.0, 0.0, 10.0]) + np.array([3.0, 0.0, 20.0]) * t + 0.5 * G * t * t
+    assert np.allclose(projectile(integrator, h, t), exact, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("integrator", "sign"), [("explicit-euler", +1.0), ("semi-implicit-euler", -1.0)]
+)
+def test_projectile_euler_error_is_half_g_h_t(integrator, sign):
+    # Explicit Euler lags the velocity by a step (too high by g h t / 2 = 0.981 m at h = 0.1,
+    # t = 2); semi-implicit Euler leads it (too low by the same amount).
+    t, h = 2.0, 0.1
+    exact_z = 10.0 + 20.0 * t + 0.5 * G[2] * t * t
+    error = projectile(integrator, h, t)[2] - exact_z
+    assert error == pytest.approx(sign * 9.807 * h * t / 2, rel=1e-9)
+
+
+def oscillator_error(integrator: str, dt: float, t: float = 1.0) -> float:
+    world = oscillator(integrator)
+    run_for(world, t, dt)
+    return abs(world.positions[0, 0] - exact_oscillator_x(t, 1.0))
+
+
+@pytest.mark.parametrize(("integrator", "order"), INTEGRATOR_ORDERS.items())
+def test_order_of_convergence_on_oscillator(integrator, order):
+    base = {1: 1e-3, 2: 1e-2, 4: 5e-2}[order]
+    errors = [oscillator_error(integrator, base / 2**i) for i in range(4)]
+    measured = observed_order(errors)
+    assert np.all(np.abs(measured - order) < 0.1), measured
+
+
+def energy_history(integrator: str, dt: float, periods: float) -> np.ndarray:
+    world = oscillator(integrator)
+    energies = [oscillator_energy(world)]
+    for _ in range(round(periods * 2 * math.pi / dt)):
+        world.step(dt)
+        energies.append(oscillator_energy(world))
+    return np.array(energies)
+
+
+@pytest.mark.parametrize(
+    ("integrator", "bound"),
+    [("semi-implicit-euler", 0.1 / (2 - 0.1)), ("velocity-verlet", 0.1**2 / 4)],
+)
+def test_symplectic_energy_stays_bounded(integrator, bound):
+    # omega dt = 0.1: the energy error oscillates with amplitude ~ z / (2 - z) (symplectic
+    # Euler) or ~ z^2 / 4 (Verlet), and does not grow over 100 periods.
+    energies = energy_history(integrator, 0.1, periods=100)
+    relative = np.abs(energies / energies[0] - 1.0)
+    assert relative.max() < 1.1 * bound
+    assert relative.max() > 0.5 * bound  # the error is really there: not a frozen particle
+    tenth = len(relative) // 10
+    assert relative[-tenth:].max() < 1.05 * relative[:tenth].max()
+
+
+def test_explicit_euler_energy_grows_by_one_plus_z_squared_per_step():
+    z, steps = 0.1, 500
+    world = oscillator("explicit-euler")
+    e0 = oscillator_energy(world)
+    world.run(steps, z)
+    assert oscillator_energy(world) / e0 == pytest.approx((1 + z * z) ** steps, rel=1e-9)
+
+
+def test_rk4_energy_decays_slowly():
+    energies = energy_history("rk4", 0.1, periods=20)
+    assert energies[-1] < energies[0]
+    assert abs(energies[-1] / energies[0] - 1.0) < 1e-4
