@@ -6,8 +6,7 @@ name, so the core of ``ecs/`` never imports ``systems/``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TYPE_CHECKING, ClassVar, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
@@ -16,9 +15,6 @@ from ecs.schedule import Stage
 if TYPE_CHECKING:
     from ecs.storage import Columns, State
     from ecs.world import World
-
-ForceFunction = Callable[["State", np.ndarray], None]
-"""``forces(state, out)``: clear ``out`` (float64, (N, 3), N) and sum every force at ``state``."""
 
 
 class ForceModel:
@@ -57,12 +53,56 @@ class ForceModel:
         """A short phrase for ``--explain``: what the model acts on."""
         return self.name
 
+    def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
+        """Add (df/dx) dx, the force change (N) for a position change ``dx`` (m), into ``out``.
+
+        Only models with ``has_differential`` provide it; implicit integrators treat the others
+        explicitly. All arrays float64 (N, 3).
+        """
+        raise NotImplementedError
+
+    has_differential: ClassVar[bool] = False
+
     def stiffest(self) -> tuple[float, str] | None:
         """The highest angular frequency (rad/s) this model can drive, and what drives it.
 
         Used to predict the largest stable dt and to explain a blow-up; None if not oscillatory.
         """
         return None
+
+
+class Forces:
+    """The clear and force stages as a function of any state: what integrators call.
+
+    ``forces(state, out)`` clears ``out`` (float64 (N, 3), N) and sums every active model at
+    ``state``. ``evaluations`` counts calls, the force stage's own included.
+    """
+
+    def __init__(self, clear_systems: list[Any], models: list[Any]) -> None:
+        self.clear_systems = clear_systems
+        self.models = models
+        self.evaluations = 0
+
+    def __call__(self, state: State, out: np.ndarray) -> None:
+        self.evaluations += 1
+        for system in self.clear_systems:
+            system.clear(out)
+        for model in self.models:
+            model.accumulate(state.position, state.velocity, out)
+
+    def add_differential(self, state: State, dx: np.ndarray, out: np.ndarray) -> None:
+        """Add (df/dx) dx of every model that has a differential into ``out``."""
+        for model in self.models:
+            if getattr(model, "has_differential", False):
+                model.add_differential(state.position, dx, out)
+
+    @property
+    def velocity_dependent(self) -> bool:
+        """Whether some active model's force depends on velocity."""
+        return any(getattr(m, "velocity_dependent", False) for m in self.models)
+
+
+ForceFunction = Forces
 
 
 class Integrator:

@@ -18,7 +18,7 @@ import numpy as np
 
 from components import Force, Mass, Name, Position, Spring, Velocity
 from components.base import Parameters, vector3
-from ecs.registry import SYSTEMS, ForceModel, Integrator, PostStep, integrator_class
+from ecs.registry import SYSTEMS, ForceModel, Forces, Integrator, PostStep, integrator_class
 from ecs.schedule import Schedule, Stage
 from ecs.storage import Columns, State, build_columns
 
@@ -246,17 +246,20 @@ class World:
 
     def evaluate_forces(self, state: State, out: np.ndarray) -> None:
         """Run the clear and force stages on ``state``, writing the total force (N) into ``out``."""
-        for system in self._clear_systems:
-            system.clear(out)
-        for system in self._force_systems:
-            system.accumulate(state.position, state.velocity, out)
+        self._ensure_built()
+        self._forces(state, out)
+
+    @property
+    def force_evaluations(self) -> int:
+        """Force-stage evaluations since the model was last built (all stages and integrators)."""
+        return self._forces.evaluations
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds: clear, force, integrate, record."""
         self._ensure_built()
         columns = self._columns
-        self.evaluate_forces(columns.state, columns.force)
-        forces = self.evaluate_forces
+        forces = self._forces
+        forces(columns.state, columns.force)
         for system in self._integrate_systems:
             system.advance(columns, dt, forces)
         self.frame += 1
@@ -344,8 +347,7 @@ class World:
             self._schedule.add(system)
             if hasattr(system, "rebuild"):
                 system.rebuild(self)
-        self._clear_systems = self._schedule.stage(Stage.CLEAR)
-        self._force_systems = self._schedule.stage(Stage.FORCE)
+        self._forces = Forces(self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE))
         integrate = self._schedule.stage(Stage.INTEGRATE)
         self._integrate_systems = [
             _IntegratorStep(s) if s is self._integrator else s for s in integrate

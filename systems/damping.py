@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from components import Damping
-from ecs.registry import ForceFunction, PostStep, register_system
+from ecs.registry import Forces, PostStep, register_system
 from ecs.storage import Columns
 from ecs.world import World
 
@@ -37,7 +37,7 @@ class DampingStep(PostStep):
         self._dt = np.nan
         self._factor = np.ones_like(self.keep_per_second)
 
-    def advance(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def advance(self, columns: Columns, dt: float, forces: Forces) -> None:
         if dt != self._dt:
             self._factor = (self.keep_per_second**dt)[:, None]
             self._dt = dt

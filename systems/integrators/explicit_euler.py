@@ -6,7 +6,7 @@ never stable there: it is here as the seed's method and as the baseline of the s
 
 from __future__ import annotations
 
-from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
 from systems.integrators.kernels import drift_kick
 
@@ -18,6 +18,6 @@ class ExplicitEuler(Integrator):
     stable_omega_dt = 0.0
     summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
 
-    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
         state = columns.state
         drift_kick(state.position, state.velocity, columns.inverse_mass, columns.force, dt)

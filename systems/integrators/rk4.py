@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns, State
 
 
@@ -26,7 +26,7 @@ class RungeKutta4(Integrator):
         self.dp = np.zeros((count, 3))
         self.dv = np.zeros((count, 3))
 
-    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
         state, probe, w = columns.state, self.probe, columns.inverse_mass[:, None]
         p0, v0 = state.position, state.velocity
         # k1 = (v0, a0): a0 comes from the force stage.

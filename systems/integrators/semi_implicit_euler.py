@@ -6,7 +6,7 @@ oscillator while omega dt < 2. The default integrator.
 
 from __future__ import annotations
 
-from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
 from systems.integrators.kernels import kick_drift
 
@@ -18,6 +18,6 @@ class SemiImplicitEuler(Integrator):
     stable_omega_dt = 2.0
     summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
 
-    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
         state = columns.state
         kick_drift(state.position, state.velocity, columns.inverse_mass, columns.force, dt)

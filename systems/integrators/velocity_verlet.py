@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.registry import ForceFunction, Integrator, register_integrator
+from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
 from systems.integrators.kernels import drift, kick
 
@@ -25,7 +25,7 @@ class VelocityVerlet(Integrator):
     def __init__(self, count: int) -> None:
         self.force_end = np.zeros((count, 3))
 
-    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
         state = columns.state
         half = 0.5 * dt
         kick(state.velocity, columns.inverse_mass, columns.force, half)
