@@ -1,4 +1,4 @@
-"""The ``motes`` command line: ``motes run``, ``motes scenes``.
+"""The ``motes`` command line: ``run``, ``scenes``, ``replay``, ``view``.
 
 Exit status: 0 success, 1 a replay that differs, 2 bad input (scene, option or file), 3 a run
 that blew up, 130 interrupted. Errors are one line on stderr, never a traceback.
@@ -35,6 +35,17 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--no-record", action="store_true", help="simulate without recording")
 
     commands.add_parser("scenes", help="list the built-in scenes")
+
+    replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
+    replay.add_argument("file", help="a recording made by motes run")
+    replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
+
+    view = commands.add_parser("view", help="open a recording in the Rerun viewer")
+    view.add_argument("file", help="a .rrd recording")
+    view.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
+    view.add_argument("--port", type=int, default=9876, help="gRPC port for --web")
+    view.add_argument("--web-port", type=int, default=9090, help="HTTP port for --web")
+    view.add_argument("--print-command", action="store_true", help="print the viewer command only")
     return parser
 
 
@@ -46,6 +57,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from ecs.run import run_command
 
             return run_command(args)
+        if args.command == "replay":
+            from ecs.replay import replay_command
+
+            return replay_command(args)
+        if args.command == "view":
+            from ecs.view import view_command
+
+            return view_command(args)
         if args.command == "scenes":
             from ecs.builtin import list_scenes
 

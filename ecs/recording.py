@@ -33,8 +33,9 @@ class Recording:
     ``frames``: int64 (F,). ``sim_time``: float64 (F,), s. ``points``: float32 (F, N, 3), m, the
     viewer's positions. ``position`` / ``velocity``: float64 (F, N, 3), the exact state (absent
     from recordings that carry none). ``scene_text``: the static scene TOML, or None.
-    ``settings``: the effective settings, or {}. ``streams`` holds any other per-frame entity's
-    columns, by entity path.
+    ``settings``: the effective settings, or {}. ``state_time``: float64 (F,), s, the exact
+    simulated time of each frame (None when not recorded). ``static_text``: every static text
+    document, by entity path.
     """
 
     path: str
@@ -46,6 +47,7 @@ class Recording:
     scene_text: str | None
     settings: dict[str, Any]
     static_text: dict[str, str] = field(default_factory=dict)
+    state_time: np.ndarray | None = None
 
     def frame_index(self, frame: int) -> int:
         """Index into the arrays of recorded frame number ``frame``; ``KeyError`` if absent."""
@@ -76,16 +78,16 @@ def read_recording(path: str | Path) -> Recording:
     if PARTICLES not in per_frame:
         raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
     frames, sim_time, points = _points(per_frame[PARTICLES])
-    position = velocity = None
+    position = velocity = state_time = None
     if STATE in per_frame:
-        state_frames, position, velocity = _state(per_frame[STATE], points.shape[1])
+        state_frames, position, velocity, state_time = _state(per_frame[STATE], points.shape[1])
         if not np.array_equal(state_frames, frames):
             raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
     settings_text = static_text.get(SETTINGS)
     settings = json.loads(settings_text) if settings_text else {}
     return Recording(
         str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
-        static_text,
+        static_text, state_time,
     )  # fmt: skip
 
 
@@ -112,9 +114,10 @@ def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.n
     return frames, nanoseconds.astype(np.float64) * 1e-9, points.reshape(count, -1, 3)
 
 
-def _state(batches: list[pa.RecordBatch], n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _state(batches: list[pa.RecordBatch], n: int) -> tuple[np.ndarray, ...]:
     table = _sorted_table(batches)
     frames = table.column("frame").to_numpy().astype(np.int64)
     position = _flat(table.column("position")).astype(np.float64).reshape(len(frames), n, 3)
     velocity = _flat(table.column("velocity")).astype(np.float64).reshape(len(frames), n, 3)
-    return frames, position, velocity
+    time = _flat(table.column("time")).astype(np.float64) if "time" in table.column_names else None
+    return frames, position, velocity, time

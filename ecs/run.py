@@ -3,16 +3,20 @@
 Nothing is written before the scene and options are valid. The recording is written to a hidden
 temporary file beside the output and renamed over it only when the stream is flushed and closed,
 so a failed run never leaves a half-written file nor clobbers an existing one. A run that blows up
-or is interrupted still keeps, at the output path, every frame recorded before the stop.
+or is interrupted (Ctrl-C, SIGTERM) still keeps, at the output path, every frame recorded before
+the stop, in a file that passes ``rerun rrd verify``.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -20,14 +24,39 @@ import rerun as rr
 
 from ecs import builtin
 from ecs.errors import BlowUpError, SceneError
+from ecs.progress import Progress
 from ecs.scene import Scene, build_world, load_scene
+from ecs.world import World
 from systems.record import RerunRecorder
+from systems.record_layers import default_blueprint
 
 REPLAYS_DIR = Path("replays")
+EXIT_BLOW_UP = 3
+EXIT_SIGINT = 130
+EXIT_SIGTERM = 143
+
+
+class Interrupted(Exception):  # noqa: N818  (it is not an error: the user asked to stop)
+    """Raised in the simulating thread when SIGTERM arrives (SIGINT raises KeyboardInterrupt)."""
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Carry out ``motes run`` for parsed ``args``; return the exit status."""
+    scene, overrides = scene_with_overrides(args)
+    out = None if args.no_record else output_path(args.out, scene)
+    world, _ = build_world(scene)
+    settings = effective_settings(scene, overrides)
+    if out is None:
+        return simulate(world, scene, None, None)
+    recording = AtomicRecording(out, scene, settings)
+    recorder = RerunRecorder(recording.stream, scene.settings.record_every)
+    world.add_system(recorder)
+    recorder.begin(world, scene.text, settings)
+    return simulate(world, scene, recorder, recording)
+
+
+def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:
+    """The scene named by ``args.scene`` with the command line's settings applied."""
     scene = load_scene(builtin.resolve(args.scene))
     overrides = {
         "frames": args.frames,
@@ -35,37 +64,55 @@ def run_command(args: argparse.Namespace) -> int:
         "integrator": args.integrator,
         "record_every": args.record_every,
     }
-    scene = scene.with_settings(**overrides)
-    out = None if args.no_record else output_path(args.out, scene)
-    world, _ = build_world(scene)
-    settings = effective_settings(scene, {k: v for k, v in overrides.items() if v is not None})
-    recording = None if out is None else AtomicRecording(out, scene, settings)
-    if recording is not None:
-        recorder = RerunRecorder(recording.stream, scene.settings.record_every)
-        world.add_system(recorder)
-        recorder.begin(world, scene.text, settings)
+    overrides = {k: v for k, v in overrides.items() if v is not None}
+    return scene.with_settings(**overrides), overrides
+
+
+def simulate(
+    world: World,
+    scene: Scene,
+    recorder: RerunRecorder | None,
+    recording: AtomicRecording | None,
+) -> int:
+    """Step ``world`` through the scene's frames; report, keep the recording, return the status."""
+    frames, dt = scene.settings.frames, scene.settings.dt
+    progress = Progress(frames)
     started = time.perf_counter()
+    status, message = 0, None
     try:
-        world.run(scene.settings.frames, scene.settings.dt)
+        with sigterm_raises():
+            for done in range(1, frames + 1):
+                world.step(dt)
+                if done % 64 == 0:
+                    progress.update(done)
     except BlowUpError as error:
-        print(f"error: {scene.source}: {error}", file=sys.stderr)
-        if recording is not None:
-            recording.commit()
-            print(f"kept {recorder.frames_logged} recorded frames in {out}", file=sys.stderr)
-        return 3
-    except BaseException:
-        if recording is not None:
-            recording.commit()
-        raise
+        status, message = EXIT_BLOW_UP, f"error: {scene.source}: {error}"
+    except (KeyboardInterrupt, Interrupted) as error:
+        kind = "SIGTERM" if isinstance(error, Interrupted) else "SIGINT"
+        status = EXIT_SIGTERM if isinstance(error, Interrupted) else EXIT_SIGINT
+        message = f"interrupted ({kind}) at frame {world.frame} of {frames}"
+    finally:
+        progress.finish()
+        if recorder is not None and recording is not None:
+            with signals_blocked():
+                if message is not None:
+                    recorder.warn(message, level="ERROR" if status == EXIT_BLOW_UP else "WARN")
+                recorder.close()
+                recording.commit()
     elapsed = time.perf_counter() - started
-    if recording is not None:
-        recording.commit()
-    frames = scene.settings.frames
+    if message is not None:
+        print(message, file=sys.stderr)
+        if recording is not None:
+            print(
+                f"kept {recorder.frames_logged} recorded frames in {recording.out}", file=sys.stderr
+            )
+        return status
     rate = frames / elapsed if elapsed > 0 else float("inf")
-    where = f"; recorded {recorder.frames_logged} frames to {out}" if recording else ""
-    count = world.particle_count()
-    print(f"{scene.name}: {frames} frames of {count} particles in {elapsed:.2f} s", end="")
-    print(f" ({rate:.0f} frames/s){where}")
+    print(
+        f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s "
+        f"({rate:.0f} frames/s)"
+        + (f"; recorded {recorder.frames_logged} frames to {recording.out}" if recording else "")
+    )
     return 0
 
 
@@ -98,6 +145,35 @@ def effective_settings(scene: Scene, overrides: dict[str, Any]) -> dict[str, Any
     }
 
 
+@contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Turn SIGTERM into :class:`Interrupted` in this (main) thread while the block runs."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Interrupted()
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextmanager
+def signals_blocked() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM while the recording is being finished, so it is never cut short."""
+    blocked = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 class AtomicRecording:
     """A Rerun file stream written to a temporary file and renamed to ``out`` on :meth:`commit`."""
 
@@ -108,7 +184,7 @@ class AtomicRecording:
         recording_id = uuid.uuid5(uuid.NAMESPACE_URL, "motes:" + key)
         self.stream = rr.RecordingStream("motes", recording_id=recording_id, send_properties=False)
         self.stream.set_log_time_enabled(False)
-        self.stream.save(self.temporary)
+        self.stream.save(self.temporary, default_blueprint=default_blueprint())
         self.committed = False
 
     def commit(self) -> None:

@@ -1,19 +1,32 @@
-"""The recording system: logs every k-th frame of a world to a Rerun recording stream.
+"""The recording system: logs frame 0 and every k-th frame of a world to a Rerun stream.
 
-Layout of a motes recording (timelines ``frame``, a sequence: steps taken, 0 = initial state, and
-``sim_time``, a duration in s):
+Layout of a motes recording. Timelines: ``frame`` (sequence: steps taken, 0 = initial state) and
+``sim_time`` (duration, s).
 
-- ``/scene`` (static): the scene file's TOML text, so a recording says what produced it.
-- ``/settings`` (static): JSON of the effective settings (integrator, dt, frames, record_every,
-  overrides given on the command line).
-- ``/world/particles``: ``Points3D``, one position per particle in scene order (float32, m).
-- ``/world/state``: ``AnyValues`` ``position`` and ``velocity``, the exact float64 state flattened
-  from shape (N, 3), so a replay can compare bit for bit and restart from any recorded frame.
+- ``/scene`` (static ``TextDocument``): the scene's TOML text, so a recording says what made it.
+- ``/settings`` (static ``TextDocument``): JSON of the effective settings (scene, integrator, dt,
+  frames, record_every, gravity, command-line overrides).
+- ``/world`` (static): ``ViewCoordinates`` right-handed, Z up.
+- ``/world/particles``: ``Points3D``, one position per particle in scene order (float32, m);
+  radii and colours are static.
+- ``/world/springs``: ``LineStrips3D``, one segment per spring, grey at rest, red stretched,
+  blue compressed. ``/world/anchors/points`` (static) and ``/world/anchors/springs`` likewise.
+- ``/world/liquid`` (static ``Boxes3D``): the liquid surface under buoyant particles.
+- ``/energy/kinetic``, ``/energy/potential``, ``/energy/total``: ``Scalars``, J.
+- ``/world/state``: ``AnyValues`` ``position`` and ``velocity`` (float64, flattened from (N, 3))
+  and ``time`` (float64, s): the exact state, so a replay can compare bit for bit and restart.
+- ``/log``: ``TextLog`` warnings (blow-up, instability, interruption).
+
+Logging runs on a worker thread fed with copies of the state, so it overlaps the simulation on a
+second core; a bounded queue makes the simulation wait rather than pile up snapshots.
 """
 
 from __future__ import annotations
 
 import json
+import queue
+import threading
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -21,54 +34,118 @@ import rerun as rr
 
 from ecs.schedule import Stage
 from ecs.world import World
+from systems.record_layers import Layers, log_frame_layers, log_static
 
-PARTICLES = "/world/particles"
 STATE = "/world/state"
 SCENE = "/scene"
 SETTINGS = "/settings"
+LOG = "/log"
 
 
 class RerunRecorder:
-    """Record stage system: log frame 0 (via :meth:`begin`) and every ``every``-th frame after."""
+    """Record stage system. Call :meth:`begin` once, then step the world, then :meth:`close`."""
 
     name = "rerun-recorder"
     stage = Stage.RECORD
     order = 0
 
-    def __init__(self, stream: rr.RecordingStream, every: int = 1) -> None:
+    def __init__(self, stream: rr.RecordingStream, every: int = 1, queue_size: int = 8) -> None:
         if every < 1:
             raise ValueError(f"record every must be >= 1, got {every}")
         self.stream = stream
         self.every = every
         self.frames_logged = 0
+        self._jobs: queue.Queue[Callable[[], None] | None] = queue.Queue(maxsize=queue_size)
+        self._error: BaseException | None = None
+        self._worker: threading.Thread | None = None
+        self._layers: Layers | None = None
+        self._models: list[Any] = []
+        self._mass = np.zeros(0)
 
     def begin(self, world: World, scene_text: str, settings: dict[str, Any]) -> None:
-        """Log the static scene and settings, then the current state as a frame."""
-        self.stream.log(SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True)
-        settings_json = json.dumps(settings, sort_keys=True)
-        self.stream.log(
-            SETTINGS, rr.TextDocument(settings_json, media_type="text/plain"), static=True
-        )
-        self.stream.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        """Log the static scene, settings and geometry, then the current state as a frame."""
+        stream = self.stream
+        stream.log(SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True)
+        text = json.dumps(settings, sort_keys=True)
+        stream.log(SETTINGS, rr.TextDocument(text, media_type="text/plain"), static=True)
+        world.columns  # noqa: B018  (builds the world, which calls rebuild() on its systems)
+        if self._layers is None:  # not added to the world: draw it as it is now
+            self.rebuild(world)
+        self._worker = threading.Thread(target=self._work, name="motes-recorder", daemon=True)
+        self._worker.start()
         self.log_frame(world)
+
+    def rebuild(self, world: World) -> None:
+        """Refresh what is drawn after the world's model changed (called by the world)."""
+        self._layers = Layers.of(world)
+        self._models = world.force_models()
+        columns = world.columns
+        self._mass = np.where(columns.inverse_mass > 0, columns.mass, 0.0)
+        log_static(self.stream, world, self._layers)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
             self.log_frame(world)
 
     def log_frame(self, world: World) -> None:
-        """Log the world's current state at its frame and time."""
+        """Queue the world's current state (copied) for logging at its frame and time."""
         state = world.columns.state
+        frame, time = world.frame, world.time
+        position, velocity = state.position.copy(), state.velocity.copy()
+        layers, models, mass = self._layers, self._models, self._mass
+        self._submit(lambda: self._write(frame, time, position, velocity, layers, models, mass))
+        self.frames_logged += 1
+
+    def warn(self, text: str, level: str = "WARN") -> None:
+        """Queue a ``TextLog`` line at the latest frame logged."""
+        self._submit(lambda: self.stream.log(LOG, rr.TextLog(text, level=level)))
+
+    def close(self) -> None:
+        """Wait for every queued frame to be logged; re-raise a worker error."""
+        if self._worker is not None:
+            self._jobs.put(None)
+            self._worker.join()
+            self._worker = None
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
+
+    def _submit(self, job: Callable[[], None]) -> None:
+        if self._error is not None:
+            self.close()
+        if self._worker is None:
+            job()
+        else:
+            self._jobs.put(job)
+
+    def _work(self) -> None:
+        while (job := self._jobs.get()) is not None:
+            if self._error is None:
+                try:
+                    job()
+                except BaseException as error:  # handed to the simulating thread
+                    self._error = error
+
+    def _write(
+        self,
+        frame: int,
+        time: float,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        layers: Layers,
+        models: list[Any],
+        mass: np.ndarray,
+    ) -> None:
         stream = self.stream
-        stream.set_time("frame", sequence=world.frame)
-        stream.set_time("sim_time", duration=world.time)
-        # float32 arrays are logged without a copy; astype makes a fresh one, so later steps
-        # cannot change what was recorded.
-        stream.log(PARTICLES, rr.Points3D(state.position.astype(np.float32)))
+        stream.set_time("frame", sequence=frame)
+        stream.set_time("sim_time", duration=time)
+        log_frame_layers(stream, position, layers)
+        kinetic = 0.5 * float(np.dot(mass, np.einsum("ij,ij->i", velocity, velocity)))
+        potential = float(sum(model.potential_energy(position) for model in models))
+        stream.log("/energy/kinetic", rr.Scalars(kinetic))
+        stream.log("/energy/potential", rr.Scalars(potential))
+        stream.log("/energy/total", rr.Scalars(kinetic + potential))
         stream.log(
             STATE,
-            rr.AnyValues(
-                position=state.position.ravel().copy(), velocity=state.velocity.ravel().copy()
-            ),
+            rr.AnyValues(position=position.reshape(-1), velocity=velocity.reshape(-1), time=time),
         )
-        self.frames_logged += 1

@@ -1,0 +1,51 @@
+"""Golden recordings of the built-in scenes, in ``replays/golden/NAME.rrd``.
+
+A system-level test replays each one and fails when the engine no longer reproduces it. When a
+change is *meant* to alter results, regenerate them and commit the new files:
+
+    python -m ecs.golden            # all built-in scenes
+    python -m ecs.golden cloth      # one
+
+Each golden run is a shortened version of its scene (frames and record_every below), so the files
+stay small (a few hundred KB at most).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ecs.builtin import list_scenes
+from ecs.cli import main as motes
+
+GOLDEN_DIR = Path(__file__).resolve().parent.parent / "replays" / "golden"
+SHORTENED = {
+    "bridge": (400, 20),
+    "bungee": (600, 30),
+    "buoys": (600, 30),
+    "cloth": (240, 20),
+    "hanging-spring": (400, 20),
+    "orbits": (2000, 100),
+    "projectile": (200, 10),
+}
+"""Scene name -> (frames, record_every) of its golden run; unlisted scenes run (300, 15)."""
+
+
+def golden_path(name: str) -> Path:
+    return GOLDEN_DIR / f"{name}.rrd"
+
+
+def regenerate(names: list[str]) -> int:
+    """Run each scene into its golden file; return 0 if all succeeded."""
+    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+    status = 0
+    for name in names:
+        frames, every = SHORTENED.get(name, (300, 15))
+        args = ["run", name, "--out", str(golden_path(name))]
+        status |= motes([*args, "--frames", str(frames), "--record-every", str(every)])
+    return status
+
+
+if __name__ == "__main__":
+    requested = sys.argv[1:] or [name for name, _ in list_scenes()]
+    sys.exit(regenerate(requested))
