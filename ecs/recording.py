@@ -77,7 +77,12 @@ def read_recording(path: str | Path) -> Recording:
             per_frame.setdefault(chunk.entity_path, []).append(batch)
     if PARTICLES not in per_frame:
         raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
-    frames, sim_time, points = _points(per_frame[PARTICLES])
+    try:
+        frames, sim_time, points = _points(per_frame[PARTICLES])
+    except (KeyError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: {PARTICLES} is not laid out as motes writes it ({error})"
+        ) from None
     position = velocity = state_time = None
     if STATE in per_frame:
         state_frames, position, velocity, state_time = _state(per_frame[STATE], points.shape[1])
@@ -108,7 +113,10 @@ def _flat(column: pa.ChunkedArray) -> np.ndarray:
 def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     table = _sorted_table(batches)
     frames = table.column("frame").to_numpy().astype(np.int64)
-    nanoseconds = table.column("sim_time").cast(pa.int64()).to_numpy()
+    if "sim_time" in table.column_names:
+        nanoseconds = table.column("sim_time").cast(pa.int64()).to_numpy()
+    else:
+        nanoseconds = np.zeros(len(frames), dtype=np.int64)
     points = _flat(table.column("Points3D:positions")).astype(np.float32)
     count = len(frames)
     return frames, nanoseconds.astype(np.float64) * 1e-9, points.reshape(count, -1, 3)

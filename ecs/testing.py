@@ -44,7 +44,7 @@ __all__ = [
 ]
 
 load_recording = read_recording
-"""Load a ``.rrd`` written by motes into numpy arrays per frame (see :class:`ecs.recording.Recording`)."""
+"""Load a motes ``.rrd`` into numpy arrays per frame (see :class:`ecs.recording.Recording`)."""
 
 
 @dataclass
@@ -156,7 +156,7 @@ def assert_within_region(
 
 
 def assert_momentum_conserved(run: Trace, tolerance: float = 1e-9) -> None:
-    """Fail if total linear momentum (movable particles) changes by more than ``tolerance`` kg m/s."""
+    """Fail if the momentum of the movable particles changes by more than ``tolerance`` kg m/s."""
     _assert_conserved(run, _momentum(run), "momentum", tolerance)
 
 

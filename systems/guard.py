@@ -47,6 +47,11 @@ def likely_cause(world: World, dt: float) -> str:
         return f"dt = {dt:g} s; no spring or other oscillating model explains it"
     omega, what = stiffest
     limit = integrator.stable_omega_dt
+    if not np.isfinite(limit):
+        return (
+            f"dt = {dt:g} s; {integrator.name} is stable on springs at any dt, so look at the "
+            "forces it treats explicitly (pairwise gravity, drag)"
+        )
     if limit == 0.0:
         return (
             f"{integrator.name} is unstable on any undamped oscillation; the stiffest is {what}, "

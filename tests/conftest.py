@@ -22,3 +22,12 @@ def _reset() -> None:
     for name in esper.list_worlds():
         if name != "default":
             esper.delete_world(name)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def rerun_strict_mode():
+    """Bad data given to Rerun raises in tests instead of only warning."""
+    import rerun as rr
+
+    rr.set_strict_mode(True)
+    yield

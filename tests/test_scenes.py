@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,7 @@ REQUIRED = {"projectile", "hanging-spring", "bridge", "cloth", "buoys", "bungee"
 
 
 def test_the_promised_scenes_are_built_in():
-    assert REQUIRED <= set(SCENES)
+    assert set(SCENES) >= REQUIRED
 
 
 @pytest.mark.parametrize("name", SCENES)
@@ -47,7 +49,9 @@ def spring_lengths(run: testing.Trace, pairs: list[tuple[str, str]]) -> np.ndarr
 def test_cloth_stays_attached_at_its_pins():
     run = testing.trace_scene("cloth", every=10)
     pins = run.rows(["c-0-0", "c-0-11"])
-    assert np.array_equal(run.positions[:, pins], np.repeat(run.positions[:1, pins], len(run.frames), 0))
+    assert np.array_equal(
+        run.positions[:, pins], np.repeat(run.positions[:1, pins], len(run.frames), 0)
+    )
     # The springs at the pins hold: stretched by gravity but never more than 30 %.
     lengths = spring_lengths(run, [("c-0-0", "c-0-1"), ("c-0-0", "c-1-0"), ("c-0-11", "c-1-11")])
     assert lengths.max() < 0.13 and lengths[-1].min() > 0.1  # k = 4000 N/m
@@ -61,7 +65,7 @@ def test_bridge_sags_but_holds():
     sag = -run.positions[-1, middle, 2]
     assert np.all(sag > 0.2) and np.all(sag < 2.0)
     names = ["post-left"] + [f"plank-{i}" for i in range(1, 9)] + ["post-right"]
-    lengths = spring_lengths(run, list(zip(names, names[1:], strict=False)))
+    lengths = spring_lengths(run, list(itertools.pairwise(names)))
     assert lengths.max() < 1.5 * 0.95
     # Damped: the bridge comes to rest, and the total energy never rises.
     assert np.abs(run.velocities[-1]).max() < 0.05
