@@ -2,6 +2,9 @@
 
 As for free springs, a compressed anchor pushes, a bungee only pulls, and a particle exactly on
 its anchor (L = 0) feels no force rather than NaN.
+
+The differential is the spring's (see :mod:`systems.forces.springs`), particle block only:
+df/dp = -k [u u^T + max(0, 1 - l / L) (I - u u^T)], clamped so it is negative semi-definite.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ from numba import njit
 from components import Anchor
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
-from systems.forces.springs import spring_energy
+from systems.forces.springs import differential_anchors, spring_energy
 
 
 @njit(cache=True)
@@ -38,6 +41,7 @@ class Anchors(ForceModel):
     """All :class:`~components.Anchor` components of a world."""
 
     name = "anchors"
+    has_differential = True
 
     @classmethod
     def wanted(cls, world: World) -> bool:
@@ -60,6 +64,18 @@ class Anchors(ForceModel):
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         accumulate_anchors(
             position, self.rows, self.point, self.stiffness, self.rest_length, self.bungee, force
+        )
+
+    def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
+        differential_anchors(
+            position,
+            self.rows,
+            self.point,
+            self.stiffness,
+            self.rest_length,
+            self.bungee,
+            dx,
+            out,
         )
 
     def potential_energy(self, position: np.ndarray) -> float:

@@ -3,11 +3,15 @@
 For a particle of half-height s whose centre is at height z below a surface at h, the submerged
 fraction is q = 1 for z <= h - s, 0 for z >= h + s, and (h + s - z) / (2 s) between: continuous at
 both boundaries. The force points up (+z) and includes g, unlike the seed's slide.
+
+The differential is df_z/dz = -rho V g / (2 s) strictly inside the partial zone and 0 outside
+(at the two kinks the one-sided derivatives differ; the outside value, 0, is taken there).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from components import Buoyancy
 from ecs.registry import ForceModel, register_system
@@ -19,11 +23,23 @@ def submerged_fraction(z: np.ndarray, surface: np.ndarray, half_height: np.ndarr
     return np.clip((surface + half_height - z) / (2.0 * half_height), 0.0, 1.0)
 
 
+@njit(cache=True)
+def differential_buoyancy(position, rows, surface, half_height, full_force, dx, out):
+    """Add (df/dx) dx into ``out`` (float64 (N, 3), N): only z depends on z, only while partial."""
+    for b in range(rows.shape[0]):
+        i = rows[b]
+        s = half_height[b]
+        depth = surface[b] + s - position[i, 2]  # 0 at the dry edge, 2 s at the wet one
+        if 0.0 < depth < 2.0 * s:
+            out[i, 2] -= full_force[b] / (2.0 * s) * dx[i, 2]
+
+
 @register_system
 class BuoyancyForce(ForceModel):
     """All :class:`~components.Buoyancy` components of a world."""
 
     name = "buoyancy"
+    has_differential = True
 
     @classmethod
     def wanted(cls, world: World) -> bool:
@@ -48,6 +64,11 @@ class BuoyancyForce(ForceModel):
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         q = submerged_fraction(position[self.rows, 2], self.surface, self.half_height)
         force[self.rows, 2] += self.full_force * q
+
+    def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
+        differential_buoyancy(
+            position, self.rows, self.surface, self.half_height, self.full_force, dx, out
+        )
 
     def potential_energy(self, position: np.ndarray) -> float:
         # U(z) = integral from z to h + s of F dz': B (h + s - z)^2 / (4 s) while partly submerged,

@@ -4,6 +4,14 @@ d = p_a - p_b, L = |d|, u = d / L. A stretched spring (L > l) pulls its ends tog
 compressed one (L < l) pushes them apart: the magnitude keeps its sign (the seed's
 ``abs(L - l)`` would make a compressed spring pull). A bungee only pulls. At L = 0 the direction
 is undefined; the force is taken as zero there rather than NaN.
+
+The differential (for implicit integrators) is df_a/dp_a = -k [u u^T + c (I - u u^T)] with
+c = max(0, 1 - l / L), df_a/dp_b = -df_a/dp_a, and f_b mirrors f_a. The exact c = 1 - l / L is
+negative for a compressed spring, which makes the stiffness matrix indefinite; clamping it at 0
+(Baraff and Witkin's definiteness fix) keeps M - h^2 df/dx positive definite, at the price of
+ignoring the transverse (buckling) stiffness of compressed springs. Slack bungees contribute
+nothing. At L = 0 a spring of rest length 0 contributes -k I (its force -k d is smooth there);
+one of rest length l > 0 contributes nothing (its direction, like its force, is undefined).
 """
 
 from __future__ import annotations
@@ -41,6 +49,92 @@ def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, f
         force[j, 2] -= scale * dz
 
 
+@njit(cache=True)
+def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez):
+    """(df/dd) e for a spring of separation d = (dx, dy, dz) m and separation change e, N.
+
+    Returns a 3-tuple; zero for a slack bungee. The transverse factor c = 1 - l / L is clamped
+    at 0 (see the module docstring) so the result is negative semi-definite in e.
+    """
+    length = np.sqrt(dx * dx + dy * dy + dz * dz)
+    if length == 0.0:
+        # With l = 0 the force -k d is smooth through d = 0 and its derivative is -k I (an
+        # oscillator can land exactly on its anchor); with l > 0 the direction is undefined.
+        if rest_length == 0.0:
+            return -stiffness * ex, -stiffness * ey, -stiffness * ez
+        return 0.0, 0.0, 0.0
+    stretch = length - rest_length
+    if bungee and stretch <= 0.0:
+        return 0.0, 0.0, 0.0
+    inverse = 1.0 / length  # one division, not four
+    ux = dx * inverse
+    uy = dy * inverse
+    uz = dz * inverse
+    along = ux * ex + uy * ey + uz * ez
+    c = max(0.0, stretch * inverse)
+    # -k [c e + (1 - c)(u . e) u]: the axial part k (u . e) u plus the clamped transverse part.
+    axial = (1.0 - c) * along
+    return (
+        -stiffness * (c * ex + axial * ux),
+        -stiffness * (c * ey + axial * uy),
+        -stiffness * (c * ez + axial * uz),
+    )
+
+
+@njit(cache=True)
+def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, dx, out):
+    """Add (df/dx) dx of every spring into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
+
+    Serial, springs in entity-id order, for a reproducible sum.
+    """
+    for s in range(end_a.shape[0]):
+        i = end_a[s]
+        j = end_b[s]
+        fx, fy, fz = spring_jacobian_apply(
+            position[i, 0] - position[j, 0],
+            position[i, 1] - position[j, 1],
+            position[i, 2] - position[j, 2],
+            stiffness[s],
+            rest_length[s],
+            bungee[s],
+            dx[i, 0] - dx[j, 0],
+            dx[i, 1] - dx[j, 1],
+            dx[i, 2] - dx[j, 2],
+        )
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[i, 2] += fz
+        out[j, 0] -= fx
+        out[j, 1] -= fy
+        out[j, 2] -= fz
+
+
+@njit(cache=True)
+def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
+    """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
+
+    ``rows`` (A,) and ``point`` (A, 3) m as in :mod:`systems.forces.anchors`. It lives here, not
+    there, because numba's disk cache does not notice a change to a jitted callee in another
+    module: beside :func:`spring_jacobian_apply`, editing this file recompiles both.
+    """
+    for s in range(rows.shape[0]):
+        i = rows[s]
+        fx, fy, fz = spring_jacobian_apply(
+            position[i, 0] - point[s, 0],
+            position[i, 1] - point[s, 1],
+            position[i, 2] - point[s, 2],
+            stiffness[s],
+            rest_length[s],
+            bungee[s],
+            dx[i, 0],
+            dx[i, 1],
+            dx[i, 2],
+        )
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[i, 2] += fz
+
+
 def spring_energy(
     separation: np.ndarray, stiffness: np.ndarray, rest_length: np.ndarray, bungee: np.ndarray
 ) -> float:
@@ -55,6 +149,7 @@ class Springs(ForceModel):
     """All :class:`~components.Spring` entities of a world."""
 
     name = "springs"
+    has_differential = True
 
     @classmethod
     def wanted(cls, world: World) -> bool:
@@ -77,6 +172,18 @@ class Springs(ForceModel):
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         accumulate_springs(
             position, self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee, force
+        )
+
+    def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
+        differential_springs(
+            position,
+            self.end_a,
+            self.end_b,
+            self.stiffness,
+            self.rest_length,
+            self.bungee,
+            dx,
+            out,
         )
 
     def potential_energy(self, position: np.ndarray) -> float:
