@@ -1,4 +1,4 @@
-"""The ``motes`` command line: ``run``, ``scenes``, ``replay``, ``view``.
+"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``replay``, ``view``.
 
 Exit status: 0 success, 1 a replay that differs, 2 bad input (scene, option or file), 3 a run
 that blew up, 130 interrupted. Errors are one line on stderr, never a traceback.
@@ -36,6 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     commands.add_parser("scenes", help="list the built-in scenes")
 
+    from ecs.check import add_arguments as add_check_arguments
+
+    check = commands.add_parser("check", help="predict the largest stable dt of a scene")
+    add_check_arguments(check)
+
     replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
     replay.add_argument("file", help="a recording made by motes run")
     replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
@@ -57,6 +62,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from ecs.run import run_command
 
             return run_command(args)
+        if args.command == "check":
+            from ecs.check import check_command
+
+            return check_command(args)
         if args.command == "replay":
             from ecs.replay import replay_command
 

@@ -63,6 +63,14 @@ class ForceModel:
 
     has_differential: ClassVar[bool] = False
 
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        """Per-particle Gershgorin row sums of M^-1/2 (-df/dx) M^-1/2, (rad/s)^2, shape (N,).
+
+        Their maximum over particles, summed over models, bounds omega_max^2 from above: the
+        basis of ``motes check``. None for models without a stiffness (gravity, drag).
+        """
+        return None
+
     def stiffest(self) -> tuple[float, str] | None:
         """The highest angular frequency (rad/s) this model can drive, and what drives it.
 

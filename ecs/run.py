@@ -26,6 +26,7 @@ from ecs import builtin
 from ecs.errors import BlowUpError, SceneError
 from ecs.progress import Progress
 from ecs.scene import Scene, build_world, load_scene
+from ecs.stability import estimate
 from ecs.world import World
 from systems.record import RerunRecorder
 from systems.record_layers import default_blueprint
@@ -46,13 +47,34 @@ def run_command(args: argparse.Namespace) -> int:
     out = None if args.no_record else output_path(args.out, scene)
     world, _ = build_world(scene)
     settings = effective_settings(scene, overrides)
+    warning = stability_warning(world, scene)
     if out is None:
         return simulate(world, scene, None, None)
     recording = AtomicRecording(out, scene, settings)
     recorder = RerunRecorder(recording.stream, scene.settings.record_every)
     world.add_system(recorder)
     recorder.begin(world, scene.text, settings)
+    if warning:
+        recorder.warn(warning)
     return simulate(world, scene, recorder, recording)
+
+
+def stability_warning(world: World, scene: Scene) -> str | None:
+    """Warn on stderr (and return the text) when dt is above the predicted stable limit."""
+    prediction = estimate(world, scene.settings.dt)
+    if prediction.stable:
+        return None
+    if prediction.dt_max == 0.0:
+        advice = f"{prediction.integrator} is unstable on any undamped spring at any dt"
+    else:
+        advice = f"dt <= {prediction.dt_max:.4g} s would be stable"
+    text = (
+        f"warning: {scene.source}: dt = {prediction.dt:g} s exceeds the predicted stability "
+        f"limit {prediction.dt_max:.4g} s of {prediction.integrator} ({prediction.limiting}, "
+        f"omega_max <= {prediction.omega_max:.4g} rad/s): expect the run to blow up; {advice}"
+    )
+    print(text, file=sys.stderr)
+    return text
 
 
 def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:

@@ -12,6 +12,7 @@ from numba import njit
 from ecs.errors import BlowUpError
 from ecs.registry import register_system
 from ecs.schedule import Stage
+from ecs.stability import estimate
 from ecs.world import World
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -57,9 +58,11 @@ def likely_cause(world: World, dt: float) -> str:
             f"{integrator.name} is unstable on any undamped oscillation; the stiffest is {what}, "
             f"omega dt = {omega * dt:.3g} (try semi-implicit-euler)"
         )
+    whole = estimate(world, dt)
     return (
         f"likely cause: dt = {dt:g} s against {what}: omega dt = {omega * dt:.3g}, "
-        f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s)"
+        f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s); "
+        f"the whole model's predicted limit is dt_max = {whole.dt_max:.3g} s (motes check)"
     )
 
 

@@ -210,8 +210,10 @@ def test_blow_up_stops_with_one_line_and_keeps_a_valid_recording(tmp_path, capsy
     scene, out = write(tmp_path, STIFF), tmp_path / "boom.rrd"
     status, _, err = run([str(scene), "--out", str(out)], capsys)
     assert status == 3
-    first = err.strip().splitlines()[0]
-    assert "blew up at frame" in first and "'bead'" in first
+    lines = err.strip().splitlines()
+    assert lines[0].startswith("warning: ") and "dt <= 0.02 s would be stable" in lines[0]
+    first = lines[1]
+    assert first.startswith("error: ") and "blew up at frame" in first and "'bead'" in first
     assert "spring 'wall'-'bead'" in first and "omega dt = 5" in first
     verify(out)
     recording = read_recording(out)

@@ -78,6 +78,11 @@ class Anchors(ForceModel):
             out,
         )
 
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # An anchor adds only a diagonal block of norm k: omega^2 = k w for a lone anchor.
+        n = inverse_mass.shape[0]
+        return np.bincount(self.rows, self.stiffness * inverse_mass[self.rows], minlength=n)
+
     def potential_energy(self, position: np.ndarray) -> float:
         separation = position[self.rows] - self.point
         return spring_energy(separation, self.stiffness, self.rest_length, self.bungee)

@@ -70,6 +70,11 @@ class BuoyancyForce(ForceModel):
             position, self.rows, self.surface, self.half_height, self.full_force, dx, out
         )
 
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # In the partial zone df_z/dz = -rho V g / (2 s): the heave omega^2 of each buoy.
+        n = inverse_mass.shape[0]
+        return np.bincount(self.rows, self.heave_omega2, minlength=n)
+
     def potential_energy(self, position: np.ndarray) -> float:
         # U(z) = integral from z to h + s of F dz': B (h + s - z)^2 / (4 s) while partly submerged,
         # B s + B (h - s - z) below; zero out of the liquid. So F = -dU/dz.

@@ -102,6 +102,20 @@ class PairwiseGravity(ForceModel):
     def potential_energy(self, position: np.ndarray) -> float:
         return float(pair_energy(position, self.rows, self.mass, self.G, self.softening**2))
 
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # A pair's force Jacobian has norm <= 2 G m_i m_j / eps^3 (the tidal tensor's norm is at
+        # most 2 and (r^2 + eps^2)^(3/2) >= eps^3). Mass-scaled, the diagonal gives
+        # 2 G (M - m_i) / eps^3 and the off-diagonal 2 G sqrt(m_i) (sum_j sqrt(m_j)) / eps^3.
+        # Without softening close encounters have no bound, so this model gives none.
+        if self.softening == 0.0 or self.rows.size < 2:
+            return None
+        root = np.sqrt(self.mass)
+        diagonal = self.mass.sum() - self.mass
+        off_diagonal = root * (root.sum() - root)
+        rows = np.zeros(inverse_mass.shape[0])
+        rows[self.rows] = 2.0 * self.G * (diagonal + off_diagonal) / self.softening**3
+        return rows
+
     def stiffest(self) -> tuple[float, str] | None:
         # Inside a softened core the pull is harmonic, omega^2 = G M / eps^3; without softening
         # close encounters have no bound, so no finite frequency describes them.

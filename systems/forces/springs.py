@@ -186,6 +186,15 @@ class Springs(ForceModel):
             out,
         )
 
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # A spring's 3x3 blocks have norm k near its rest length (k u u^T, plus k c (I - u u^T)
+        # with c = 1 - l/L in [0, 1) when stretched): diagonal k w_i, off-diagonal k sqrt(w_i w_j).
+        w_a, w_b = inverse_mass[self.end_a], inverse_mass[self.end_b]
+        coupling = self.stiffness * np.sqrt(w_a * w_b)
+        n = inverse_mass.shape[0]
+        rows = np.bincount(self.end_a, self.stiffness * w_a + coupling, minlength=n)
+        return rows + np.bincount(self.end_b, self.stiffness * w_b + coupling, minlength=n)
+
     def potential_energy(self, position: np.ndarray) -> float:
         separation = position[self.end_a] - position[self.end_b]
         return spring_energy(separation, self.stiffness, self.rest_length, self.bungee)

@@ -1,0 +1,74 @@
+"""motes itself, driven through its public World API, as a benchmark runner.
+
+Imports ``ecs`` and ``components`` when a runner is made, so :mod:`bench` can put the repository
+(the working tree being measured) first on ``sys.path`` before that. Units: m, m/s, kg, N/m, s.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scenes import Scene
+
+
+class MotesRunner:
+    """A :class:`~scenes.Scene` composed with ``World.spawn`` and ``World.connect``."""
+
+    name = "motes"
+
+    def __init__(self, scene: Scene, integrator: str = "semi-implicit-euler") -> None:
+        from components import Gravitating, Mass, Position, Velocity
+        from ecs import World
+
+        self.scene = scene
+        world = World(
+            gravity=scene.gravity,
+            integrator=integrator,
+            gravitational_constant=scene.gravitational_constant,
+            softening=scene.softening,
+        )
+        extra: tuple[Any, ...] = (Gravitating(),) if scene.gravitating else ()
+        ids = [
+            world.spawn(Position(p), Velocity(v), Mass(m), *extra)
+            for p, v, m in zip(scene.position, scene.velocity, scene.mass.tolist(), strict=True)
+        ]
+        for a, b, k, rest in zip(
+            scene.spring_a.tolist(),
+            scene.spring_b.tolist(),
+            scene.stiffness.tolist(),
+            scene.rest_length.tolist(),
+            strict=True,
+        ):
+            world.connect(ids[a], ids[b], stiffness=k, rest_length=rest)
+        world.schedule  # noqa: B018  (builds the columns and the model now, not in a timed step)
+        # Rows are in entity-id order, and the ids were handed out in scene order.
+        if not np.array_equal(world.particles, np.asarray(ids)):
+            raise RuntimeError("motes rows are not in spawn order; the comparison would be wrong")
+        self.world = world
+
+    def reset(self) -> None:
+        """Write the scene's initial positions (m) and velocities (m/s) into the live columns."""
+        self.world.positions[:] = self.scene.position
+        self.world.velocities[:] = self.scene.velocity
+
+    def run(self, steps: int, dt: float) -> None:
+        """``world.run(steps, dt)``: ``steps`` steps of ``dt`` seconds."""
+        self.world.run(steps, dt)
+
+    def positions(self) -> np.ndarray:
+        """A copy of ``world.positions``, float64 (N, 3), m."""
+        return self.world.positions.copy()
+
+    def describe(self) -> list[str]:
+        """The systems one step runs, in order (``world.schedule.describe()``)."""
+        return self.world.schedule.describe()
+
+    def close(self) -> None:
+        """Drop the world (its esper world is forgotten when it is collected)."""
+        del self.world
+
+
+def build(scene: Scene) -> MotesRunner:
+    """motes for ``scene``."""
+    return MotesRunner(scene)
