@@ -1,4 +1,5 @@
-"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``replay``, ``view``.
+"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``study``, ``replay``,
+``view``.
 
 Exit status: 0 success, 1 a replay that differs, 2 bad input (scene, option or file), 3 a run
 that blew up, 130 interrupted. Errors are one line on stderr, never a traceback.
@@ -41,6 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
     check = commands.add_parser("check", help="predict the largest stable dt of a scene")
     add_check_arguments(check)
 
+    from ecs.study import add_arguments as add_study_arguments
+
+    study = commands.add_parser("study", help="measure speed against accuracy of every integrator")
+    add_study_arguments(study)
+
     replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
     replay.add_argument("file", help="a recording made by motes run")
     replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
@@ -66,6 +72,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from ecs.check import check_command
 
             return check_command(args)
+        if args.command == "study":
+            from ecs.study import study_command
+
+            return study_command(args)
         if args.command == "replay":
             from ecs.replay import replay_command
 

@@ -88,13 +88,33 @@ class Forces:
 
     def __init__(self, clear_systems: list[Any], models: list[Any]) -> None:
         self.clear_systems = clear_systems
-        self.models = models
+        self.all_models = models
+        # Models whose force never changes (uniform gravity) are summed once, at build, into
+        # ``base``; the clear stage then starts from it instead of zero: one pass over the
+        # accumulator instead of two, the whole cost of a step for free particles.
+        constant = [m for m in models if getattr(m, "constant_force", None) is not None]
+        self.models = [m for m in models if getattr(m, "constant_force", None) is None]
+        self.base = None
+        for model in constant:
+            self.base = (
+                model.constant_force.copy()
+                if self.base is None
+                else self.base + model.constant_force
+            )
+        self.start_from_base = self.base is not None and all(
+            getattr(s, "zeroes_forces", False) for s in clear_systems
+        )
         self.evaluations = 0
 
     def __call__(self, state: State, out: np.ndarray) -> None:
         self.evaluations += 1
-        for system in self.clear_systems:
-            system.clear(out)
+        if self.start_from_base:
+            np.copyto(out, self.base)
+        else:
+            for system in self.clear_systems:
+                system.clear(out)
+            if self.base is not None:
+                out += self.base
         for model in self.models:
             model.accumulate(state.position, state.velocity, out)
 
@@ -107,10 +127,7 @@ class Forces:
     @property
     def velocity_dependent(self) -> bool:
         """Whether some active model's force depends on velocity."""
-        return any(getattr(m, "velocity_dependent", False) for m in self.models)
-
-
-ForceFunction = Forces
+        return any(getattr(m, "velocity_dependent", False) for m in self.all_models)
 
 
 class Integrator:
@@ -132,7 +149,13 @@ class Integrator:
     def __init__(self, count: int) -> None:
         """Allocate scratch arrays for ``count`` particles (called again after each rebuild)."""
 
-    def step(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int] | None:
+        """Advance ``columns.state`` by ``dt`` s in place.
+
+        May return what it saw of the new state while writing it: (row, 0) for the first
+        position, (row, 1) for the first velocity that is non-finite or beyond float32, or
+        (-1, -1) for none; the blow-up guard then need not scan the state again. None: not checked.
+        """
         raise NotImplementedError
 
 
@@ -146,6 +169,8 @@ class PostStep:
     name: ClassVar[str]
     stage: ClassVar[Stage] = Stage.INTEGRATE
     order: ClassVar[int] = 1
+    keeps_finite: ClassVar[bool] = False
+    """True if the system cannot turn a finite state into a non-finite or larger one."""
 
     @classmethod
     def wanted(cls, world: World) -> bool:
@@ -154,7 +179,7 @@ class PostStep:
     def __init__(self, world: World) -> None:
         raise NotImplementedError
 
-    def advance(self, columns: Columns, dt: float, forces: ForceFunction) -> None:
+    def advance(self, columns: Columns, dt: float, forces: Forces) -> None:
         raise NotImplementedError
 
     def describe(self) -> str:

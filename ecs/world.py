@@ -70,6 +70,8 @@ class World:
         """Simulated time in s: the sum of the dt of every step."""
         self.last_dt = 0.0
         """The dt of the latest step, s."""
+        self.state_check: tuple[int, int] | None = None
+        """(row, 0 position / 1 velocity) of the first bad value the integrator saw, (-1, -1)."""
         with self._esper():
             pass
         weakref.finalize(self, _forget_esper_world, self._esper_name)
@@ -256,17 +258,29 @@ class World:
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds: clear, force, integrate, record."""
-        self._ensure_built()
+        if self._structure_dirty or self._model_dirty or self._structure_changed():
+            self._ensure_built()
         columns = self._columns
         forces = self._forces
-        forces(columns.state, columns.force)
-        for system in self._integrate_systems:
+        forces(columns.state, columns.force)  # the clear and force stages
+        check = self._integrator.step(columns, dt, forces)
+        for system in self._post_step:
             system.advance(columns, dt, forces)
-        self.frame += 1
-        self.time += dt
-        self.last_dt = dt
+        # What the integrator found scanning the new state (see Integrator.step), trusted only if
+        # no later system could have changed it; None makes the blow-up guard scan it itself.
+        self.state_check = check if self._post_step_keeps_finite else None
+        d = self.__dict__
+        d["frame"] += 1
+        d["time"] += dt
+        d["last_dt"] = dt
         for system in self._record_systems:
             system.observe(self)
+
+    @property
+    def built_columns(self) -> Columns:
+        """The columns as of the last rebuild, without checking for changes: for systems that run
+        inside a step (after its check); elsewhere use :attr:`columns`."""
+        return self._columns
 
     def run(self, frames: int, dt: float) -> None:
         """Take ``frames`` steps of ``dt`` seconds."""
@@ -290,12 +304,22 @@ class World:
 
     # --- rebuilding -----------------------------------------------------------------------------
 
+    def _structure_changed(self) -> bool:
+        """Whether esper's entities or components changed since the last rebuild.
+
+        esper hands back the same cached list from ``get_component`` until any structural
+        change, so an identity test catches changes made through esper directly too.
+        """
+        if esper.current_world == self._esper_name:
+            return esper.get_component(Position) is not self._probe
+        with self._esper():
+            return esper.get_component(Position) is not self._probe
+
     def _ensure_built(self) -> None:
         if self._building:  # systems read the world while it is being rebuilt
             return
         if not self._structure_dirty:
-            with self._esper():
-                changed = esper.get_component(Position) is not self._probe
+            changed = self._structure_changed()
             if not changed and not self._model_dirty:
                 return
             self._structure_dirty = changed
@@ -349,9 +373,10 @@ class World:
                 system.rebuild(self)
         self._forces = Forces(self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE))
         integrate = self._schedule.stage(Stage.INTEGRATE)
-        self._integrate_systems = [
-            _IntegratorStep(s) if s is self._integrator else s for s in integrate
-        ]
+        self._post_step = [s for s in integrate if s is not self._integrator]
+        self._post_step_keeps_finite = all(
+            getattr(s, "keeps_finite", False) for s in self._post_step
+        )
         self._record_systems = self._schedule.stage(Stage.RECORD)
         self._model_dirty = False
 
@@ -373,13 +398,6 @@ class World:
     def particle_count(self) -> int:
         """Number of particles N."""
         return self.columns.count
-
-
-class _IntegratorStep:
-    """Adapts an integrator's ``step`` to the integrate stage's ``advance``."""
-
-    def __init__(self, integrator: Integrator) -> None:
-        self.advance = integrator.step
 
 
 def _notifier(world: World) -> Callable[[], None]:

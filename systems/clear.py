@@ -16,6 +16,7 @@ class ClearForces:
     name = "clear-forces"
     stage = Stage.CLEAR
     order = 0
+    zeroes_forces = True  # so the force evaluator may start from the constant forces instead
 
     @classmethod
     def wanted(cls, world: World) -> bool:

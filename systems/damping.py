@@ -19,6 +19,7 @@ class DampingStep(PostStep):
     """Scale the velocity of every particle with a :class:`~components.Damping` by d ** dt."""
 
     name = "damping"
+    keeps_finite = True  # it only scales velocities by d ** dt in (0, 1]
 
     @classmethod
     def wanted(cls, world: World) -> bool:

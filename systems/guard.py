@@ -14,21 +14,18 @@ from ecs.registry import register_system
 from ecs.schedule import Stage
 from ecs.stability import estimate
 from ecs.world import World
+from systems.integrators.kernels import STATE_LIMIT
 
-FLOAT32_MAX = float(np.finfo(np.float32).max)
 
-
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def first_bad_row(position, velocity, limit):
     """(row, 0 for position / 1 for velocity) of the first bad value, or (-1, -1)."""
     for i in range(position.shape[0]):
         for k in range(3):
-            p = position[i, k]
-            if not (abs(p) <= limit):  # also catches NaN
+            if not (abs(position[i, k]) <= limit):  # also catches NaN
                 return i, 0
         for k in range(3):
-            v = velocity[i, k]
-            if not (abs(v) <= limit):
+            if not (abs(velocity[i, k]) <= limit):
                 return i, 1
     return -1, -1
 
@@ -82,8 +79,11 @@ class BlowUpGuard:
         pass
 
     def observe(self, world: World) -> None:
-        state = world.columns.state
-        row, which = first_bad_row(state.position, state.velocity, FLOAT32_MAX)
+        check = world.state_check
+        if check is None:  # the integrator did not scan the state it wrote: scan it here
+            state = world.built_columns.state
+            check = first_bad_row(state.position, state.velocity, STATE_LIMIT)
+        row, which = check
         if row < 0:
             return
         dt = world.last_dt

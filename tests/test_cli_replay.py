@@ -14,7 +14,7 @@ import rerun as rr
 
 from ecs.cli import main
 from ecs.recording import read_recording
-from systems.forces.uniform_gravity import UniformGravity
+from systems.forces.springs import Springs
 
 MOTES = [sys.executable, "-m", "ecs"]
 
@@ -41,13 +41,13 @@ def test_replay_names_the_first_differing_frame_and_particle(tmp_path, capsys, m
         main(["run", "bridge", "--out", str(recording), "--frames", "5", "--record-every", "1"])
         == 0
     )
-    original = UniformGravity.accumulate
+    original = Springs.accumulate
 
     def nudged(self, position, velocity, force):
         original(self, position, velocity, force)
         force[3, 2] += 1e-9  # a change far below anything visible: plank-3
 
-    monkeypatch.setattr(UniformGravity, "accumulate", nudged)
+    monkeypatch.setattr(Springs, "accumulate", nudged)
     capsys.readouterr()
     assert main(["replay", str(recording)]) == 1
     out = capsys.readouterr().out

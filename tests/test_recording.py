@@ -123,8 +123,9 @@ def test_blow_up_is_logged_as_text(tmp_path):
     scene.write_text(LINKS.replace("dt = 0.001", "dt = 1.5").replace("frames = 20", "frames = 400"))
     assert main(["run", str(scene), "--out", str(out), "--record-every", "1"]) == 3
     log = entity_columns(out, "/log")
-    text = log.column("TextLog:text").to_pylist()[0][0]
-    assert "blew up at frame" in text
+    texts = [row[0] for row in log.column("TextLog:text").to_pylist()]
+    assert texts[0].startswith("warning: ") and "exceeds the predicted stability limit" in texts[0]
+    assert "blew up at frame" in texts[-1]
 
 
 def test_progress_shows_on_a_terminal_only():

@@ -23,8 +23,10 @@ class UniformGravity(ForceModel):
         self.gravity = world.gravity.copy()
         movable = columns.inverse_mass > 0
         self.movable_mass = np.where(movable, columns.mass, 0.0)
-        # The weight of each particle, float64 (N, 3), N: constant until the model is rebuilt.
+        # The weight of each particle, float64 (N, 3), N: constant until the model is rebuilt, so
+        # the force evaluator folds it into the clear stage (see ecs.registry.Forces).
         self.weight = self.movable_mass[:, None] * self.gravity[None, :]
+        self.constant_force = self.weight
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         force += self.weight

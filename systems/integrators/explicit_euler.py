@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import drift_kick
+from systems.integrators.kernels import STATE_LIMIT, drift_kick
 
 
 @register_integrator
@@ -18,6 +18,7 @@ class ExplicitEuler(Integrator):
     stable_omega_dt = 0.0
     summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
-        drift_kick(state.position, state.velocity, columns.inverse_mass, columns.force, dt)
+        w, f = columns.inverse_mass, columns.force
+        return drift_kick(state.position, state.velocity, w, f, dt, STATE_LIMIT)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import kick_drift
+from systems.integrators.kernels import STATE_LIMIT, kick_drift
 
 
 @register_integrator
@@ -18,6 +18,7 @@ class SemiImplicitEuler(Integrator):
     stable_omega_dt = 2.0
     summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
-        kick_drift(state.position, state.velocity, columns.inverse_mass, columns.force, dt)
+        w, f = columns.inverse_mass, columns.force
+        return kick_drift(state.position, state.velocity, w, f, dt, STATE_LIMIT)

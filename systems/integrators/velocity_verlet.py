@@ -12,7 +12,7 @@ import numpy as np
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import drift, kick
+from systems.integrators.kernels import STATE_LIMIT, drift, kick, kick_checked
 
 
 @register_integrator
@@ -25,10 +25,11 @@ class VelocityVerlet(Integrator):
     def __init__(self, count: int) -> None:
         self.force_end = np.zeros((count, 3))
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
+    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
         half = 0.5 * dt
         kick(state.velocity, columns.inverse_mass, columns.force, half)
         drift(state.position, state.velocity, dt)
         forces(state, self.force_end)
-        kick(state.velocity, columns.inverse_mass, self.force_end, half)
+        w, f = columns.inverse_mass, self.force_end
+        return kick_checked(state.velocity, w, f, half, state.position, STATE_LIMIT)

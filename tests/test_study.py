@@ -1,0 +1,144 @@
+"""``motes study``: the quick study's files, and the orders it measures against theory."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import io
+import math
+
+import numpy as np
+import pytest
+
+from ecs.registry import INTEGRATORS
+from ecs.study import StudyRow, add_arguments, measured_order, study_command
+from ecs.study_problems import (
+    KEPLER_ECCENTRICITY,
+    chain_problem,
+    eccentric_anomaly,
+    exact_kepler,
+    kepler_period,
+    oscillator_problem,
+)
+from tests.helpers import INTEGRATOR_ORDERS
+
+THEORY = {**INTEGRATOR_ORDERS, "implicit-euler": 1}
+PROBLEMS = {"oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain"}
+ORDER_CHECKED = ("oscillator", "kepler-circular", "chain")
+COLUMNS = ["problem", "integrator", "dt", "error", "seconds", "force_evaluations"]
+WINDOW = (1e-10, 1e-2)
+
+
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory):
+    """Run ``motes study --quick --out DIR`` once: (output dir, stdout, csv header, rows)."""
+    out = tmp_path_factory.mktemp("study")
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        status = study_command(parser.parse_args(["--quick", "--out", str(out)]))
+    assert status == 0
+    with (out / "study.csv").open(newline="") as stream:
+        header, *lines = list(csv.reader(stream))
+    rows = [StudyRow(p, i, float(d), float(e), float(s), int(f)) for p, i, d, e, s, f in lines]
+    return out, stdout.getvalue(), header, rows
+
+
+def runs(rows: list[StudyRow], problem: str, integrator: str) -> list[StudyRow]:
+    return [r for r in rows if r.problem == problem and r.integrator == integrator]
+
+
+def test_default_out_dir_is_study():
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    args = parser.parse_args([])
+    assert (args.out, args.quick) == ("study", False)
+
+
+def test_every_registered_integrator_has_a_theoretical_order():
+    assert set(INTEGRATORS) <= set(THEORY)
+
+
+def test_csv_has_the_columns_and_every_problem_and_integrator(quick_study):
+    _, _, header, rows = quick_study
+    assert header == COLUMNS
+    assert {(r.problem, r.integrator) for r in rows} == {
+        (p, i) for p in PROBLEMS for i in INTEGRATORS
+    }
+
+
+def test_costs_are_counted_force_evaluations(quick_study):
+    # dt halves from run to run, so the force evaluations double, and the evaluations per step
+    # reveal the integrator: RK4 evaluates 4 times per step, Verlet twice, the Eulers once.
+    _, _, _, rows = quick_study
+    per_step = {"rk4": 4, "velocity-verlet": 2, "explicit-euler": 1, "semi-implicit-euler": 1}
+    duration = oscillator_problem(quick=True).duration
+    for r in rows:
+        assert r.seconds > 0
+        if r.integrator in per_step and r.problem == "oscillator":
+            steps = round(duration / r.dt)
+            assert r.force_evaluations == per_step[r.integrator] * steps, r
+
+
+@pytest.mark.parametrize("problem", ORDER_CHECKED)
+def test_measured_orders_match_theory(quick_study, problem):
+    _, _, _, rows = quick_study
+    for integrator in INTEGRATORS:
+        fit = measured_order(runs(rows, problem, integrator))
+        assert fit.order is not None, (integrator, fit.note)
+        assert abs(fit.order - THEORY[integrator]) < 0.2, (integrator, fit)
+
+
+@pytest.mark.parametrize("problem", ORDER_CHECKED)
+def test_every_integrator_reaches_the_asymptotic_window(quick_study, problem):
+    _, _, _, rows = quick_study
+    for integrator in INTEGRATORS:
+        errors = [r.error for r in runs(rows, problem, integrator)]
+        assert sum(WINDOW[0] <= e <= WINDOW[1] for e in errors) >= 3, (integrator, errors)
+
+
+def test_projectile_is_exact_for_verlet_and_rk4_and_says_so(quick_study):
+    out, stdout, _, rows = quick_study
+    for integrator in ("velocity-verlet", "rk4"):
+        assert max(r.error for r in runs(rows, "projectile", integrator)) < 1e-12
+        assert measured_order(runs(rows, "projectile", integrator)).order is None
+    assert "order not measurable" in (out / "study.md").read_text()
+    assert "exact" in stdout
+
+
+def test_markdown_and_png_are_written(quick_study):
+    out, stdout, _, _ = quick_study
+    text = (out / "study.md").read_text()
+    assert "| problem |" in text and "cheapest" in text and "1e-5" in text
+    assert (out / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "study.png").stat().st_size > 10_000
+    assert str(out / "study.csv") in stdout
+
+
+def test_measured_order_is_the_least_squares_slope_in_the_window():
+    # Off-law errors outside [1e-10, 1e-2] (pre-asymptotic, rounding) must not bend the fit.
+    errors = [1.0, 0.5, 3e-3, 3e-3 / 8, 3e-3 / 64, 3e-3 / 512, 1e-11, 3e-11]
+    rows = [StudyRow("p", "i", 0.1 / 2**k, e, 1e-3, 1) for k, e in enumerate(errors)]
+    fit = measured_order(rows)
+    assert (fit.order, fit.points) == (pytest.approx(3.0, abs=1e-9), 4)
+    rounding = [StudyRow("p", "i", 0.1 / 2**k, 1e-15, 1e-3, 1) for k in range(4)]
+    assert measured_order(rounding).order is None
+    assert "not measurable" in measured_order(rounding).note
+
+
+def test_kepler_solution_solves_keplers_equation_and_closes_the_orbit():
+    e = KEPLER_ECCENTRICITY
+    for mean_anomaly in np.linspace(-math.pi, math.pi, 13):
+        anomaly = eccentric_anomaly(mean_anomaly, e)
+        assert anomaly - e * math.sin(anomaly) == pytest.approx(mean_anomaly, abs=1e-14)
+    pericentre = exact_kepler(0.0, e)
+    assert np.allclose(exact_kepler(kepler_period(), e), pericentre, atol=1e-12)
+    assert np.allclose(exact_kepler(0.5 * kepler_period(), e), [[-(1 + e), 0.0, 0.0]])
+
+
+def test_chain_has_ten_particles_with_one_fixed():
+    world = chain_problem(quick=True).build("rk4")
+    assert world.particle_count() == 10
+    assert np.isinf(world.columns.mass).sum() == 1
