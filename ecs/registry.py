@@ -108,15 +108,19 @@ class Forces:
 
     def __call__(self, state: State, out: np.ndarray) -> None:
         self.evaluations += 1
-        if self.start_from_base:
-            np.copyto(out, self.base)
-        else:
-            for system in self.clear_systems:
-                system.clear(out)
-            if self.base is not None:
-                out += self.base
+        self.clear(out)
         for model in self.models:
             model.accumulate(state.position, state.velocity, out)
+
+    def clear(self, out: np.ndarray) -> None:
+        """The clear stage: ``out`` = the constant forces (zero without any)."""
+        if self.start_from_base:
+            np.copyto(out, self.base)
+            return
+        for system in self.clear_systems:
+            system.clear(out)
+        if self.base is not None:
+            out += self.base
 
     def add_differential(self, state: State, dx: np.ndarray, out: np.ndarray) -> None:
         """Add (df/dx) dx of every model that has a differential into ``out``."""
@@ -148,6 +152,9 @@ class Integrator:
 
     def __init__(self, count: int) -> None:
         """Allocate scratch arrays for ``count`` particles (called again after each rebuild)."""
+
+    def describe(self) -> str:
+        return self.summary
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int] | None:
         """Advance ``columns.state`` by ``dt`` s in place.

@@ -24,6 +24,7 @@ import rerun as rr
 
 from ecs import builtin
 from ecs.errors import BlowUpError, SceneError
+from ecs.explain import report as explain_report
 from ecs.progress import Progress
 from ecs.scene import Scene, build_world, load_scene
 from ecs.stability import estimate
@@ -47,6 +48,9 @@ def run_command(args: argparse.Namespace) -> int:
     out = None if args.no_record else output_path(args.out, scene)
     world, _ = build_world(scene)
     settings = effective_settings(scene, overrides)
+    if args.explain:
+        probe, _ = build_world(scene)
+        print(explain_report(scene.name, probe, scene.settings.dt))
     warning = stability_warning(world, scene)
     if out is None:
         return simulate(world, scene, None, None)

@@ -7,11 +7,21 @@ intermediate states, and it is applied the same way whichever integrator runs.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from components import Damping
 from ecs.registry import Forces, PostStep, register_system
 from ecs.storage import Columns
 from ecs.world import World
+
+
+@njit(cache=True, nogil=True)
+def scale_rows(velocity, rows, factor):
+    """velocity[rows[i]] *= factor[i], for float64 (N, 3) ``velocity``."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        for k in range(3):
+            velocity[r, k] *= factor[i]
 
 
 @register_system
@@ -40,9 +50,9 @@ class DampingStep(PostStep):
 
     def advance(self, columns: Columns, dt: float, forces: Forces) -> None:
         if dt != self._dt:
-            self._factor = (self.keep_per_second**dt)[:, None]
+            self._factor = self.keep_per_second**dt
             self._dt = dt
-        columns.state.velocity[self.rows] *= self._factor
+        scale_rows(columns.state.velocity, self.rows, self._factor)
 
     def describe(self) -> str:
         return f"{len(self.entities)} damped particles"

@@ -22,6 +22,7 @@ STRAIN_FOR_FULL_COLOUR = 0.05
 """Relative strain (L - l) / l drawn fully red (tension) or fully blue (compression)."""
 
 _STRIP_TYPE = LineStrip3DBatch._ARROW_DATATYPE
+_STRIP_POINT_TYPE = _STRIP_TYPE.value_type
 _POINT_TYPE = Position3DBatch._ARROW_DATATYPE
 
 
@@ -40,7 +41,7 @@ def default_blueprint() -> rrb.Blueprint:
 def points_array(position: np.ndarray) -> pa.Array:
     """(N, 3) float positions as the Arrow array of ``Points3D`` positions (float32, a copy)."""
     flat = pa.array(np.ascontiguousarray(position, dtype=np.float32).reshape(-1))
-    return pa.FixedSizeListArray.from_arrays(flat, 3).cast(_POINT_TYPE)
+    return pa.FixedSizeListArray.from_arrays(flat, type=_POINT_TYPE)
 
 
 @dataclass
@@ -111,17 +112,16 @@ def log_frame_layers(stream: rr.RecordingStream, position: np.ndarray, layers: L
         stream.log("/world/anchors/springs", rr.LineStrips3D(strips, colors=colours))
 
 
-def link_strips(
-    start: np.ndarray, end: np.ndarray, rest: np.ndarray
-) -> tuple[pa.Array, np.ndarray]:
+def link_strips(start: np.ndarray, end: np.ndarray, rest: np.ndarray) -> tuple[pa.Array, pa.Array]:
     """Two-point strips from ``start`` to ``end`` ((S, 3), m) and their strain colours."""
     count = start.shape[0]
     pairs = np.empty((count, 2, 3), dtype=np.float32)
     colours = np.empty(count, dtype=np.uint32)
     segments_and_colours(start, end, rest, STRAIN_FOR_FULL_COLOUR, pairs, colours)
     offsets = pa.array(np.arange(0, 2 * count + 1, 2, dtype=np.int32))
-    points = pa.FixedSizeListArray.from_arrays(pa.array(pairs.reshape(-1)), 3)
-    return pa.ListArray.from_arrays(offsets, points).cast(_STRIP_TYPE), colours
+    points = pa.FixedSizeListArray.from_arrays(pa.array(pairs.reshape(-1)), type=_STRIP_POINT_TYPE)
+    strips = pa.ListArray.from_arrays(offsets, points, type=_STRIP_TYPE)
+    return strips, pa.array(colours, type=pa.uint32())
 
 
 def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:

@@ -134,3 +134,11 @@ def test_run_warns_but_still_runs_when_dt_is_above_the_limit(tmp_path, capsys):
     err = capsys.readouterr().err
     assert status == 0
     assert err.startswith("warning: ") and "dt <= 0.242 s would be stable" in err
+
+
+def test_explain_lists_only_the_active_models_with_their_cost(capsys):
+    assert main(["run", "buoys", "--explain", "--no-record", "--frames", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "buoyancy" in out and "semi-implicit-euler" in out and "whole step" in out
+    assert "springs" not in out and "pairwise-gravity" not in out and "anchors" not in out
+    assert " us " in out

@@ -15,10 +15,10 @@ from numba import njit
 from components import Anchor
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
-from systems.forces.springs import differential_anchors, spring_energy
+from systems.forces.springs import differential_anchors, link_energy
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
     """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
     for s in range(rows.shape[0]):
@@ -84,8 +84,13 @@ class Anchors(ForceModel):
         return np.bincount(self.rows, self.stiffness * inverse_mass[self.rows], minlength=n)
 
     def potential_energy(self, position: np.ndarray) -> float:
-        separation = position[self.rows] - self.point
-        return spring_energy(separation, self.stiffness, self.rest_length, self.bungee)
+        fixed = np.full(self.rows.shape[0], -1, dtype=np.int64)
+        return float(
+            link_energy(
+                position, self.rows, fixed, self.point, self.stiffness, self.rest_length,
+                self.bungee,
+            )
+        )  # fmt: skip
 
     def stiffest(self) -> tuple[float, str] | None:
         omega = np.sqrt(self.stiffness * self.inverse_mass)

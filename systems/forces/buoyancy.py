@@ -18,12 +18,21 @@ from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
 
+@njit(cache=True, nogil=True)
+def accumulate_buoyancy(position, rows, surface, half_height, full_force, force):
+    """force[row, 2] += rho V g q for each buoyant row; q as in :func:`submerged_fraction`."""
+    for b in range(rows.shape[0]):
+        i = rows[b]
+        q = (surface[b] + half_height[b] - position[i, 2]) / (2.0 * half_height[b])
+        force[i, 2] += full_force[b] * min(max(q, 0.0), 1.0)
+
+
 def submerged_fraction(z: np.ndarray, surface: np.ndarray, half_height: np.ndarray) -> np.ndarray:
     """q in [0, 1] for centres at height ``z`` (m); all arrays of shape (B,)."""
     return np.clip((surface + half_height - z) / (2.0 * half_height), 0.0, 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def differential_buoyancy(position, rows, surface, half_height, full_force, dx, out):
     """Add (df/dx) dx into ``out`` (float64 (N, 3), N): only z depends on z, only while partial."""
     for b in range(rows.shape[0]):
@@ -62,8 +71,9 @@ class BuoyancyForce(ForceModel):
         self.heave_omega2 = self.full_force * inverse_mass / (2.0 * self.half_height)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        q = submerged_fraction(position[self.rows, 2], self.surface, self.half_height)
-        force[self.rows, 2] += self.full_force * q
+        accumulate_buoyancy(
+            position, self.rows, self.surface, self.half_height, self.full_force, force
+        )
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
         differential_buoyancy(

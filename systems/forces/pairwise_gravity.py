@@ -15,7 +15,7 @@ from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def accumulate_pairs(position, rows, mass, G, softening2, force):  # noqa: N803
     """Add pairwise gravity among ``rows`` (int64 (K,)) into ``force``; ``mass`` is (K,), kg."""
     n = rows.shape[0]
@@ -48,7 +48,7 @@ def accumulate_pairs(position, rows, mass, G, softening2, force):  # noqa: N803
         force[i, 2] += fz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pair_energy(position, rows, mass, G, softening2):  # noqa: N803
     """Potential energy -sum G m_a m_b / sqrt(L^2 + eps^2) over pairs, J."""
     energy = 0.0

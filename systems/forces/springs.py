@@ -24,7 +24,7 @@ from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, force):
     """Add each spring's force into ``force`` (float64 (N, 3)), springs in entity-id order.
 
@@ -49,7 +49,7 @@ def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, f
         force[j, 2] -= scale * dz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez):
     """(df/dd) e for a spring of separation d = (dx, dy, dz) m and separation change e, N.
 
@@ -81,7 +81,7 @@ def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, dx, out):
     """Add (df/dx) dx of every spring into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
 
@@ -109,7 +109,7 @@ def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee,
         out[j, 2] -= fz
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
     """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
 
@@ -135,13 +135,22 @@ def differential_anchors(position, rows, point, stiffness, rest_length, bungee, 
         out[i, 2] += fz
 
 
-def spring_energy(
-    separation: np.ndarray, stiffness: np.ndarray, rest_length: np.ndarray, bungee: np.ndarray
-) -> float:
-    """Elastic energy sum k (L - l)^2 / 2, J, of springs with ends ``separation`` (S, 3) apart."""
-    stretch = np.linalg.norm(separation, axis=1) - rest_length
-    stretch = np.where(bungee & (stretch < 0.0), 0.0, stretch)
-    return float(0.5 * np.dot(stiffness, stretch * stretch))
+@njit(cache=True, nogil=True)
+def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
+    """Elastic energy sum k (L - l)^2 / 2, J, of links from ``end_a`` rows to ``end_b`` rows,
+    or to the fixed ``point`` rows (A, 3) where ``end_b`` is negative (anchors)."""
+    energy = 0.0
+    for s in range(end_a.shape[0]):
+        i = end_a[s]
+        j = end_b[s]
+        dx = position[i, 0] - (position[j, 0] if j >= 0 else point[s, 0])
+        dy = position[i, 1] - (position[j, 1] if j >= 0 else point[s, 1])
+        dz = position[i, 2] - (position[j, 2] if j >= 0 else point[s, 2])
+        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
+        if bungee[s] and stretch < 0.0:
+            continue
+        energy += 0.5 * stiffness[s] * stretch * stretch
+    return energy
 
 
 @register_system
@@ -196,8 +205,13 @@ class Springs(ForceModel):
         return rows + np.bincount(self.end_b, self.stiffness * w_b + coupling, minlength=n)
 
     def potential_energy(self, position: np.ndarray) -> float:
-        separation = position[self.end_a] - position[self.end_b]
-        return spring_energy(separation, self.stiffness, self.rest_length, self.bungee)
+        no_points = np.zeros((0, 3))
+        return float(
+            link_energy(
+                position, self.end_a, self.end_b, no_points, self.stiffness, self.rest_length,
+                self.bungee,
+            )
+        )  # fmt: skip
 
     def stiffest(self) -> tuple[float, str] | None:
         # Two free masses on a spring oscillate at omega^2 = k / mu = k (1/m_a + 1/m_b).

@@ -38,7 +38,7 @@ from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns, State
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def scale_rows(out, scale, x):
     """out = S x: each row of ``x`` (N, 3) times ``scale`` (N,)."""
     for i in range(x.shape[0]):
@@ -46,7 +46,7 @@ def scale_rows(out, scale, x):
             out[i, k] = scale[i] * x[i, k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def right_hand_side(out, scale, force, k_velocity, h):
     """out = h S (f0 + h K v0), (N, 3); returns out . out (the squared norm of b)."""
     total = 0.0
@@ -58,7 +58,7 @@ def right_hand_side(out, scale, force, k_velocity, h):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def finish_operator(out, p, scale, k_scaled, h2):
     """out = p - h^2 S K S p, given ``k_scaled`` = K S p; returns p . out (p^T A p)."""
     total = 0.0
@@ -70,7 +70,7 @@ def finish_operator(out, p, scale, k_scaled, h2):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def start_residual(r, b, a_y):
     """r = b - A y0, (N, 3); returns r . r."""
     total = 0.0
@@ -82,7 +82,7 @@ def start_residual(r, b, a_y):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cg_update(y, r, p, a_p, alpha):
     """y += alpha p, r -= alpha A p; returns the new r . r."""
     total = 0.0
@@ -95,7 +95,7 @@ def cg_update(y, r, p, a_p, alpha):
     return total
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def cg_direction(p, r, beta):
     """p = r + beta p: the next conjugate direction."""
     for i in range(p.shape[0]):
@@ -103,7 +103,7 @@ def cg_direction(p, r, beta):
             p[i, k] = r[i, k] + beta * p[i, k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance(position, velocity, scale, y, h):
     """v += S y (that is dv), then x += h v with the new velocity."""
     for i in range(position.shape[0]):
