@@ -104,16 +104,16 @@ def test_just_inside_the_limit_stays_bounded(integrator):
 
 @pytest.mark.parametrize("integrator", CONDITIONAL)
 def test_just_outside_the_limit_grows_without_bound(integrator):
-    # At 1.05 of the limit the spectral radius is 1.88 (symplectic methods, z = 2.1) or 1.11
-    # (RK4, z = 2.97): the amplitude passes 1e6 within ~25 or ~140 steps; 2000 is ample.
+    # At 1.05 of the limit the spectral radius is 1.88 (symplectic methods, z = 2.1) or 1.41
+    # (RK4, z = 2.97): the amplitude passes 1e6 within ~25 or ~40 steps; 2000 is ample.
     omega, k, m = math.sqrt(7.0 / 3.0), 7.0, 3.0
     dt = 1.05 * INTEGRATORS[integrator].stable_omega_dt / omega
     world = anchored(integrator, k=k, m=m, x0=1.0)
     amp, blew_up = amplitudes(world, omega, dt, 2000, stop=1e6)
     assert blew_up or amp[-1] > 1e6
     # Steady growth, not a transient: over the last 10 steps before stopping the amplitude grew
-    # by more than 1.1 ** 10 = 2.6, a spectral radius > 1.1 (1.04 for RK4 would give 1.5).
-    assert amp[-1] / amp[-11] > 1.04**10
+    # by more than 1.3 ** 10, as only a spectral radius > 1.3 explains.
+    assert amp[-1] / amp[-11] > 1.3**10
 
 
 def test_blow_up_past_the_limit_is_reported_by_the_guard():
@@ -242,7 +242,7 @@ def test_mass_ratio_of_a_billion_conserves_momentum_and_centre_of_mass(integrato
 
 
 def test_mass_ratio_of_a_billion_oscillates_at_the_reduced_mass_frequency():
-    world, m1, m2, omega = light_and_heavy("rk4")
+    world, _, _, omega = light_and_heavy("rk4")
     period = 2.0 * math.pi / omega
     dt = period / 100
     stretch = []
@@ -301,11 +301,14 @@ FAR_SCENE = textwrap.dedent(
 )
 
 
-def test_hanging_mass_a_billion_metres_out_resolves_its_extension():
+@pytest.mark.parametrize("integrator", ALL)
+def test_hanging_mass_a_billion_metres_out_resolves_its_extension(integrator):
     # float64 spacing near 1e9 m is 1.2e-7 m, so the equilibrium m g / k = 0.098 m is resolved
-    # to well under 1 mm (float32, spacing 64 m there, could not resolve it at all).
+    # to well under 1 mm (float32, spacing 64 m there, could not resolve it at all). Damping
+    # (v *= 0.01 ** dt) settles it: the amplitude falls by e^-46 over the 20 s, outpacing even
+    # explicit Euler's growth (1 + (omega dt)^2)^(n/2) = e^5.
     m, k, rest = 1.0, 100.0, 0.5
-    world = World()
+    world = World(integrator=integrator)
     world.spawn(
         Position(FAR, FAR, FAR - rest),
         Mass(m),
@@ -369,12 +372,12 @@ def test_zero_length_spring_between_still_bodies_stays_put(integrator, rest):
     assert np.all(world.velocities == 0.0)
 
 
-@pytest.mark.parametrize("rest", [0.0, 0.5])
+@pytest.mark.parametrize(("rest", "bungee"), [(0.0, False), (0.5, False), (0.5, True)])
 @pytest.mark.parametrize("integrator", ALL)
-def test_particle_exactly_on_its_anchor_gives_no_nan(integrator, rest):
+def test_particle_exactly_on_its_anchor_gives_no_nan(integrator, rest, bungee):
     m, k = 1.0, 50.0
     world = World(integrator=integrator)
-    world.spawn(Position(0.0, 0.0, 1.0), Mass(m), Anchor((0.0, 0.0, 1.0), k, rest))
+    world.spawn(Position(0.0, 0.0, 1.0), Mass(m), Anchor((0.0, 0.0, 1.0), k, rest, bungee))
     # The anchor contributes nothing at L = 0 (for l = 0 because -k d = 0 there).
     assert forces_now(world).tolist() == [[0.0, 0.0, -9.807]]
     world.run(200, 0.005)  # omega dt = 0.035: inside every limit
@@ -417,6 +420,32 @@ def test_softened_gravity_deep_in_the_core_is_harmonic():
     assert np.allclose(f[1], -expected, rtol=1e-9, atol=0.0)
     magnitude = np.linalg.norm(f[0])
     assert magnitude == pytest.approx(G * m1 * m2 * r / eps**3, rel=1e-9)
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "velocity-verlet"])
+def test_softened_pair_oscillates_through_each_other_at_the_core_frequency(integrator):
+    # Released at r0 = 1e-3 eps the pair feels d'' = -G (m1 + m2) d / eps^3 (to 1.5e-6): it
+    # passes through coincidence every half period without NaN, at omega^2 = G M / eps^3.
+    G, m1, m2, eps = 1.0, 2.0, 1.0, 0.5
+    omega = math.sqrt(G * (m1 + m2) / eps**3)
+    period = 2.0 * math.pi / omega
+    world = World(
+        gravity=NO_GRAVITY, integrator=integrator, gravitational_constant=G, softening=eps
+    )
+    r0 = 1e-3 * eps
+    # Centre of mass at the origin; the steps straddle d = 0 twice a period, where the softened
+    # force passes smoothly through zero (unsoftened it would be singular there).
+    world.spawn(Position(-r0 * m2 / (m1 + m2), 0, 0), Mass(m1), Gravitating())
+    world.spawn(Position(r0 * m1 / (m1 + m2), 0, 0), Mass(m2), Gravitating())
+    dt = period / 200
+    separation = []
+    for _ in range(200 * 5):
+        world.step(dt)
+        separation.append(world.positions[1, 0] - world.positions[0, 0])
+    separation = np.array(separation)
+    assert np.all(np.isfinite(world.positions)) and np.all(np.isfinite(world.velocities))
+    assert np.abs(separation).max() <= r0 * (1.0 + 1e-6)
+    assert measured_period(separation, dt) == pytest.approx(period, rel=1e-4)
 
 
 # --- buoyancy boundaries -------------------------------------------------------------------------
@@ -489,7 +518,7 @@ def immovable_in_every_model(integrator: str, velocity=(0.0, 0.0, 0.0)):
 
 @pytest.mark.parametrize("integrator", ALL)
 def test_immovable_particle_stays_exactly_put_in_every_force_model(integrator):
-    world, fixed, bob = immovable_in_every_model(integrator)
+    world, fixed, _ = immovable_in_every_model(integrator)
     world.add_component(fixed, Damping(0.5))
     m, k = 2.0, 200.0
     omega = math.sqrt(k / m)
@@ -518,7 +547,7 @@ def test_moving_immovable_particle_keeps_its_velocity_in_every_force_model(integ
     # with inverse mass 0 none of them may change its velocity (inf mass times anything is
     # never formed). No damping here: damping scales velocities directly, by design.
     v = (0.5, -0.25, 0.125)
-    world, fixed, bob = immovable_in_every_model(integrator, velocity=v)
+    world, _, _ = immovable_in_every_model(integrator, velocity=v)
     dt, steps = 0.001, 300
     start = world.positions[:2].copy()
     world.run(steps, dt)

@@ -30,7 +30,7 @@ SYMPLECTIC = ["semi-implicit-euler", "velocity-verlet"]
 G_EARTH = 9.807
 
 SETTINGS = settings(
-    max_examples=30,
+    max_examples=50,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
     derandomize=True,  # the same examples on every run: CI failures reproduce
@@ -151,8 +151,14 @@ def test_internal_forces_conserve_momentum(integrator, network):
 @st.composite
 def resting_networks(draw):
     """Spring networks at rest length (l = current length >= 0.3 m), kicked with kinetic energy
-    E0 = f * min_s k_s l_s^2 / 8, f in [0.01, 0.5]: each spring's energy k (L - l)^2 / 2 <= E0 then
-    keeps L >= l / 2, where every spring block of K has norm <= k (the bound's assumption)."""
+    E0 = f * min_s k_s l_s^2 / 8, f in [0.001, 0.05], no net momentum.
+
+    Each spring's energy k (L - l)^2 / 2 <= E0 keeps L >= l / 2 (f <= 1 would do), where every
+    spring block of K has norm <= k, the Gershgorin bound's assumption. Strains stay below
+    sqrt(f) / 2 = 0.11: at larger strains the springs' geometric nonlinearity moves energy
+    between fast and slow modes (chaotically, over hundreds of steps), and since each mode's
+    error scales with its own omega dt, the error's envelope wanders by 2-3x with no trend at
+    all, which a quarter-against-quarter comparison cannot tell from drift."""
     n = draw(st.integers(2, 12))
     mass = draw(st.lists(st.floats(0.1, 10.0), min_size=n, max_size=n))
     position = np.array(draw(st.lists(vec(-2.0, 2.0), min_size=n, max_size=n)))
@@ -175,7 +181,7 @@ def resting_networks(draw):
         direction[0, 0] += 1.0
         direction -= (m * direction).sum(axis=0) / m.sum()
         kinetic = 0.5 * float((m * direction**2).sum())
-    fraction = draw(st.floats(0.01, 0.5))
+    fraction = draw(st.floats(0.001, 0.05))
     target = fraction * min(k * rest * rest for _, _, k, rest, _ in springs) / 8.0
     velocity = direction * math.sqrt(target / kinetic)
     return Network(
@@ -213,9 +219,10 @@ def test_symplectic_energy_stays_bounded_without_trend(integrator, network):
         world.step(dt)
         error[n] = abs(world.kinetic_energy() + world.potential_energy() - e0) / e0
     # Bound: the linear theory's worst case at z = 0.4 (0.5 for semi-implicit Euler, 0.042 for
-    # Verlet) with 25 % for the springs' geometric nonlinearity at strains up to ~0.35. Explicit
-    # Euler would grow by (1 + z^2)^n; a Verlet with a stale second kick degrades to the Euler
-    # bound, 12 times larger.
+    # Verlet; two equal masses on one spring reach 0.8 of it, as the bound is tight for them),
+    # with 25 % for the springs' geometric nonlinearity. Explicit Euler grows by (1 + z^2)^n and
+    # blows up; semi-implicit Euler posing as Verlet breaks the Verlet bound (its error is 12x
+    # larger), and so does a Verlet whose second kick reuses the first force.
     bound = 1.25 * energy_error_bound(integrator, omega_max * dt)
     assert error.max() < bound, (error.max(), bound)
     # No trend: the last quarter's worst error is not much worse than the first quarter's (a
@@ -256,7 +263,8 @@ def anchored_networks(draw):
 @SETTINGS
 @given(network=anchored_networks())
 def test_no_finite_scene_within_the_limit_becomes_non_finite(integrator, network):
-    omega = network.omega_bound(liquid_g=G_EARTH)
+    # 0 when nothing movable is attached to anything: then nothing oscillates and any dt will do.
+    omega = network.omega_bound(liquid_g=G_EARTH) or 1.0
     limit = INTEGRATORS[integrator].stable_omega_dt
     if limit == 0.0:
         z = 0.05  # explicit Euler is never stable; 500 steps grow it by (1 + z^2)^250 = 1.9

@@ -2,15 +2,63 @@
 
 Fourth order and not symplectic (energy drifts slowly down on an oscillator); stable for
 omega dt < 2 sqrt(2). The three intermediate states are evaluated by the force stage on scratch
-arrays, never on the world's state.
+arrays, never on the world's state; the scratch is allocated once per rebuild, so a step
+allocates nothing.
+
+With y = (p, v) and k = (v, a(p, v)): k1 at y0; k2 at y0 + dt/2 k1; k3 at y0 + dt/2 k2;
+k4 at y0 + dt k3; y1 = y0 + dt/6 (k1 + 2 k2 + 2 k3 + k4).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns, State
+from systems.integrators.kernels import STATE_LIMIT
+
+
+@njit(cache=True, nogil=True)
+def probe_state(p0, v0, v_prev, force_prev, inverse_mass, c, probe_p, probe_v):
+    """probe = y0 + c k_prev, with k_prev = (v_prev, force_prev / m)."""
+    for i in range(p0.shape[0]):
+        w = inverse_mass[i]
+        for k in range(3):
+            probe_p[i, k] = p0[i, k] + c * v_prev[i, k]
+            probe_v[i, k] = v0[i, k] + c * w * force_prev[i, k]
+
+
+@njit(cache=True, nogil=True)
+def add_slope(dp, dv, v_stage, force_stage, inverse_mass, c, first):
+    """(dp, dv) (+)= c k, with k = (v_stage, force_stage / m); ``first`` assigns."""
+    for i in range(dp.shape[0]):
+        w = inverse_mass[i]
+        for k in range(3):
+            if first:
+                dp[i, k] = c * v_stage[i, k]
+                dv[i, k] = c * w * force_stage[i, k]
+            else:
+                dp[i, k] += c * v_stage[i, k]
+                dv[i, k] += c * w * force_stage[i, k]
+
+
+@njit(cache=True, nogil=True)
+def apply_increment(position, velocity, dp, dv, limit):
+    """y0 += (dp, dv), checking the new state (see systems.integrators.kernels)."""
+    bad_row, bad_kind = -1, -1
+    for i in range(position.shape[0]):
+        for k in range(3):
+            p = position[i, k] + dp[i, k]
+            v = velocity[i, k] + dv[i, k]
+            position[i, k] = p
+            velocity[i, k] = v
+            if bad_row < 0:
+                if not abs(p) <= limit:
+                    bad_row, bad_kind = i, 0
+                elif not abs(v) <= limit:
+                    bad_row, bad_kind = i, 1
+    return bad_row, bad_kind
 
 
 @register_integrator
@@ -21,27 +69,23 @@ class RungeKutta4(Integrator):
     summary = "order 4, 4 force evaluations, not symplectic: slow energy loss, omega dt < 2.83"
 
     def __init__(self, count: int) -> None:
-        self.probe = State(np.zeros((count, 3)), np.zeros((count, 3)))
-        self.force = np.zeros((count, 3))
+        # Two probe states used in turn: a stage reads the previous probe while writing the next.
+        self.probes = [State(np.zeros((count, 3)), np.zeros((count, 3))) for _ in range(2)]
+        self.forces = [np.zeros((count, 3)) for _ in range(2)]
         self.dp = np.zeros((count, 3))
         self.dv = np.zeros((count, 3))
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
-        state, probe, w = columns.state, self.probe, columns.inverse_mass[:, None]
+    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
+        state, w = columns.state, columns.inverse_mass
         p0, v0 = state.position, state.velocity
-        # k1 = (v0, a0): a0 comes from the force stage.
-        a = w * columns.force
-        np.multiply(v0, dt / 6.0, out=self.dp)
-        np.multiply(a, dt / 6.0, out=self.dv)
-        v_stage = v0
-        for fraction, weight in ((0.5, 2.0), (0.5, 2.0), (1.0, 1.0)):
-            # y_probe = y0 + fraction dt k_previous, with k_previous = (v_stage, a).
-            np.add(p0, fraction * dt * v_stage, out=probe.position)
-            np.add(v0, fraction * dt * a, out=probe.velocity)
-            forces(probe, self.force)
-            a = w * self.force
-            v_stage = probe.velocity.copy()
-            self.dp += (weight * dt / 6.0) * v_stage
-            self.dv += (weight * dt / 6.0) * a
-        p0 += self.dp
-        v0 += self.dv
+        add_slope(self.dp, self.dv, v0, columns.force, w, dt / 6.0, True)  # k1
+        v_prev, force_prev = v0, columns.force
+        for index, (fraction, weight) in enumerate(((0.5, 2.0), (0.5, 2.0), (1.0, 1.0))):
+            probe, force = self.probes[index % 2], self.forces[index % 2]
+            probe_state(
+                p0, v0, v_prev, force_prev, w, fraction * dt, probe.position, probe.velocity
+            )
+            forces(probe, force)
+            add_slope(self.dp, self.dv, probe.velocity, force, w, weight * dt / 6.0, False)
+            v_prev, force_prev = probe.velocity, force
+        return apply_increment(p0, v0, self.dp, self.dv, STATE_LIMIT)
