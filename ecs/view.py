@@ -7,8 +7,8 @@ the address to open and runs until interrupted.
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
-import subprocess
 import sys
 from pathlib import Path
 
@@ -48,7 +48,8 @@ def view_command(args: argparse.Namespace) -> int:
     if args.print_command:
         print(" ".join(command))
         return 0
-    try:
-        return subprocess.call(command)
-    except KeyboardInterrupt:
-        return 0
+    sys.stdout.flush()
+    # Become the viewer rather than wait on it as a child: a signal sent to `motes view` (Ctrl-C,
+    # SIGTERM from a supervisor) then reaches the viewer itself and leaves nothing running.
+    os.execv(command[0], command)
+    return 0  # not reached

@@ -134,6 +134,16 @@ def test_view_serves_the_web_viewer_on_loopback(recording, tmp_path):
     finally:
         process.terminate()
         process.wait(timeout=10)
+    # `motes view` became the viewer (no child left behind): the port is free again.
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            urllib.request.urlopen("http://127.0.0.1:19090/", timeout=1)
+            time.sleep(0.2)
+        except OSError:
+            break
+    else:
+        raise AssertionError("the web viewer kept running after motes view was terminated")
 
 
 def test_view_of_a_missing_file_exits_2(tmp_path, capsys):
