@@ -16,7 +16,19 @@ from ecs.recording import RecordingError
 
 
 def rerun_executable() -> str:
-    """The ``rerun`` command installed with rerun-sdk (beside this Python first)."""
+    """The Rerun viewer binary installed with rerun-sdk.
+
+    The ``rerun`` script on PATH is a Python wrapper that runs the binary as a child; exec'ing
+    the binary itself lets signals reach the viewer (see :func:`view_command`).
+    """
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).parent / "rerun"
+        if binary.is_file():
+            return str(binary)
+    except ImportError:
+        pass
     beside = Path(sys.executable).parent / "rerun"
     if beside.is_file():
         return str(beside)
