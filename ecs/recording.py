@@ -125,7 +125,7 @@ def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.n
 def _state(batches: list[pa.RecordBatch], n: int) -> tuple[np.ndarray, ...]:
     table = _sorted_table(batches)
     frames = table.column("frame").to_numpy().astype(np.int64)
-    position = _flat(table.column("position")).astype(np.float64).reshape(len(frames), n, 3)
-    velocity = _flat(table.column("velocity")).astype(np.float64).reshape(len(frames), n, 3)
-    time = _flat(table.column("time")).astype(np.float64) if "time" in table.column_names else None
-    return frames, position, velocity, time
+    packed = _flat(table.column("state")).astype(np.float64).reshape(len(frames), 6 * n + 1)
+    position = packed[:, : 3 * n].reshape(len(frames), n, 3)
+    velocity = packed[:, 3 * n : 6 * n].reshape(len(frames), n, 3)
+    return frames, position, velocity, packed[:, -1].copy()
