@@ -312,6 +312,12 @@ class World:
         """
         if esper.current_world == self._esper_name:
             return esper.get_component(Position) is not self._probe
+        # Inactive, esper keeps the world's state in a tuple of its context map (esper 3.9:
+        # index 4 the query cache, 8 the cache-dirty flag). Reading it there spares the two
+        # world switches (half of a small world's step); any other layout falls back to them.
+        saved = esper._context_map.get(self._esper_name)
+        if saved is not None and len(saved) == 11 and isinstance(saved[4], dict):
+            return bool(saved[8]) or saved[4].get(Position) is not self._probe
         with self._esper():
             return esper.get_component(Position) is not self._probe
 
