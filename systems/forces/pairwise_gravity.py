@@ -15,37 +15,52 @@ from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
 
-@njit(cache=True, nogil=True)
-def accumulate_pairs(position, rows, mass, G, softening2, force):  # noqa: N803
-    """Add pairwise gravity among ``rows`` (int64 (K,)) into ``force``; ``mass`` is (K,), kg."""
+@njit(cache=True, nogil=True, error_model="numpy")
+def accumulate_pairs(position, rows, mass, G, softening2, force, scratch):  # noqa: N803
+    """Add pairwise gravity among ``rows`` (int64 (K,)) into ``force``; ``mass`` is (K,), kg.
+
+    ``scratch`` (6, K) float64 holds the bodies' coordinates and forces contiguously, so the
+    inner loop streams through memory. Each pair is visited once, in a fixed order. The pair
+    term is computed without a branch and zeroed for r2 = 0 (IEEE arithmetic: the numpy error
+    model), which lets the loop pipeline.
+    """
     n = rows.shape[0]
+    x, y, z, fx, fy, fz = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
     for a in range(n):
-        i = rows[a]
-        xi = position[i, 0]
-        yi = position[i, 1]
-        zi = position[i, 2]
+        r = rows[a]
+        x[a] = position[r, 0]
+        y[a] = position[r, 1]
+        z[a] = position[r, 2]
+        fx[a] = 0.0
+        fy[a] = 0.0
+        fz[a] = 0.0
+    for a in range(n):
+        xi, yi, zi = x[a], y[a], z[a]
         gm = G * mass[a]
-        fx = 0.0
-        fy = 0.0
-        fz = 0.0
+        sx = 0.0
+        sy = 0.0
+        sz = 0.0
         for b in range(a + 1, n):
-            j = rows[b]
-            dx = xi - position[j, 0]
-            dy = yi - position[j, 1]
-            dz = zi - position[j, 2]
+            dx = xi - x[b]
+            dy = yi - y[b]
+            dz = zi - z[b]
             r2 = dx * dx + dy * dy + dz * dz + softening2
-            if r2 == 0.0:
-                continue
             scale = gm * mass[b] / (r2 * np.sqrt(r2))
-            fx -= scale * dx
-            fy -= scale * dy
-            fz -= scale * dz
-            force[j, 0] += scale * dx
-            force[j, 1] += scale * dy
-            force[j, 2] += scale * dz
-        force[i, 0] += fx
-        force[i, 1] += fy
-        force[i, 2] += fz
+            scale = scale if r2 > 0.0 else 0.0  # coincident bodies without softening: no force
+            sx -= scale * dx
+            sy -= scale * dy
+            sz -= scale * dz
+            fx[b] += scale * dx
+            fy[b] += scale * dy
+            fz[b] += scale * dz
+        fx[a] += sx
+        fy[a] += sy
+        fz[a] += sz
+    for a in range(n):
+        r = rows[a]
+        force[r, 0] += fx[a]
+        force[r, 1] += fy[a]
+        force[r, 2] += fz[a]
 
 
 @njit(cache=True, nogil=True)
@@ -81,6 +96,7 @@ class PairwiseGravity(ForceModel):
         columns = world.columns
         self.rows = columns.rows(self.entities)
         self.mass = columns.mass[self.rows].copy()
+        self.scratch = np.zeros((6, self.rows.size))
         immovable = self.entities[np.isinf(self.mass)]
         if immovable.size:
             raise ValueError(
@@ -97,7 +113,9 @@ class PairwiseGravity(ForceModel):
             )
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        accumulate_pairs(position, self.rows, self.mass, self.G, self.softening**2, force)
+        accumulate_pairs(
+            position, self.rows, self.mass, self.G, self.softening**2, force, self.scratch
+        )
 
     def potential_energy(self, position: np.ndarray) -> float:
         return float(pair_energy(position, self.rows, self.mass, self.G, self.softening**2))
