@@ -15,7 +15,7 @@ from numba import njit
 from components import Anchor
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
-from systems.forces.springs import differential_anchors, link_energy
+from systems.forces.springs import differential_anchors, link_arrays, link_energy
 
 
 @njit(cache=True, nogil=True)
@@ -55,9 +55,7 @@ class Anchors(ForceModel):
         self.entities = np.array([e for e, _ in anchors], dtype=np.int64)
         self.rows = columns.rows(self.entities)
         self.point = np.array([a.point for _, a in anchors], dtype=np.float64).reshape(-1, 3)
-        self.stiffness = np.array([a.stiffness for _, a in anchors], dtype=np.float64)
-        self.rest_length = np.array([a.rest_length for _, a in anchors], dtype=np.float64)
-        self.bungee = np.array([a.bungee for _, a in anchors], dtype=np.bool_)
+        self.stiffness, self.rest_length, self.bungee = link_arrays([a for _, a in anchors])
         self.inverse_mass = columns.inverse_mass[self.rows]
         self.labels = [world.label(int(e)) for e in self.entities]
 

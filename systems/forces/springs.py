@@ -153,6 +153,14 @@ def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
     return energy
 
 
+def link_arrays(links: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stiffness (N/m, float64), rest length (m, float64) and bungee flags (bool), each (S,), of
+    a list of :class:`~components.Spring` or :class:`~components.Anchor` components."""
+    stiffness = np.array([link.stiffness for link in links], dtype=np.float64)
+    rest_length = np.array([link.rest_length for link in links], dtype=np.float64)
+    return stiffness, rest_length, np.array([link.bungee for link in links], dtype=np.bool_)
+
+
 @register_system
 class Springs(ForceModel):
     """All :class:`~components.Spring` entities of a world."""
@@ -173,9 +181,7 @@ class Springs(ForceModel):
         columns = world.columns
         self.end_a = columns.rows([s.a for _, s in springs])
         self.end_b = columns.rows([s.b for _, s in springs])
-        self.stiffness = np.array([s.stiffness for _, s in springs], dtype=np.float64)
-        self.rest_length = np.array([s.rest_length for _, s in springs], dtype=np.float64)
-        self.bungee = np.array([s.bungee for _, s in springs], dtype=np.bool_)
+        self.stiffness, self.rest_length, self.bungee = link_arrays([s for _, s in springs])
         self.inverse_mass_sum = columns.inverse_mass[self.end_a] + columns.inverse_mass[self.end_b]
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
