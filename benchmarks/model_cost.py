@@ -10,31 +10,26 @@ than the base's own run-to-run spread.
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
+import sys
 import time
+from pathlib import Path
 
-import numpy as np
+# Measure the working tree this script sits in, not an installed motes.
+for _path in (str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent)):
+    if _path not in sys.path:
+        sys.path.insert(0, _path)
 
-from components import Buoyancy, Gravitating, Mass, Position, Velocity
-from ecs import World
+import numpy as np  # noqa: E402
+import scenes  # noqa: E402
+from motes_runner import MotesRunner  # noqa: E402
+
+from components import Buoyancy, Gravitating, Mass, Position, Velocity  # noqa: E402
+from ecs import World  # noqa: E402
 
 
 def cloth(grid: int, with_unused: bool) -> World:
-    world = World()
-    ids = []
-    for i in range(grid):
-        for j in range(grid):
-            pinned = i == 0 and j in (0, grid - 1)
-            mass = Mass(math.inf if pinned else 1.0)
-            ids.append(world.spawn(Position(0.1 * j, 0.0, -0.1 * i), mass))
-    for i in range(grid):
-        for j in range(grid):
-            here = ids[i * grid + j]
-            if j + 1 < grid:
-                world.connect(here, ids[i * grid + j + 1], 500.0, 0.1)
-            if i + 1 < grid:
-                world.connect(here, ids[(i + 1) * grid + j], 500.0, 0.1)
+    world = MotesRunner(scenes.cloth(grid)).world
     if with_unused:
         # One far-away buoy in a pond of its own: the buoyancy model runs, on 1 particle.
         world.spawn(Position(100.0, 0.0, 0.0), Mass(1.0), Buoyancy(0.002, 0.1, 0.0, 1000.0))

@@ -8,38 +8,30 @@ and the recording cost per recorded frame. The issue's budget: at most +20 % at 
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-import rerun as rr
+# Measure the working tree this script sits in, not an installed motes.
+for _path in (str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent)):
+    if _path not in sys.path:
+        sys.path.insert(0, _path)
 
-from components import Mass, Position
-from ecs import World
-from systems.record import RerunRecorder
-from systems.record_layers import default_blueprint
+import rerun as rr  # noqa: E402
+import scenes  # noqa: E402
+from motes_runner import MotesRunner  # noqa: E402
+
+from ecs import World  # noqa: E402
+from systems.record import RerunRecorder  # noqa: E402
+from systems.record_layers import default_blueprint  # noqa: E402
 
 
 def cloth(grid: int) -> World:
-    """G x G unit masses 0.1 m apart, neighbour springs k = 500, top corners pinned."""
-    world = World()
-    ids = []
-    for i in range(grid):
-        for j in range(grid):
-            pinned = i == 0 and j in (0, grid - 1)
-            ids.append(
-                world.spawn(Position(0.1 * j, 0.0, -0.1 * i), Mass(math.inf if pinned else 1))
-            )
-    for i in range(grid):
-        for j in range(grid):
-            here = ids[i * grid + j]
-            if j + 1 < grid:
-                world.connect(here, ids[i * grid + j + 1], 500.0, 0.1)
-            if i + 1 < grid:
-                world.connect(here, ids[(i + 1) * grid + j], 500.0, 0.1)
-    world.step(1 / 600)  # build and compile outside the timing
+    """The benchmark cloth of :mod:`scenes` (G x G, k = 500 N/m, top corners pinned), built."""
+    world = MotesRunner(scenes.cloth(grid)).world
+    world.step(1 / 600)  # compile outside the timing
     return world
 
 

@@ -268,8 +268,8 @@ class World:
             system.advance(columns, dt, forces)
         # What the integrator found scanning the new state (see Integrator.step), trusted only if
         # no later system could have changed it; None makes the blow-up guard scan it itself.
-        self.state_check = check if self._post_step_keeps_finite else None
-        d = self.__dict__
+        d = self.__dict__  # plain attribute writes: World.__setattr__ watches model settings only
+        d["state_check"] = check if self._post_step_keeps_finite else None
         d["frame"] += 1
         d["time"] += dt
         d["last_dt"] = dt
