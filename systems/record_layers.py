@@ -60,10 +60,11 @@ class Layers:
         springs = next((m for m in world.force_models() if m.name == "springs"), None)
         anchors = next((m for m in world.force_models() if m.name == "anchors"), None)
         empty_rows, empty_points = np.zeros(0, np.int64), np.zeros((0, 3))
+        by_id = springs.in_entity_order() if springs else empty_rows  # drawn in entity order
         return cls(
-            spring_a=springs.end_a if springs else empty_rows,
-            spring_b=springs.end_b if springs else empty_rows,
-            spring_rest=springs.rest_length if springs else np.zeros(0),
+            spring_a=springs.end_a[by_id] if springs else empty_rows,
+            spring_b=springs.end_b[by_id] if springs else empty_rows,
+            spring_rest=springs.rest_length[by_id] if springs else np.zeros(0),
             anchor_rows=anchors.rows if anchors else empty_rows,
             anchor_points=anchors.point if anchors else empty_points,
             anchor_rest=anchors.rest_length if anchors else np.zeros(0),

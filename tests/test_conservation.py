@@ -60,3 +60,49 @@ def test_same_world_twice_is_bit_identical():
         world.run(300, 0.002)
         runs.append(world.positions.copy())
     assert np.array_equal(runs[0], runs[1])
+
+
+def big_cloth(grid: int = 70) -> World:
+    """A cloth with 2 G (G - 1) = 9,660 springs: enough for the two-halves parallel sum."""
+    world = World(integrator="semi-implicit-euler")
+    ids = [
+        world.spawn(Position(0.1 * j, 0.0, -0.1 * i), Mass(np.inf if i == 0 else 1.0))
+        for i in range(grid)
+        for j in range(grid)
+    ]
+    for i in range(grid):
+        for j in range(grid):
+            if j + 1 < grid:
+                world.connect(ids[i * grid + j], ids[i * grid + j + 1], 500.0, 0.1)
+            if i + 1 < grid:
+                world.connect(ids[i * grid + j], ids[(i + 1) * grid + j], 500.0, 0.1)
+    return world
+
+
+def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_serial():
+    import numba
+
+    from systems.forces import springs
+
+    threads = numba.get_num_threads()
+    runs = []
+    try:
+        for count in (1, threads):
+            numba.set_num_threads(count)
+            world = big_cloth()
+            assert world.force_models()[0].cuts is not None  # the parallel path is in use
+            world.run(100, 1 / 600)
+            runs.append(world.positions.copy())
+    finally:
+        numba.set_num_threads(threads)
+    assert np.array_equal(runs[0], runs[1])
+    # The serial sum in entity order agrees to rounding (another summation order).
+    serial = big_cloth()
+    model = serial.force_models()[0]
+    order = model.in_entity_order()
+    for name in ("end_a", "end_b", "stiffness", "rest_length", "bungee"):
+        setattr(model, name, getattr(model, name)[order])
+    model.cuts = None
+    serial.run(100, 1 / 600)
+    assert np.abs(serial.positions - runs[0]).max() < 1e-12
+    assert springs.PARALLEL_MIN_SPRINGS <= 9660

@@ -12,25 +12,32 @@ negative for a compressed spring, which makes the stiffness matrix indefinite; c
 ignoring the transverse (buckling) stiffness of compressed springs. Slack bungees contribute
 nothing. At L = 0 a spring of rest length 0 contributes -k I (its force -k d is smooth there);
 one of rest length l > 0 contributes nothing (its direction, like its force, is undefined).
+
+Order and threads: small networks are summed serially in entity-id order. From
+``PARALLEL_MIN_SPRINGS`` springs on, the particles are cut into two halves by row; the springs
+that cross the cut are summed first, serially, then each half's own springs on a thread of its
+own (the halves write disjoint rows). Every particle then sees the same sequence of additions
+whatever the number of threads, so results are bit-identical run after run, and the scene
+(not the machine) decides which order applies.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from components import Spring
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
+PARALLEL_MIN_SPRINGS = 8192
+"""From here the two-halves parallel sum pays (measured, G = 100 cloth: 98 -> 66 us a sum)."""
+
 
 @njit(cache=True, nogil=True)
-def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, force):
-    """Add each spring's force into ``force`` (float64 (N, 3)), springs in entity-id order.
-
-    Serial so the summation order, and so the result, is the same on every run.
-    """
-    for s in range(end_a.shape[0]):
+def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, stop, force):
+    """Add the force of springs [start, stop) into ``force`` (float64 (N, 3), N), in order."""
+    for s in range(start, stop):
         i = end_a[s]
         j = end_b[s]
         dx = position[i, 0] - position[j, 0]
@@ -47,6 +54,44 @@ def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, f
         force[j, 0] -= scale * dx
         force[j, 1] -= scale * dy
         force[j, 2] -= scale * dz
+
+
+@njit(cache=True, nogil=True)
+def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, force):
+    """Add every spring's force into ``force`` (float64 (N, 3)), serially, in array order."""
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, 0, end_a.shape[0], force)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def accumulate_springs_halves(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
+    """As :func:`accumulate_springs` for springs ordered [half 0 | half 1 | crossing].
+
+    ``cuts`` = (0, end of half 0, end of half 1, end of crossing). The crossing springs go
+    first, serially; then the two halves, which touch disjoint particles, in parallel.
+    """
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
+    for half in prange(2):
+        add_springs(
+            position,
+            end_a,
+            end_b,
+            stiffness,
+            rest_length,
+            bungee,
+            cuts[half],
+            cuts[half + 1],
+            force,
+        )
+
+
+def two_halves(end_a: np.ndarray, end_b: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The spring order [both ends in rows < N/2 | both >= N/2 | crossing] (each in id order),
+    and the cuts between the groups (int64 (4,))."""
+    half = count // 2
+    upper_a, upper_b = end_a >= half, end_b >= half
+    group = np.where(upper_a == upper_b, upper_a.astype(np.int64), 2)
+    order = np.argsort(group, kind="stable")
+    return order, np.searchsorted(group[order], np.arange(4)).astype(np.int64)
 
 
 @njit(cache=True, nogil=True)
@@ -176,18 +221,35 @@ class Springs(ForceModel):
         springs = world.query(Spring)
         for entity, spring in springs:
             _check_spring(entity, spring)
-        self.entities = np.array([e for e, _ in springs], dtype=np.int64)
-        self.labels = [f"spring {world.label(s.a)}-{world.label(s.b)}" for _, s in springs]
         columns = world.columns
-        self.end_a = columns.rows([s.a for _, s in springs])
-        self.end_b = columns.rows([s.b for _, s in springs])
-        self.stiffness, self.rest_length, self.bungee = link_arrays([s for _, s in springs])
+        end_a = columns.rows([s.a for _, s in springs])
+        end_b = columns.rows([s.b for _, s in springs])
+        order, self.cuts = np.arange(len(springs)), None
+        if len(springs) >= PARALLEL_MIN_SPRINGS:
+            order, self.cuts = two_halves(end_a, end_b, columns.count)
+        self.end_a, self.end_b = end_a[order], end_b[order]
+        self.entities = np.array([e for e, _ in springs], dtype=np.int64)[order]
+        self.labels = [
+            f"spring {world.label(springs[i][1].a)}-{world.label(springs[i][1].b)}" for i in order
+        ]
+        stiffness, rest_length, bungee = link_arrays([s for _, s in springs])
+        self.stiffness, self.rest_length, self.bungee = (
+            stiffness[order],
+            rest_length[order],
+            bungee[order],
+        )
         self.inverse_mass_sum = columns.inverse_mass[self.end_a] + columns.inverse_mass[self.end_b]
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        accumulate_springs(
-            position, self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee, force
-        )
+        arrays = (self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee)
+        if self.cuts is None:
+            accumulate_springs(position, *arrays, force)
+        else:
+            accumulate_springs_halves(position, *arrays, self.cuts, force)
+
+    def in_entity_order(self) -> np.ndarray:
+        """Indices that put this model's per-spring arrays in entity-id order."""
+        return np.argsort(self.entities, kind="stable")
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
         differential_springs(
