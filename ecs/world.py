@@ -84,6 +84,7 @@ class World:
                 integrator_class(value)
             if name == "gravity":
                 value = vector3(value, "gravity")
+                value.flags.writeable = False  # assign a new vector, so the model hears of it
             object.__setattr__(self, "_model_dirty", True)
         object.__setattr__(self, name, value)
 

@@ -173,3 +173,14 @@ def test_worlds_are_independent_esper_worlds():
     one, two = World(), World()
     one.spawn_particle((0, 0, 0))
     assert one.particle_count() == 1 and two.particle_count() == 0
+
+
+def test_gravity_is_replaced_not_mutated_so_the_model_follows():
+    world = World(gravity=(0, 0, -9.807))
+    world.spawn_particle((0, 0, 0), mass=2.0)
+    with pytest.raises(ValueError, match="read-only"):
+        world.gravity[2] = -15.0
+    world.gravity = (0, 0, -15.0)
+    out = np.zeros((1, 3))
+    world.evaluate_forces(world.state, out)
+    assert out[0].tolist() == [0.0, 0.0, -30.0]
