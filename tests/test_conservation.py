@@ -106,3 +106,28 @@ def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_s
     serial.run(100, 1 / 600)
     assert np.abs(serial.positions - runs[0]).max() < 1e-12
     assert springs.PARALLEL_MIN_SPRINGS <= 9660
+
+
+def test_parallel_update_is_bit_identical_for_any_thread_count():
+    import numba
+
+    from systems.integrators.kernels import PARALLEL_MIN_PARTICLES
+
+    rng = np.random.default_rng(3)
+    count = PARALLEL_MIN_PARTICLES + 1000
+    start, speed = rng.normal(size=(count, 3)), rng.normal(size=(count, 3))
+    threads, runs = numba.get_num_threads(), []
+    try:
+        for used in (1, threads):
+            numba.set_num_threads(used)
+            world = World()
+            for p, v in zip(start, speed, strict=True):
+                world.spawn(Position(p), Velocity(v), Mass(1.0))
+            world.run(20, 1 / 600)
+            runs.append(world.positions.copy())
+    finally:
+        numba.set_num_threads(threads)
+    assert np.array_equal(runs[0], runs[1])
+    t = 20 / 600  # and it is the right answer: semi-implicit Euler under constant gravity
+    expected_z = start[:, 2] + speed[:, 2] * t - 9.807 * (1 / 600) ** 2 * 20 * 21 / 2
+    assert np.abs(runs[0][:, 2] - expected_z).max() < 1e-12
