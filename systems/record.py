@@ -19,7 +19,10 @@ Layout of a motes recording. Timelines: ``frame`` (sequence: steps taken, 0 = in
 - ``/log``: ``TextLog`` warnings (blow-up, instability, interruption).
 
 Logging runs on a worker thread fed with copies of the state, so it overlaps the simulation on a
-second core; a bounded queue makes the simulation wait rather than pile up snapshots.
+second core; a bounded queue makes the simulation wait rather than pile up snapshots. While a
+recorder is running the kernels use one thread fewer (results do not depend on the thread count),
+so that the simulation and the logging do not fight over the cores: on two cores this made a
+recorded 10,000-particle cloth run 22 % faster in all (benchmarks/recording_cost.py).
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+import numba
 import numpy as np
 import rerun as rr
 
@@ -72,6 +76,8 @@ class RerunRecorder:
         world.columns  # noqa: B018  (builds the world, which calls rebuild() on its systems)
         if self._layers is None:  # not added to the world: draw it as it is now
             self.rebuild(world)
+        self._threads = numba.get_num_threads()
+        numba.set_num_threads(max(1, self._threads - 1))
         self._worker = threading.Thread(target=self._work, name="motes-recorder", daemon=True)
         self._worker.start()
         self.log_frame(world)
@@ -107,6 +113,7 @@ class RerunRecorder:
             self._jobs.put(None)
             self._worker.join()
             self._worker = None
+            numba.set_num_threads(self._threads)
         if self._error is not None:
             error, self._error = self._error, None
             raise error
