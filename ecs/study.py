@@ -20,7 +20,7 @@ import math
 import sys
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -29,6 +29,7 @@ import numpy as np
 import ecs  # noqa: F401  (registers the built-in integrators and force models)
 from ecs.errors import BlowUpError
 from ecs.registry import INTEGRATORS
+from ecs.study_price import EnergyDrift, StepCost, price, price_markdown
 from ecs.study_problems import Problem, problems
 
 if TYPE_CHECKING:
@@ -93,6 +94,10 @@ class StudyResult:
     notes: dict[str, str]
     """Per problem: how its reference was made (fine-step references only)."""
     seconds: float
+    drifts: list[EnergyDrift] = field(default_factory=list)
+    """Energy change per period on the oscillator (see :mod:`ecs.study_price`)."""
+    costs: list[StepCost] = field(default_factory=list)
+    """Wall time per step on the cloth (see :mod:`ecs.study_price`)."""
 
 
 @dataclass(frozen=True)
@@ -199,7 +204,11 @@ def study(quick: bool, progress: Progress | None = None) -> StudyResult:
             rows.extend(runs)
             if progress is not None:
                 progress(f"{problem.name} {integrator}: {len(runs)} runs, {total_seconds(runs)}")
-    return StudyResult(quick, rows, chosen, names, notes, time.perf_counter() - start)
+    drifts, costs = price(names, quick)
+    if progress is not None:
+        progress("energy drift per period and time per step: done")
+    seconds = time.perf_counter() - start
+    return StudyResult(quick, rows, chosen, names, notes, seconds, drifts, costs)
 
 
 def run_study(quick: bool) -> list[StudyRow]:
@@ -409,6 +418,7 @@ def markdown(result: StudyResult) -> str:
     for target in TARGETS:
         parts += ["", f"## Force evaluations to reach an error of {sci(target)} m", ""]
         parts += cost_table(result, target)
+    parts += ["", *price_markdown(result.drifts, result.costs)]
     parts += ["", "## Every run", "", *runs_table(result.rows), ""]
     return "\n".join(parts)
 

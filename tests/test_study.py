@@ -142,3 +142,29 @@ def test_chain_has_ten_particles_with_one_fixed():
     world = chain_problem(quick=True).build("rk4")
     assert world.particle_count() == 10
     assert np.isinf(world.columns.mass).sum() == 1
+
+
+@pytest.mark.parametrize(
+    ("integrator", "factor"),
+    [("implicit-euler", lambda z: 1 / (1 + z * z)), ("explicit-euler", lambda z: 1 + z * z)],
+)
+def test_energy_drift_per_period_matches_the_per_step_factor(integrator, factor):
+    # On x'' = -x both Eulers multiply the energy by an exact factor every step, so the drift of
+    # the period-averaged energy per period is factor ** (steps per period) - 1.
+    from ecs.study_price import energy_drift
+
+    for z in (0.1, 0.5):
+        steps = round(2 * math.pi / z)
+        drift = energy_drift(integrator, z, periods=4)
+        assert drift.per_period == pytest.approx(factor(z) ** steps - 1, rel=1e-9)
+
+
+def test_symplectic_and_rk4_drift_little_and_the_price_section_is_written(quick_study):
+    from ecs.study_price import energy_drift
+
+    for integrator in ("semi-implicit-euler", "velocity-verlet"):
+        assert abs(energy_drift(integrator, 0.1, periods=4).per_period) < 1e-4
+    rk4 = energy_drift("rk4", 0.1, periods=4).per_period
+    assert -1e-5 < rk4 < 0  # a slow, steady loss
+    text = (quick_study[0] / "study.md").read_text()
+    assert "## The price beyond the order" in text and "relative to semi-implicit-euler" in text
