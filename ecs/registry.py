@@ -156,6 +156,16 @@ class Integrator:
     def describe(self) -> str:
         return self.summary
 
+    def forces_at_start(self, columns: Columns, forces: Forces) -> bool:
+        """Write the forces at the current state into ``columns.force`` if already known.
+
+        An integrator whose last evaluation was at exactly the state the next step starts from
+        (velocity Verlet's end-of-step forces) returns True after writing them, and the world
+        skips that step's force stage. It must only do so when the values are identical to what
+        the force stage would give. Default: False.
+        """
+        return False
+
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int] | None:
         """Advance ``columns.state`` by ``dt`` s in place.
 

@@ -263,7 +263,8 @@ class World:
             self._ensure_built()
         columns = self._columns
         forces = self._forces
-        forces(columns.state, columns.force)  # the clear and force stages
+        if not self._integrator.forces_at_start(columns, forces):
+            forces(columns.state, columns.force)  # the clear and force stages
         check = self._integrator.step(columns, dt, forces)
         for system in self._post_step:
             system.advance(columns, dt, forces)

@@ -102,3 +102,47 @@ def test_rk4_energy_decays_slowly():
     energies = energy_history("rk4", 0.1, periods=20)
     assert energies[-1] < energies[0]
     assert abs(energies[-1] / energies[0] - 1.0) < 1e-4
+
+
+def spring_pair(with_drag: bool = False) -> World:
+    from components import Drag
+
+    world = World(integrator="velocity-verlet")
+    a = world.spawn(Position(0, 0, 0), Velocity(0, 0, 1), Mass(1.0))
+    b = world.spawn(Position(1.2, 0, 0), Mass(2.0), *((Drag(0.1, 0.0),) if with_drag else ()))
+    world.connect(a, b, stiffness=40.0, rest_length=1.0)
+    return world
+
+
+def test_verlet_reuses_its_end_forces_with_identical_results(monkeypatch):
+    from systems.integrators.velocity_verlet import VelocityVerlet
+
+    reused = spring_pair()
+    reused.run(200, 0.01)
+    assert reused.force_evaluations == 201  # one per step, plus the first step's start
+    monkeypatch.setattr(VelocityVerlet, "forces_at_start", lambda self, columns, forces: False)
+    fresh = spring_pair()
+    fresh.run(200, 0.01)
+    assert fresh.force_evaluations == 400
+    assert np.array_equal(reused.positions, fresh.positions)
+    assert np.array_equal(reused.velocities, fresh.velocities)
+
+
+def test_verlet_reevaluates_after_positions_change_or_with_velocity_dependent_forces():
+    world = spring_pair()
+    world.run(10, 0.01)
+    world.positions[1, 0] += 0.05  # a user moves a particle: the end forces are stale
+    before = world.force_evaluations
+    world.step(0.01)
+    assert world.force_evaluations == before + 2
+    out = np.zeros((2, 3))
+    moved = spring_pair()
+    moved.run(10, 0.01)
+    moved.positions[1, 0] += 0.05
+    moved.step(0.01)
+    assert np.array_equal(world.positions, moved.positions)
+    dragged = spring_pair(with_drag=True)
+    dragged.run(50, 0.01)
+    assert dragged.force_evaluations == 100  # drag depends on velocity: two a step
+    dragged.evaluate_forces(dragged.state, out)
+    assert np.all(np.isfinite(out))

@@ -71,15 +71,18 @@ def test_csv_has_the_columns_and_every_problem_and_integrator(quick_study):
 
 def test_costs_are_counted_force_evaluations(quick_study):
     # dt halves from run to run, so the force evaluations double, and the evaluations per step
-    # reveal the integrator: RK4 evaluates 4 times per step, Verlet twice, the Eulers once.
+    # reveal the integrator: RK4 evaluates 4 times per step, the Eulers once, and Verlet once
+    # plus the first step's start (it reuses its end-of-step forces as the next start).
     _, _, _, rows = quick_study
-    per_step = {"rk4": 4, "velocity-verlet": 2, "explicit-euler": 1, "semi-implicit-euler": 1}
+    per_step = {"rk4": 4, "explicit-euler": 1, "semi-implicit-euler": 1}
     duration = oscillator_problem(quick=True).duration
     for r in rows:
         assert r.seconds > 0
         if r.integrator in per_step and r.problem == "oscillator":
             steps = round(duration / r.dt)
             assert r.force_evaluations == per_step[r.integrator] * steps, r
+        if r.integrator == "velocity-verlet" and r.problem == "oscillator":
+            assert r.force_evaluations == round(duration / r.dt) + 1, r
 
 
 @pytest.mark.parametrize("problem", ORDER_CHECKED)

@@ -1,9 +1,11 @@
 """Velocity Verlet (kick-drift-kick): v += a dt/2; p += v dt; a' = a(p, v); v += a' dt/2.
 
-Second order and symplectic (bounded energy for omega dt < 2). The force stage gives a; a' is a
-second evaluation, at the new positions and the half-step velocity (exact for forces that do not
-depend on velocity). Two evaluations per step: the force stage cannot reuse the end-of-step forces
-of the previous step without trusting that nobody changed the state in between.
+Second order and symplectic (bounded energy for omega dt < 2). a' is evaluated at the new
+positions and the half-step velocity, which is exact for forces that do not depend on velocity.
+Those same forces are the next step's starting forces: when no active model depends on velocity
+and the positions are still exactly those the step ended with (nobody wrote them in between:
+checked, not assumed), the next force stage is skipped and a' is reused, so a step costs one
+force evaluation, as in the textbook. With drag (velocity-dependent) it costs two.
 """
 
 from __future__ import annotations
@@ -18,12 +20,26 @@ from systems.integrators.kernels import STATE_LIMIT, drift, kick, kick_checked
 @register_integrator
 class VelocityVerlet(Integrator):
     name = "velocity-verlet"
-    evaluations_per_step = 2
+    evaluations_per_step = 1
     stable_omega_dt = 2.0
-    summary = "order 2, 2 force evaluations, symplectic: bounded energy for omega dt < 2"
+    summary = (
+        "order 2, 1 force evaluation (2 with velocity-dependent forces), symplectic: "
+        "bounded energy for omega dt < 2"
+    )
 
     def __init__(self, count: int) -> None:
         self.force_end = np.zeros((count, 3))
+        self.position_end = np.zeros((count, 3))
+        self.reusable = False
+
+    def forces_at_start(self, columns: Columns, forces: Forces) -> bool:
+        """Reuse the last step's end forces if they are the forces at the current state."""
+        if not self.reusable or forces.velocity_dependent:
+            return False
+        if not np.array_equal(columns.state.position, self.position_end):
+            return False
+        np.copyto(columns.force, self.force_end)
+        return True
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
@@ -32,4 +48,7 @@ class VelocityVerlet(Integrator):
         drift(state.position, state.velocity, dt)
         forces(state, self.force_end)
         w, f = columns.inverse_mass, self.force_end
-        return kick_checked(state.velocity, w, f, half, state.position, STATE_LIMIT)
+        check = kick_checked(state.velocity, w, f, half, state.position, STATE_LIMIT)
+        np.copyto(self.position_end, state.position)
+        self.reusable = True
+        return check
