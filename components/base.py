@@ -34,7 +34,7 @@ class StateVector:
         self.value = vector3(source, type(self).__name__)
 
     def __repr__(self) -> str:
-        x, y, z = self.value
+        x, y, z = (float(c) for c in self.value)
         return f"{type(self).__name__}({x!r}, {y!r}, {z!r})"
 
 
