@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 import weakref
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
@@ -139,6 +139,33 @@ class World:
             pb = self.component(b, Position).value
             rest_length = float(np.linalg.norm(pa - pb))
         return self.spawn(Spring(a, b, stiffness, rest_length, bungee))
+
+    def connect_grid(
+        self, ids: Sequence[int], columns: int, stiffness: float, rest_length: float | None = None
+    ) -> list[int]:
+        """Join a grid of particles to their right and lower neighbours: a cloth's springs.
+
+        ``ids`` lists the particles row by row, ``columns`` to a row. For each particle in turn
+        the spring to its right comes before the one below it, so the springs (2 R C - R - C of
+        them, returned) have a fixed, documented order. Stiffness N/m, rest length m (default:
+        each spring's current length).
+        """
+        rows = len(ids) // columns
+        if rows * columns != len(ids):
+            raise ValueError(f"{len(ids)} particles do not fill rows of {columns}")
+        springs = []
+        for i in range(rows):
+            for j in range(columns):
+                here = ids[i * columns + j]
+                if j + 1 < columns:
+                    springs.append(
+                        self.connect(here, ids[i * columns + j + 1], stiffness, rest_length)
+                    )
+                if i + 1 < rows:
+                    springs.append(
+                        self.connect(here, ids[(i + 1) * columns + j], stiffness, rest_length)
+                    )
+        return springs
 
     def add_component(self, entity: int, component: Any) -> None:
         """Give ``entity`` a component (replacing one of the same type)."""

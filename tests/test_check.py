@@ -83,12 +83,7 @@ def network(kind: str, rng: np.random.Generator) -> World:
             for i in range(g)
             for j in range(g)
         ]
-        for i in range(g):
-            for j in range(g):
-                if j + 1 < g:
-                    world.connect(ids[i * g + j], ids[i * g + j + 1], 300.0, 1.0)
-                if i + 1 < g:
-                    world.connect(ids[i * g + j], ids[(i + 1) * g + j], 300.0, 1.0)
+        world.connect_grid(ids, g, 300.0, 1.0)
     else:
         ids = [
             world.spawn_particle(rng.normal(size=3), mass=rng.uniform(0.1, 5.0)) for _ in range(8)

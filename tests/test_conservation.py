@@ -70,12 +70,7 @@ def big_cloth(grid: int = 70) -> World:
         for i in range(grid)
         for j in range(grid)
     ]
-    for i in range(grid):
-        for j in range(grid):
-            if j + 1 < grid:
-                world.connect(ids[i * grid + j], ids[i * grid + j + 1], 500.0, 0.1)
-            if i + 1 < grid:
-                world.connect(ids[i * grid + j], ids[(i + 1) * grid + j], 500.0, 0.1)
+    world.connect_grid(ids, grid, 500.0, 0.1)
     return world
 
 

@@ -184,3 +184,15 @@ def test_gravity_is_replaced_not_mutated_so_the_model_follows():
     out = np.zeros((1, 3))
     world.evaluate_forces(world.state, out)
     assert out[0].tolist() == [0.0, 0.0, -30.0]
+
+
+def test_connect_grid_joins_right_then_down_neighbours_in_order():
+    world = World(gravity=(0, 0, 0))
+    ids = [world.spawn_particle((j, -i, 0)) for i in range(2) for j in range(3)]
+    springs = [world.component(s, Spring) for s in world.connect_grid(ids, 3, 10.0)]
+    pairs = [(s.a, s.b) for s in springs]
+    assert len(pairs) == 2 * 2 * 3 - 2 - 3
+    assert pairs[:3] == [(ids[0], ids[1]), (ids[0], ids[3]), (ids[1], ids[2])]
+    assert all(s.rest_length == 1.0 for s in springs)  # each at its current length
+    with pytest.raises(ValueError, match="do not fill rows"):
+        world.connect_grid(ids[:5], 3, 10.0)
