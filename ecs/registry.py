@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
+from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, zero_halves
 from ecs.schedule import Stage
 
 if TYPE_CHECKING:
@@ -86,7 +87,7 @@ class Forces:
     ``state``. ``evaluations`` counts calls, the force stage's own included.
     """
 
-    def __init__(self, clear_systems: list[Any], models: list[Any]) -> None:
+    def __init__(self, clear_systems: list[Any], models: list[Any], count: int) -> None:
         self.clear_systems = clear_systems
         self.all_models = models
         # Models whose force never changes (uniform gravity) are summed once, at build, into
@@ -101,9 +102,14 @@ class Forces:
                 if self.base is None
                 else self.base + model.constant_force
             )
-        self.start_from_base = self.base is not None and all(
-            getattr(s, "zeroes_forces", False) for s in clear_systems
+        only_zeroing = all(getattr(s, "zeroes_forces", False) for s in clear_systems)
+        self.start_from_base = self.base is not None and only_zeroing
+        self.row_halves = count >= PARALLEL_MIN_PARTICLES or any(
+            getattr(m, "row_halves", False) for m in models
         )
+        """Whether the per-row passes of a step split the rows in halves (see :mod:`ecs.halves`);
+        integrators read it to choose their update loop."""
+        self.zero_by_halves = self.row_halves and only_zeroing
         self.evaluations = 0
 
     def __call__(self, state: State, out: np.ndarray) -> None:
@@ -115,10 +121,16 @@ class Forces:
     def clear(self, out: np.ndarray) -> None:
         """The clear stage: ``out`` = the constant forces (zero without any)."""
         if self.start_from_base:
-            np.copyto(out, self.base)
+            if self.row_halves:
+                copy_halves(self.base, out)
+            else:
+                np.copyto(out, self.base)
             return
-        for system in self.clear_systems:
-            system.clear(out)
+        if self.zero_by_halves:
+            zero_halves(out)
+        else:
+            for system in self.clear_systems:
+                system.clear(out)
         if self.base is not None:
             out += self.base
 

@@ -49,6 +49,9 @@ class Columns:
     ``entity_ids``: int64, shape (N,), ascending. ``state``: positions and velocities.
     ``force``: float64, shape (N, 3), N, the accumulator. ``mass``: float64, shape (N,), kg
     (``inf`` for immovable). ``inverse_mass``: float64, shape (N,), 1/kg (0 for immovable).
+    ``inverse_mass_xyz``: float64, shape (N, 3), 1/kg, the same repeated for x, y and z, so the
+    update loops can run over the flat components and vectorize (a row loop with one inverse
+    mass for three components does not). Change masses with :meth:`set_masses` only.
     """
 
     entity_ids: np.ndarray
@@ -56,10 +59,19 @@ class Columns:
     force: np.ndarray
     mass: np.ndarray
     inverse_mass: np.ndarray
+    inverse_mass_xyz: np.ndarray
 
     @property
     def count(self) -> int:
         return int(self.entity_ids.shape[0])
+
+    def set_masses(self, masses: np.ndarray | list[float]) -> None:
+        """Write ``masses`` (N,), kg (``inf``: immovable), and the inverse masses from them."""
+        self.mass[:] = masses
+        finite = ~np.isinf(self.mass)
+        self.inverse_mass[:] = 0.0
+        np.divide(1.0, self.mass, out=self.inverse_mass, where=finite)
+        self.inverse_mass_xyz[:] = self.inverse_mass[:, None]
 
     def rows(self, entities: np.ndarray | list[int]) -> np.ndarray:
         """Row indices (int64) of ``entities``; ``ValueError`` names one that is no particle."""
@@ -85,15 +97,15 @@ def build_columns(particles: list[Particle]) -> Columns:
     position = np.zeros((n, 3))
     velocity = np.zeros((n, 3))
     force = np.zeros((n, 3))
-    mass = np.empty(n)
-    for row, (_, pos, vel, frc, m) in enumerate(particles):
+    for row, (_, pos, vel, frc, _) in enumerate(particles):
         position[row] = pos.value
         velocity[row] = vel.value
         force[row] = frc.value
-        mass[row] = m.kg
         pos.value = position[row]
         vel.value = velocity[row]
         frc.value = force[row]
-    inverse_mass = np.where(np.isinf(mass), 0.0, 1.0 / np.where(np.isinf(mass), 1.0, mass))
     entity_ids = np.array([p[0] for p in particles], dtype=np.int64)
-    return Columns(entity_ids, State(position, velocity), force, mass, inverse_mass)
+    state = State(position, velocity)
+    columns = Columns(entity_ids, state, force, np.empty(n), np.empty(n), np.empty((n, 3)))
+    columns.set_masses([p[4].kg for p in particles])
+    return columns

@@ -395,10 +395,7 @@ class World:
                     if isinstance(component, Parameters):
                         component._bind(notify)
             masses = [esper.component_for_entity(int(e), Mass).kg for e in columns.entity_ids]
-        columns.mass[:] = masses
-        finite = ~np.isinf(columns.mass)
-        columns.inverse_mass[:] = 0.0
-        np.divide(1.0, columns.mass, out=columns.inverse_mass, where=finite)
+        columns.set_masses(masses)
         self._integrator = integrator_class(self.integrator)(columns.count)
         builtin = [cls(self) for cls in SYSTEMS.values() if cls.wanted(self)]
         self._schedule = Schedule([*builtin, self._integrator])
@@ -406,7 +403,8 @@ class World:
             self._schedule.add(system)
             if hasattr(system, "rebuild"):
                 system.rebuild(self)
-        self._forces = Forces(self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE))
+        stages = self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE)
+        self._forces = Forces(*stages, columns.count)
         integrate = self._schedule.stage(Stage.INTEGRATE)
         self._post_step = [s for s in integrate if s is not self._integrator]
         self._post_step_keeps_finite = all(

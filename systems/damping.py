@@ -19,7 +19,7 @@ from ecs.world import World
 def scale_rows(velocity, rows, factor):
     """velocity[rows[i]] *= factor[i], for float64 (N, 3) ``velocity``."""
     for i in range(rows.shape[0]):
-        r = rows[i]
+        r = np.uint64(rows[i])  # unsigned: no wraparound check (see springs.add_springs)
         for k in range(3):
             velocity[r, k] *= factor[i]
 

@@ -106,7 +106,7 @@ def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_s
 def test_parallel_update_is_bit_identical_for_any_thread_count():
     import numba
 
-    from systems.integrators.kernels import PARALLEL_MIN_PARTICLES
+    from ecs.halves import PARALLEL_MIN_PARTICLES
 
     rng = np.random.default_rng(3)
     count = PARALLEL_MIN_PARTICLES + 1000

@@ -22,7 +22,7 @@ from systems.forces.springs import differential_anchors, link_arrays, link_energ
 def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
     """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
     for s in range(rows.shape[0]):
-        i = rows[s]
+        i = np.uint64(rows[s])  # unsigned: no wraparound check (see springs.add_springs)
         dx = position[i, 0] - point[s, 0]
         dy = position[i, 1] - point[s, 1]
         dz = position[i, 2] - point[s, 2]

@@ -22,7 +22,7 @@ from ecs.world import World
 def accumulate_buoyancy(position, rows, surface, half_height, full_force, force):
     """force[row, 2] += rho V g q for each buoyant row; q as in :func:`submerged_fraction`."""
     for b in range(rows.shape[0]):
-        i = rows[b]
+        i = np.uint64(rows[b])
         q = (surface[b] + half_height[b] - position[i, 2]) / (2.0 * half_height[b])
         force[i, 2] += full_force[b] * min(max(q, 0.0), 1.0)
 
@@ -36,7 +36,7 @@ def submerged_fraction(z: np.ndarray, surface: np.ndarray, half_height: np.ndarr
 def differential_buoyancy(position, rows, surface, half_height, full_force, dx, out):
     """Add (df/dx) dx into ``out`` (float64 (N, 3), N): only z depends on z, only while partial."""
     for b in range(rows.shape[0]):
-        i = rows[b]
+        i = np.uint64(rows[b])
         s = half_height[b]
         depth = surface[b] + s - position[i, 2]  # 0 at the dry edge, 2 s at the wet one
         if 0.0 < depth < 2.0 * s:

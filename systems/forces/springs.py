@@ -14,7 +14,8 @@ nothing. At L = 0 a spring of rest length 0 contributes -k I (its force -k d is 
 one of rest length l > 0 contributes nothing (its direction, like its force, is undefined).
 
 Order and threads: small networks are summed serially in entity-id order. From
-``PARALLEL_MIN_SPRINGS`` springs on, the particles are cut into two halves by row; the springs
+``PARALLEL_MIN_SPRINGS`` springs on, the particles are cut into two halves by row (the halves of
+:mod:`ecs.halves`, which the clear stage and the update then use too); the springs
 that cross the cut are summed first, serially, then each half's own springs on a thread of its
 own (the halves write disjoint rows). Every particle then sees the same sequence of additions
 whatever the number of threads, so results are bit-identical run after run, and the scene
@@ -37,9 +38,11 @@ PARALLEL_MIN_SPRINGS = 8192
 @njit(cache=True, nogil=True)
 def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, stop, force):
     """Add the force of springs [start, stop) into ``force`` (float64 (N, 3), N), in order."""
-    for s in range(start, stop):
-        i = end_a[s]
-        j = end_b[s]
+    # Unsigned indices spare numba's negative-index wraparound on every access; with it, the
+    # loop spilled registers to the stack and took 1.5x as long (G = 100 cloth: 116 -> 78 us).
+    for s in range(np.uint64(start), np.uint64(stop)):
+        i = np.uint64(end_a[s])
+        j = np.uint64(end_b[s])
         dx = position[i, 0] - position[j, 0]
         dy = position[i, 1] - position[j, 1]
         dz = position[i, 2] - position[j, 2]
@@ -133,8 +136,8 @@ def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee,
     Serial, springs in entity-id order, for a reproducible sum.
     """
     for s in range(end_a.shape[0]):
-        i = end_a[s]
-        j = end_b[s]
+        i = np.uint64(end_a[s])  # unsigned: no wraparound check (see add_springs)
+        j = np.uint64(end_b[s])
         fx, fy, fz = spring_jacobian_apply(
             position[i, 0] - position[j, 0],
             position[i, 1] - position[j, 1],
@@ -163,7 +166,7 @@ def differential_anchors(position, rows, point, stiffness, rest_length, bungee, 
     module: beside :func:`spring_jacobian_apply`, editing this file recompiles both.
     """
     for s in range(rows.shape[0]):
-        i = rows[s]
+        i = np.uint64(rows[s])
         fx, fy, fz = spring_jacobian_apply(
             position[i, 0] - point[s, 0],
             position[i, 1] - point[s, 1],
@@ -239,6 +242,11 @@ class Springs(ForceModel):
             bungee[order],
         )
         self.inverse_mass_sum = columns.inverse_mass[self.end_a] + columns.inverse_mass[self.end_b]
+
+    @property
+    def row_halves(self) -> bool:
+        """Whether the sum splits the rows in halves (see :mod:`ecs.halves`)."""
+        return self.cuts is not None
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         arrays = (self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee)

@@ -20,5 +20,5 @@ class ExplicitEuler(Integrator):
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
-        w, f = columns.inverse_mass, columns.force
+        w, f = columns.inverse_mass_xyz, columns.force
         return drift_kick(state.position, state.velocity, w, f, dt, STATE_LIMIT)

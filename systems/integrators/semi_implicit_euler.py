@@ -8,12 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import (
-    PARALLEL_MIN_PARTICLES,
-    STATE_LIMIT,
-    kick_drift,
-    kick_drift_halves,
-)
+from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves
 
 
 @register_integrator
@@ -23,10 +18,8 @@ class SemiImplicitEuler(Integrator):
     stable_omega_dt = 2.0
     summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
 
-    def __init__(self, count: int) -> None:
-        self.update = kick_drift_halves if count >= PARALLEL_MIN_PARTICLES else kick_drift
-
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
-        w, f = columns.inverse_mass, columns.force
-        return self.update(state.position, state.velocity, w, f, dt, STATE_LIMIT)
+        w, f = columns.inverse_mass_xyz, columns.force
+        update = kick_drift_halves if forces.row_halves else kick_drift  # see ecs.halves
+        return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)

@@ -44,10 +44,10 @@ class VelocityVerlet(Integrator):
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
         half = 0.5 * dt
-        kick(state.velocity, columns.inverse_mass, columns.force, half)
+        kick(state.velocity, columns.inverse_mass_xyz, columns.force, half)
         drift(state.position, state.velocity, dt)
         forces(state, self.force_end)
-        w, f = columns.inverse_mass, self.force_end
+        w, f = columns.inverse_mass_xyz, self.force_end
         check = kick_checked(state.velocity, w, f, half, state.position, STATE_LIMIT)
         np.copyto(self.position_end, state.position)
         self.reusable = True

@@ -1,0 +1,38 @@
+"""Row halves: how motes uses two threads without changing a single bit of the result.
+
+From a size on, each per-row pass of a step (the clear stage, the spring sum, the update) cuts
+the rows into the same two halves, [0, N // 2) and [N // 2, N), and runs each half on a thread
+of its own. Keeping the cut the same in every pass keeps a row's data in the cache of the core
+that last wrote it; a serial pass between two parallel ones moves half the columns between the
+cores twice a step (G = 100 cloth: 91 -> 69 us a step once the clear and the update were split
+like the spring sum). Rows are independent in these passes, so the results do not depend on the
+number of threads.
+
+A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
+sums by halves (``row_halves = True``, the spring model from its own threshold on).
+"""
+
+from __future__ import annotations
+
+from numba import njit, prange
+
+PARALLEL_MIN_PARTICLES = 20_000
+"""From this many particles the split pays for free particles (measured, clear and update of a
+step: 20,000 particles 60 -> 54 us; at 10,000, 20 -> 28 us, the threads' start-up dominates)."""
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def copy_halves(source, target):
+    """``target[:] = source`` (float64 (N, 3) each), each half of the rows on its own thread."""
+    n = source.shape[0]
+    for half in prange(2):
+        start, stop = half * n // 2, (half + 1) * n // 2
+        target[start:stop] = source[start:stop]
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def zero_halves(target):
+    """``target[:] = 0`` (float64 (N, 3)), each half of the rows on its own thread."""
+    n = target.shape[0]
+    for half in prange(2):
+        target[half * n // 2 : (half + 1) * n // 2] = 0.0
