@@ -1,0 +1,152 @@
+"""The compiled update loops and row halves against plain numpy, bit for bit.
+
+The loops run over flat components with an and-reduced state check (see
+systems.integrators.kernels); these tests pin down that this is only a speed change: the same
+values as the textbook row-by-row update, and the same first bad (row, kind) as a row-by-row
+scan, wherever the bad value sits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from components import Mass, Position, Velocity
+from ecs import World
+from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, zero_halves
+from systems.integrators import kernels
+from systems.integrators.kernels import STATE_LIMIT
+
+DT = 1.0 / 600.0
+
+
+def random_state(count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    mass = rng.uniform(0.1, 10.0, count)
+    mass[::7] = np.inf
+    inverse = np.where(np.isinf(mass), 0.0, 1.0 / np.where(np.isinf(mass), 1.0, mass))
+    inverse_xyz = np.repeat(inverse, 3).reshape(count, 3)
+    p, v, f = (rng.normal(0.0, 10.0, (count, 3)) for _ in range(3))
+    return p, v, f, inverse, inverse_xyz
+
+
+def first_bad_reference(p: np.ndarray, v: np.ndarray) -> tuple[int, int]:
+    for i in range(p.shape[0]):
+        for k in range(3):
+            if not abs(p[i, k]) <= STATE_LIMIT:
+                return i, 0
+            if not abs(v[i, k]) <= STATE_LIMIT:
+                return i, 1
+    return -1, -1
+
+
+def kick_drift_reference(p, v, f, inverse, dt):
+    v_new = v + (inverse[:, None] * dt) * f
+    return p + v_new * dt, v_new
+
+
+def drift_kick_reference(p, v, f, inverse, dt):
+    return p + v * dt, v + (inverse[:, None] * dt) * f
+
+
+UPDATES = {
+    "kick_drift": (kernels.kick_drift, kick_drift_reference),
+    "kick_drift_halves": (kernels.kick_drift_halves, kick_drift_reference),
+    "drift_kick": (kernels.drift_kick, drift_kick_reference),
+}
+
+
+@pytest.mark.parametrize("name", UPDATES)
+@pytest.mark.parametrize("count", [1, 2, 101, 2 * PARALLEL_MIN_PARTICLES + 1])
+def test_update_matches_numpy_bit_for_bit(name, count):
+    kernel, reference = UPDATES[name]
+    p, v, f, inverse, inverse_xyz = random_state(count, seed=count)
+    want_p, want_v = reference(p, v, f, inverse, DT)
+    assert kernel(p, v, inverse_xyz, f, DT, STATE_LIMIT) == (-1, -1)
+    assert np.array_equal(p, want_p) and np.array_equal(v, want_v)
+
+
+def test_kick_drift_and_check_match_numpy_bit_for_bit():
+    p, v, f, inverse, inverse_xyz = random_state(1000, seed=5)
+    want_v = v + (inverse[:, None] * 0.5 * DT) * f
+    kernels.kick(v, inverse_xyz, f, 0.5 * DT)
+    assert np.array_equal(v, want_v)
+    q, w = p.copy(), v.copy()
+    assert kernels.kick_checked(w, inverse_xyz, f, DT, q, STATE_LIMIT) == (-1, -1)
+    assert np.array_equal(w, v + (inverse[:, None] * DT) * f) and np.array_equal(q, p)
+
+
+def test_drift_matches_numpy_bit_for_bit():
+    p, v, *_ = random_state(333, seed=6)
+    want = p + v * DT
+    kernels.drift(p, v, DT)
+    assert np.array_equal(p, want)
+
+
+BAD = [np.nan, np.inf, -np.inf, 1e39]
+
+
+@pytest.mark.parametrize("name", UPDATES)
+@pytest.mark.parametrize("seed", range(12))
+def test_update_reports_the_first_bad_row_like_a_row_scan(name, seed):
+    kernel, reference = UPDATES[name]
+    rng = np.random.default_rng(seed)
+    count = 2 * PARALLEL_MIN_PARTICLES + 3 if name.endswith("halves") else 500
+    p, v, f, _, inverse_xyz = random_state(count, seed=100 + seed)
+    inverse_xyz[:] = 1.0  # every row movable, so a bad force reaches v and p
+    for _ in range(int(rng.integers(1, 4))):
+        array = (p, v, f)[int(rng.integers(3))]
+        array[int(rng.integers(count)), int(rng.integers(3))] = BAD[int(rng.integers(len(BAD)))]
+    with np.errstate(invalid="ignore", over="ignore"):
+        want_p, want_v = reference(p, v, f, np.ones(count), DT)
+    assert kernel(p, v, inverse_xyz, f, DT, STATE_LIMIT) == first_bad_reference(want_p, want_v)
+
+
+@pytest.mark.parametrize("where", ["position", "velocity", "force"])
+def test_kick_checked_reports_the_first_bad_row_like_a_row_scan(where):
+    p, v, f, _, inverse_xyz = random_state(300, seed=8)
+    {"position": p, "velocity": v, "force": f}[where][123, 2] = np.inf
+    with np.errstate(invalid="ignore"):
+        want_v = v + (inverse_xyz * DT) * f
+    assert kernels.kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == first_bad_reference(
+        p, want_v
+    )
+
+
+def test_halves_copy_and_zero():
+    rng = np.random.default_rng(9)
+    for count in (0, 1, 2, 7, 1001):
+        source, target = rng.normal(size=(count, 3)), np.full((count, 3), 5.0)
+        copy_halves(source, target)
+        assert np.array_equal(target, source)
+        zero_halves(target)
+        assert np.array_equal(target, np.zeros((count, 3)))
+
+
+def free_world(count: int) -> World:
+    world = World(gravity=(0.0, 0.0, -9.807))
+    for _ in range(count):
+        world.spawn(Position(0.0, 0.0, 0.0), Velocity(0.0, 0.0, 0.0), Mass(1.0))
+    world.schedule  # noqa: B018  (builds the model)
+    return world
+
+
+def test_rows_split_from_the_threshold_or_when_springs_split():
+    assert not free_world(100)._forces.row_halves
+    assert free_world(PARALLEL_MIN_PARTICLES)._forces.row_halves
+    cloth = World(gravity=(0.0, 0.0, -9.807))
+    ids = [cloth.spawn(Position(i, 0, 0), Velocity(0, 0, 0), Mass(1.0)) for i in range(4500)]
+    cloth.connect_grid(ids, columns=90, stiffness=10.0, rest_length=1.0)  # 8,910 springs
+    cloth.schedule  # noqa: B018
+    assert cloth.force_models()[0].row_halves and cloth._forces.row_halves
+
+
+def test_mass_edit_updates_the_per_component_inverse_mass():
+    world = World(gravity=(0.0, 0.0, -9.807))
+    a = world.spawn(Position(0, 0, 0), Velocity(0, 0, 0), Mass(2.0))
+    world.spawn(Position(1, 0, 0), Velocity(0, 0, 0), Mass(np.inf))
+    world.step(DT)
+    world.component(a, Mass).kg = 4.0
+    world.step(DT)
+    columns = world.columns
+    assert np.array_equal(columns.inverse_mass_xyz, np.repeat([0.25, 0.0], 3).reshape(2, 3))
