@@ -49,11 +49,17 @@ def drift_kick_reference(p, v, f, inverse, dt):
     return p + v * dt, v + (inverse[:, None] * dt) * f
 
 
+def semi_implicit(kernel):
+    return lambda p, v, w, f, dt, limit: kernel(p, v, w, f, dt, dt, limit)
+
+
 UPDATES = {
-    "kick_drift": (kernels.kick_drift, kick_drift_reference),
-    "kick_drift_halves": (kernels.kick_drift_halves, kick_drift_reference),
+    "kick_drift": (semi_implicit(kernels.kick_drift), kick_drift_reference),
+    "kick_drift_halves": (semi_implicit(kernels.kick_drift_halves), kick_drift_reference),
     "drift_kick": (kernels.drift_kick, drift_kick_reference),
+    "drift_kick_halves": (kernels.drift_kick_halves, drift_kick_reference),
 }
+KICK_CHECKED = [kernels.kick_checked, kernels.kick_checked_halves]
 
 
 @pytest.mark.parametrize("name", UPDATES)
@@ -66,21 +72,16 @@ def test_update_matches_numpy_bit_for_bit(name, count):
     assert np.array_equal(p, want_p) and np.array_equal(v, want_v)
 
 
-def test_kick_drift_and_check_match_numpy_bit_for_bit():
-    p, v, f, inverse, inverse_xyz = random_state(1000, seed=5)
-    want_v = v + (inverse[:, None] * 0.5 * DT) * f
-    kernels.kick(v, inverse_xyz, f, 0.5 * DT)
-    assert np.array_equal(v, want_v)
-    q, w = p.copy(), v.copy()
-    assert kernels.kick_checked(w, inverse_xyz, f, DT, q, STATE_LIMIT) == (-1, -1)
-    assert np.array_equal(w, v + (inverse[:, None] * DT) * f) and np.array_equal(q, p)
-
-
-def test_drift_matches_numpy_bit_for_bit():
-    p, v, *_ = random_state(333, seed=6)
-    want = p + v * DT
-    kernels.drift(p, v, DT)
-    assert np.array_equal(p, want)
+@pytest.mark.parametrize("kick_checked", KICK_CHECKED)
+def test_kick_checked_and_verlet_half_step_match_numpy_bit_for_bit(kick_checked):
+    p, v, f, inverse, inverse_xyz = random_state(2 * PARALLEL_MIN_PARTICLES + 1, seed=5)
+    want_v = v + (inverse[:, None] * (0.5 * DT)) * f
+    want_p = p + want_v * DT
+    assert kernels.kick_drift(p, v, inverse_xyz, f, 0.5 * DT, DT, STATE_LIMIT) == (-1, -1)
+    assert np.array_equal(v, want_v) and np.array_equal(p, want_p)
+    want_v = v + (inverse[:, None] * DT) * f
+    assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == (-1, -1)
+    assert np.array_equal(v, want_v) and np.array_equal(p, want_p)
 
 
 BAD = [np.nan, np.inf, -np.inf, 1e39]
@@ -92,6 +93,7 @@ def test_update_reports_the_first_bad_row_like_a_row_scan(name, seed):
     kernel, reference = UPDATES[name]
     rng = np.random.default_rng(seed)
     count = 2 * PARALLEL_MIN_PARTICLES + 3 if name.endswith("halves") else 500
+    # in the halves, the bad values land in either half or both
     p, v, f, _, inverse_xyz = random_state(count, seed=100 + seed)
     inverse_xyz[:] = 1.0  # every row movable, so a bad force reaches v and p
     for _ in range(int(rng.integers(1, 4))):
@@ -102,15 +104,16 @@ def test_update_reports_the_first_bad_row_like_a_row_scan(name, seed):
     assert kernel(p, v, inverse_xyz, f, DT, STATE_LIMIT) == first_bad_reference(want_p, want_v)
 
 
+@pytest.mark.parametrize("kick_checked", KICK_CHECKED)
 @pytest.mark.parametrize("where", ["position", "velocity", "force"])
-def test_kick_checked_reports_the_first_bad_row_like_a_row_scan(where):
-    p, v, f, _, inverse_xyz = random_state(300, seed=8)
-    {"position": p, "velocity": v, "force": f}[where][123, 2] = np.inf
+def test_kick_checked_reports_the_first_bad_row_like_a_row_scan(kick_checked, where):
+    p, v, f, _, inverse_xyz = random_state(2 * PARALLEL_MIN_PARTICLES + 1, seed=8)
+    inverse_xyz[:] = 1.0
+    {"position": p, "velocity": v, "force": f}[where][PARALLEL_MIN_PARTICLES + 123, 2] = np.inf
+    p[PARALLEL_MIN_PARTICLES + 200, 0] = np.nan  # a later bad row must not win
     with np.errstate(invalid="ignore"):
         want_v = v + (inverse_xyz * DT) * f
-    assert kernels.kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == first_bad_reference(
-        p, want_v
-    )
+    assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == first_bad_reference(p, want_v)
 
 
 def test_halves_copy_and_zero():
@@ -150,3 +153,15 @@ def test_mass_edit_updates_the_per_component_inverse_mass():
     world.step(DT)
     columns = world.columns
     assert np.array_equal(columns.inverse_mass_xyz, np.repeat([0.25, 0.0], 3).reshape(2, 3))
+
+
+def test_runge_kutta_increment_matches_numpy_and_reports_the_first_bad_row():
+    p, v, dp, _, _ = random_state(400, seed=11)
+    dv = -v.copy()
+    want_p, want_v = p + dp, v + dv
+    assert kernels.apply_increment(p, v, dp, dv, STATE_LIMIT) == (-1, -1)
+    assert np.array_equal(p, want_p) and np.array_equal(v, want_v)
+    dv[200, 1], dp[300, 0] = np.inf, np.nan
+    with np.errstate(invalid="ignore"):
+        want_p, want_v = p + dp, v + dv
+    assert kernels.apply_increment(p, v, dp, dv, STATE_LIMIT) == first_bad_reference(want_p, want_v)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, drift_kick
+from systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves
 
 
 @register_integrator
@@ -21,4 +21,5 @@ class ExplicitEuler(Integrator):
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        return drift_kick(state.position, state.velocity, w, f, dt, STATE_LIMIT)
+        update = drift_kick_halves if forces.row_halves else drift_kick  # see ecs.halves
+        return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)

@@ -34,72 +34,21 @@ def first_bad(position, velocity, limit, start, stop):
 
 
 @njit(cache=True, nogil=True)
-def kick(velocity, inverse_mass_xyz, force, dt):
-    """v += (f / m) dt."""
-    v, w, f = velocity.reshape(-1), inverse_mass_xyz.reshape(-1), force.reshape(-1)
-    for m in range(v.shape[0]):
-        v[m] += w[m] * dt * f[m]
+def kick_drift_rows(
+    position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit, start, stop
+):
+    """Rows [start, stop): v += (f / m) kick_dt, then p += v drift_dt with the new v; checked.
 
-
-@njit(cache=True, nogil=True)
-def drift(position, velocity, dt):
-    """p += v dt."""
-    p, v = position.reshape(-1), velocity.reshape(-1)
-    for m in range(p.shape[0]):
-        p[m] += v[m] * dt
-
-
-@njit(cache=True, nogil=True)
-def kick_checked(velocity, inverse_mass_xyz, force, dt, position, limit):
-    """v += (f / m) dt, then check the state (see the module docstring)."""
-    p, v = position.reshape(-1), velocity.reshape(-1)
-    w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
-    ok = True
-    for m in range(v.shape[0]):
-        new_v = v[m] + w[m] * dt * f[m]
-        v[m] = new_v
-        ok &= (abs(p[m]) <= limit) & (abs(new_v) <= limit)
-    if ok:
-        return -1, -1
-    return first_bad(position, velocity, limit, 0, position.shape[0])
-
-
-@njit(cache=True, nogil=True)
-def kick_drift(position, velocity, inverse_mass_xyz, force, dt, limit):
-    """v += (f / m) dt, then p += v dt with the new v: one semi-implicit Euler step; checked."""
-    n = position.shape[0]
-    return kick_drift_rows(position, velocity, inverse_mass_xyz, force, dt, limit, 0, n)
-
-
-@njit(cache=True, nogil=True, parallel=True)
-def kick_drift_halves(position, velocity, inverse_mass_xyz, force, dt, limit):
-    """:func:`kick_drift` with each half of the rows on a thread of its own (see ecs.halves).
-
-    Rows are independent, so the result is bit-identical to the serial loop's; the first bad
-    row is the first half's if it has one.
+    With kick_dt = drift_dt = dt, one semi-implicit Euler step; with kick_dt = dt / 2, the first
+    half of a velocity Verlet step.
     """
-    n = position.shape[0]
-    found = np.full((2, 2), -1, dtype=np.int64)
-    for half in prange(2):
-        start, stop = half * n // 2, (half + 1) * n // 2
-        w = inverse_mass_xyz
-        row, kind = kick_drift_rows(position, velocity, w, force, dt, limit, start, stop)
-        found[half, 0] = row
-        found[half, 1] = kind
-    first = 0 if found[0, 0] >= 0 else 1
-    return found[first, 0], found[first, 1]
-
-
-@njit(cache=True, nogil=True)
-def kick_drift_rows(position, velocity, inverse_mass_xyz, force, dt, limit, start, stop):
-    """One semi-implicit Euler step of rows [start, stop); (row, kind) of the first bad value."""
     p, v = position.reshape(-1), velocity.reshape(-1)
     w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
     ok = True
     for m in range(np.uint64(3 * start), np.uint64(3 * stop)):  # unsigned: no wraparound check
-        new_v = v[m] + w[m] * dt * f[m]
+        new_v = v[m] + w[m] * kick_dt * f[m]
         v[m] = new_v
-        new_p = p[m] + new_v * dt
+        new_p = p[m] + new_v * drift_dt
         p[m] = new_p
         ok &= (abs(new_p) <= limit) & (abs(new_v) <= limit)
     if ok:
@@ -108,12 +57,27 @@ def kick_drift_rows(position, velocity, inverse_mass_xyz, force, dt, limit, star
 
 
 @njit(cache=True, nogil=True)
-def drift_kick(position, velocity, inverse_mass_xyz, force, dt, limit):
-    """p += v dt with the old v, then v += (f / m) dt: one explicit Euler step; checked."""
+def kick_checked_rows(velocity, inverse_mass_xyz, force, dt, position, limit, start, stop):
+    """Rows [start, stop): v += (f / m) dt, then check the state (positions unchanged)."""
     p, v = position.reshape(-1), velocity.reshape(-1)
     w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
     ok = True
-    for m in range(p.shape[0]):
+    for m in range(np.uint64(3 * start), np.uint64(3 * stop)):
+        new_v = v[m] + w[m] * dt * f[m]
+        v[m] = new_v
+        ok &= (abs(p[m]) <= limit) & (abs(new_v) <= limit)
+    if ok:
+        return -1, -1
+    return first_bad(position, velocity, limit, start, stop)
+
+
+@njit(cache=True, nogil=True)
+def drift_kick_rows(position, velocity, inverse_mass_xyz, force, dt, limit, start, stop):
+    """Rows [start, stop): p += v dt with the old v, then v += (f / m) dt (explicit Euler)."""
+    p, v = position.reshape(-1), velocity.reshape(-1)
+    w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
+    ok = True
+    for m in range(np.uint64(3 * start), np.uint64(3 * stop)):
         new_p = p[m] + v[m] * dt
         p[m] = new_p
         new_v = v[m] + w[m] * dt * f[m]
@@ -121,4 +85,92 @@ def drift_kick(position, velocity, inverse_mass_xyz, force, dt, limit):
         ok &= (abs(new_p) <= limit) & (abs(new_v) <= limit)
     if ok:
         return -1, -1
+    return first_bad(position, velocity, limit, start, stop)
+
+
+@njit(cache=True, nogil=True)
+def apply_increment(position, velocity, dp, dv, limit):
+    """y0 += (dp, dv), each float64 (N, 3): Runge-Kutta's last stage; checked."""
+    p, v, dp, dv = position.reshape(-1), velocity.reshape(-1), dp.reshape(-1), dv.reshape(-1)
+    ok = True
+    for m in range(p.shape[0]):
+        new_p = p[m] + dp[m]
+        new_v = v[m] + dv[m]
+        p[m] = new_p
+        v[m] = new_v
+        ok &= (abs(new_p) <= limit) & (abs(new_v) <= limit)
+    if ok:
+        return -1, -1
     return first_bad(position, velocity, limit, 0, position.shape[0])
+
+
+# Each update comes serial and in row halves (see ecs.halves); rows are independent, so both
+# give the same bits, and the halves report the first half's bad row if it has one.
+
+
+@njit(cache=True, nogil=True)
+def kick_drift(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit):
+    """:func:`kick_drift_rows` over all rows."""
+    n = position.shape[0]
+    return kick_drift_rows(
+        position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit, 0, n
+    )
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def kick_drift_halves(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit):
+    """:func:`kick_drift` with each half of the rows on a thread of its own."""
+    n, w = position.shape[0], inverse_mass_xyz
+    found = np.full((2, 2), -1, dtype=np.int64)
+    for half in prange(2):
+        start, stop = half * n // 2, (half + 1) * n // 2
+        row, kind = kick_drift_rows(
+            position, velocity, w, force, kick_dt, drift_dt, limit, start, stop
+        )
+        found[half, 0], found[half, 1] = row, kind
+    return first_of_halves(found)
+
+
+@njit(cache=True, nogil=True)
+def kick_checked(velocity, inverse_mass_xyz, force, dt, position, limit):
+    """:func:`kick_checked_rows` over all rows."""
+    n = position.shape[0]
+    return kick_checked_rows(velocity, inverse_mass_xyz, force, dt, position, limit, 0, n)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def kick_checked_halves(velocity, inverse_mass_xyz, force, dt, position, limit):
+    """:func:`kick_checked` with each half of the rows on a thread of its own."""
+    n, w = position.shape[0], inverse_mass_xyz
+    found = np.full((2, 2), -1, dtype=np.int64)
+    for half in prange(2):
+        start, stop = half * n // 2, (half + 1) * n // 2
+        row, kind = kick_checked_rows(velocity, w, force, dt, position, limit, start, stop)
+        found[half, 0], found[half, 1] = row, kind
+    return first_of_halves(found)
+
+
+@njit(cache=True, nogil=True)
+def drift_kick(position, velocity, inverse_mass_xyz, force, dt, limit):
+    """:func:`drift_kick_rows` over all rows."""
+    n = position.shape[0]
+    return drift_kick_rows(position, velocity, inverse_mass_xyz, force, dt, limit, 0, n)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def drift_kick_halves(position, velocity, inverse_mass_xyz, force, dt, limit):
+    """:func:`drift_kick` with each half of the rows on a thread of its own."""
+    n, w = position.shape[0], inverse_mass_xyz
+    found = np.full((2, 2), -1, dtype=np.int64)
+    for half in prange(2):
+        start, stop = half * n // 2, (half + 1) * n // 2
+        row, kind = drift_kick_rows(position, velocity, w, force, dt, limit, start, stop)
+        found[half, 0], found[half, 1] = row, kind
+    return first_of_halves(found)
+
+
+@njit(cache=True, nogil=True)
+def first_of_halves(found):
+    """The first half's (row, kind) if it found a bad value, else the second's; found (2, 2)."""
+    first = 0 if found[0, 0] >= 0 else 1
+    return found[first, 0], found[first, 1]

@@ -16,49 +16,45 @@ from numba import njit
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns, State
-from systems.integrators.kernels import STATE_LIMIT
+from systems.integrators.kernels import STATE_LIMIT, apply_increment
+
+# Flat loops over the 3N components with a per-component inverse mass vectorize (see
+# systems.integrators.kernels); each component sees the operations of the row loop, in its order.
 
 
 @njit(cache=True, nogil=True)
-def probe_state(p0, v0, v_prev, force_prev, inverse_mass, c, probe_p, probe_v):
+def probe_state(p0, v0, v_prev, force_prev, inverse_mass_xyz, c, probe_p, probe_v):
     """probe = y0 + c k_prev, with k_prev = (v_prev, force_prev / m)."""
-    for i in range(p0.shape[0]):
-        w = inverse_mass[i]
-        for k in range(3):
-            probe_p[i, k] = p0[i, k] + c * v_prev[i, k]
-            probe_v[i, k] = v0[i, k] + c * w * force_prev[i, k]
+    p0, v0, v_prev, force_prev = (
+        p0.reshape(-1),
+        v0.reshape(-1),
+        v_prev.reshape(-1),
+        force_prev.reshape(-1),
+    )
+    w, probe_p, probe_v = inverse_mass_xyz.reshape(-1), probe_p.reshape(-1), probe_v.reshape(-1)
+    for m in range(p0.shape[0]):
+        probe_p[m] = p0[m] + c * v_prev[m]
+        probe_v[m] = v0[m] + c * w[m] * force_prev[m]
 
 
 @njit(cache=True, nogil=True)
-def add_slope(dp, dv, v_stage, force_stage, inverse_mass, c, first):
+def add_slope(dp, dv, v_stage, force_stage, inverse_mass_xyz, c, first):
     """(dp, dv) (+)= c k, with k = (v_stage, force_stage / m); ``first`` assigns."""
-    for i in range(dp.shape[0]):
-        w = inverse_mass[i]
-        for k in range(3):
-            if first:
-                dp[i, k] = c * v_stage[i, k]
-                dv[i, k] = c * w * force_stage[i, k]
-            else:
-                dp[i, k] += c * v_stage[i, k]
-                dv[i, k] += c * w * force_stage[i, k]
-
-
-@njit(cache=True, nogil=True)
-def apply_increment(position, velocity, dp, dv, limit):
-    """y0 += (dp, dv), checking the new state (see systems.integrators.kernels)."""
-    bad_row, bad_kind = -1, -1
-    for i in range(position.shape[0]):
-        for k in range(3):
-            p = position[i, k] + dp[i, k]
-            v = velocity[i, k] + dv[i, k]
-            position[i, k] = p
-            velocity[i, k] = v
-            if bad_row < 0:
-                if not abs(p) <= limit:
-                    bad_row, bad_kind = i, 0
-                elif not abs(v) <= limit:
-                    bad_row, bad_kind = i, 1
-    return bad_row, bad_kind
+    dp, dv, v_stage, force_stage = (
+        dp.reshape(-1),
+        dv.reshape(-1),
+        v_stage.reshape(-1),
+        force_stage.reshape(-1),
+    )
+    w = inverse_mass_xyz.reshape(-1)
+    if first:
+        for m in range(dp.shape[0]):
+            dp[m] = c * v_stage[m]
+            dv[m] = c * w[m] * force_stage[m]
+    else:
+        for m in range(dp.shape[0]):
+            dp[m] += c * v_stage[m]
+            dv[m] += c * w[m] * force_stage[m]
 
 
 @register_integrator
@@ -76,7 +72,7 @@ class RungeKutta4(Integrator):
         self.dv = np.zeros((count, 3))
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
-        state, w = columns.state, columns.inverse_mass
+        state, w = columns.state, columns.inverse_mass_xyz
         p0, v0 = state.position, state.velocity
         add_slope(self.dp, self.dv, v0, columns.force, w, dt / 6.0, True)  # k1
         v_prev, force_prev = v0, columns.force

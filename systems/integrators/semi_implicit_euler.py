@@ -22,4 +22,4 @@ class SemiImplicitEuler(Integrator):
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
         update = kick_drift_halves if forces.row_halves else kick_drift  # see ecs.halves
-        return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)
+        return update(state.position, state.velocity, w, f, dt, dt, STATE_LIMIT)

@@ -14,7 +14,13 @@ import numpy as np
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, drift, kick, kick_checked
+from systems.integrators.kernels import (
+    STATE_LIMIT,
+    kick_checked,
+    kick_checked_halves,
+    kick_drift,
+    kick_drift_halves,
+)
 
 
 @register_integrator
@@ -42,13 +48,15 @@ class VelocityVerlet(Integrator):
         return True
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
-        state = columns.state
+        state, w = columns.state, columns.inverse_mass_xyz
         half = 0.5 * dt
-        kick(state.velocity, columns.inverse_mass_xyz, columns.force, half)
-        drift(state.position, state.velocity, dt)
+        # Row halves (see ecs.halves) keep each row on the thread that sums its forces.
+        kick_drift_ = kick_drift_halves if forces.row_halves else kick_drift
+        kick_checked_ = kick_checked_halves if forces.row_halves else kick_checked
+        # Kick by dt/2, drift by dt. Its check is not needed: the end of the step is checked.
+        kick_drift_(state.position, state.velocity, w, columns.force, half, dt, STATE_LIMIT)
         forces(state, self.force_end)
-        w, f = columns.inverse_mass_xyz, self.force_end
-        check = kick_checked(state.velocity, w, f, half, state.position, STATE_LIMIT)
+        check = kick_checked_(state.velocity, w, self.force_end, half, state.position, STATE_LIMIT)
         np.copyto(self.position_end, state.position)
         self.reusable = True
         return check
