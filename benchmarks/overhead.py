@@ -6,7 +6,7 @@
 Prints the time of one ``World.step`` (all stages: structure probe, clear and force stages,
 integrator, blow-up guard, record stage) on a one-particle world, where nearly all of it is
 overhead, and on the G x G benchmark cloth next to the same kernels called directly on copies of
-its arrays (constant forces copied in, springs summed, semi-implicit Euler update). Best and
+its arrays (the clear stage, each force model, the semi-implicit Euler update). Best and
 median of R rounds, in us. Same process, interleaved, so machine load hits both alike.
 """
 
@@ -24,13 +24,11 @@ for _path in (str(HERE.parent), str(HERE)):
     if _path not in sys.path:
         sys.path.insert(0, _path)
 
-import numpy as np  # noqa: E402
 import scenes  # noqa: E402
 from motes_runner import MotesRunner  # noqa: E402
 
 from components import Mass, Position, Velocity  # noqa: E402
 from ecs import World  # noqa: E402
-from ecs.halves import copy_halves  # noqa: E402
 from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves  # noqa: E402
 
 DT = 1.0 / 600.0
@@ -46,10 +44,7 @@ def bare_kernels(world: World) -> Callable[[], None]:
     update = kick_drift_halves if halves else kick_drift
 
     def step() -> None:
-        if halves:
-            copy_halves(forces.base, force)
-        else:
-            np.copyto(force, forces.base)
+        forces.clear(force)
         for model in forces.models:
             model.accumulate(position, velocity, force)
         update(position, velocity, w, force, DT, DT, STATE_LIMIT)

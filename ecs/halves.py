@@ -1,12 +1,13 @@
 """Row halves: how motes uses two threads without changing a single bit of the result.
 
-From a size on, each per-row pass of a step (the clear stage, the spring sum, the update) cuts
-the rows into the same two halves, [0, N // 2) and [N // 2, N), and runs each half on a thread
-of its own. Keeping the cut the same in every pass keeps a row's data in the cache of the core
-that last wrote it; a serial pass between two parallel ones moves half the columns between the
-cores twice a step (G = 100 cloth: 91 -> 69 us a step once the clear and the update were split
-like the spring sum). Rows are independent in these passes, so the results do not depend on the
-number of threads.
+From a size on, the per-row passes that dominate a step (the clear stage, the spring sum, and
+the update of semi-implicit Euler, explicit Euler and velocity Verlet) cut the rows into the
+same two halves, [0, N // 2) and [N // 2, N), and run each half on a thread of its own; RK4's
+and implicit Euler's stages and the other force models stay serial. Keeping the cut the same
+in every pass keeps a row's data in the cache of the core that last wrote it; a serial pass
+between two parallel ones moves half the columns between the cores twice a step (G = 100
+cloth: 91 -> 69 us a step once the clear and the update were split like the spring sum). Rows
+are independent in these passes, so the results do not depend on the number of threads.
 
 A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
 sums by halves (``row_halves = True``, the spring model from its own threshold on).

@@ -7,27 +7,13 @@ the particle and the likely cause: dt against the stiffest part of the model.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ecs.errors import BlowUpError
 from ecs.registry import register_system
 from ecs.schedule import Stage
 from ecs.stability import estimate
 from ecs.world import World
-from systems.integrators.kernels import STATE_LIMIT
-
-
-@njit(cache=True, nogil=True)
-def first_bad_row(position, velocity, limit):
-    """(row, 0 for position / 1 for velocity) of the first bad value, or (-1, -1)."""
-    for i in range(position.shape[0]):
-        for k in range(3):
-            if not (abs(position[i, k]) <= limit):  # also catches NaN
-                return i, 0
-        for k in range(3):
-            if not (abs(velocity[i, k]) <= limit):
-                return i, 1
-    return -1, -1
+from systems.integrators.kernels import STATE_LIMIT, first_bad
 
 
 def stiffest_part(world: World) -> tuple[float, str] | None:
@@ -82,7 +68,7 @@ class BlowUpGuard:
         check = world.state_check
         if check is None:  # the integrator did not scan the state it wrote: scan it here
             state = world.built_columns.state
-            check = first_bad_row(state.position, state.velocity, STATE_LIMIT)
+            check = first_bad(state.position, state.velocity, STATE_LIMIT, 0, state.count)
         row, which = check
         if row < 0:
             return

@@ -62,9 +62,9 @@ def test_same_world_twice_is_bit_identical():
     assert np.array_equal(runs[0], runs[1])
 
 
-def big_cloth(grid: int = 70) -> World:
+def big_cloth(grid: int = 70, integrator: str = "semi-implicit-euler") -> World:
     """A cloth with 2 G (G - 1) = 9,660 springs: enough for the two-halves parallel sum."""
-    world = World(integrator="semi-implicit-euler")
+    world = World(integrator=integrator)
     ids = [
         world.spawn(Position(0.1 * j, 0.0, -0.1 * i), Mass(np.inf if i == 0 else 1.0))
         for i in range(grid)
@@ -126,3 +126,29 @@ def test_parallel_update_is_bit_identical_for_any_thread_count():
     t = 20 / 600  # and it is the right answer: semi-implicit Euler under constant gravity
     expected_z = start[:, 2] + speed[:, 2] * t - 9.807 * (1 / 600) ** 2 * 20 * 21 / 2
     assert np.abs(runs[0][:, 2] - expected_z).max() < 1e-12
+
+
+@pytest.mark.parametrize("integrator", ["explicit-euler", "velocity-verlet", "rk4"])
+def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(integrator):
+    """The halves (ecs.halves) change where rows are computed, never what: one thread, two
+    threads and the serial loops give the same bits."""
+    import numba
+
+    threads, runs = numba.get_num_threads(), []
+    dt = 1 / 1200 if integrator == "explicit-euler" else 1 / 600  # explicit Euler grows energy
+    try:
+        for used in (1, threads):
+            numba.set_num_threads(used)
+            world = big_cloth(integrator=integrator)
+            world.run(1, dt)
+            assert world._forces.row_halves  # the split path is in use
+            world.run(59, dt)
+            runs.append(world.positions.copy())
+    finally:
+        numba.set_num_threads(threads)
+    serial = big_cloth(integrator=integrator)
+    serial.run(1, dt)
+    serial._forces.row_halves = False  # serial clear and update; the spring sum keeps its order
+    serial.run(59, dt)
+    assert np.array_equal(runs[0], runs[1])
+    assert np.array_equal(runs[0], serial.positions)

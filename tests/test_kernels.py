@@ -31,13 +31,13 @@ def random_state(count: int, seed: int):
 
 
 def first_bad_reference(p: np.ndarray, v: np.ndarray) -> tuple[int, int]:
-    for i in range(p.shape[0]):
-        for k in range(3):
-            if not abs(p[i, k]) <= STATE_LIMIT:
-                return i, 0
-            if not abs(v[i, k]) <= STATE_LIMIT:
-                return i, 1
-    return -1, -1
+    """The first row with a bad value; its position is reported before its velocity."""
+    bad_p = ~(np.abs(p) <= STATE_LIMIT).all(axis=1)
+    bad_v = ~(np.abs(v) <= STATE_LIMIT).all(axis=1)
+    rows = np.flatnonzero(bad_p | bad_v)
+    if rows.size == 0:
+        return -1, -1
+    return int(rows[0]), 0 if bad_p[rows[0]] else 1
 
 
 def kick_drift_reference(p, v, f, inverse, dt):
@@ -72,12 +72,13 @@ def test_update_matches_numpy_bit_for_bit(name, count):
     assert np.array_equal(p, want_p) and np.array_equal(v, want_v)
 
 
+@pytest.mark.parametrize("kick_drift", [kernels.kick_drift, kernels.kick_drift_halves])
 @pytest.mark.parametrize("kick_checked", KICK_CHECKED)
-def test_kick_checked_and_verlet_half_step_match_numpy_bit_for_bit(kick_checked):
+def test_kick_checked_and_verlet_half_step_match_numpy_bit_for_bit(kick_drift, kick_checked):
     p, v, f, inverse, inverse_xyz = random_state(2 * PARALLEL_MIN_PARTICLES + 1, seed=5)
-    want_v = v + (inverse[:, None] * (0.5 * DT)) * f
+    want_v = v + (inverse[:, None] * (0.5 * DT)) * f  # kick by dt / 2, drift by dt
     want_p = p + want_v * DT
-    assert kernels.kick_drift(p, v, inverse_xyz, f, 0.5 * DT, DT, STATE_LIMIT) == (-1, -1)
+    assert kick_drift(p, v, inverse_xyz, f, 0.5 * DT, DT, STATE_LIMIT) == (-1, -1)
     assert np.array_equal(v, want_v) and np.array_equal(p, want_p)
     want_v = v + (inverse[:, None] * DT) * f
     assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == (-1, -1)
@@ -114,6 +115,29 @@ def test_kick_checked_reports_the_first_bad_row_like_a_row_scan(kick_checked, wh
     with np.errstate(invalid="ignore"):
         want_v = v + (inverse_xyz * DT) * f
     assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == first_bad_reference(p, want_v)
+
+
+HALF = PARALLEL_MIN_PARTICLES  # the cut of a 2 * HALF + 1 row state
+
+
+@pytest.mark.parametrize("name", UPDATES)
+def test_first_half_wins_and_position_before_velocity_within_a_row(name):
+    kernel, _ = UPDATES[name]
+    p, v, f, _, inverse_xyz = random_state(2 * HALF + 1, seed=12)
+    p[HALF + 5, 0] = np.nan  # second half
+    v[HALF - 3, 0], p[HALF - 3, 2] = np.inf, 1e39  # first half: bad v at x, bad p at z
+    assert kernel(p, v, inverse_xyz, f, DT, STATE_LIMIT) == (HALF - 3, 0)
+
+
+@pytest.mark.parametrize("kick_checked", KICK_CHECKED)
+def test_kick_checked_first_half_wins_and_position_before_velocity(kick_checked):
+    p, v, f, _, inverse_xyz = random_state(2 * HALF + 1, seed=13)
+    inverse_xyz[:] = 1.0
+    f[HALF + 7, 1] = np.inf  # second half, through the kick
+    v[10, 0], p[10, 1] = np.nan, -np.inf  # first half: bad v at x, bad p at y
+    assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == (10, 0)
+    p[10, 1] = 0.0
+    assert kick_checked(v, inverse_xyz, f, DT, p, STATE_LIMIT) == (10, 1)
 
 
 def test_halves_copy_and_zero():
@@ -165,3 +189,12 @@ def test_runge_kutta_increment_matches_numpy_and_reports_the_first_bad_row():
     with np.errstate(invalid="ignore"):
         want_p, want_v = p + dp, v + dv
     assert kernels.apply_increment(p, v, dp, dv, STATE_LIMIT) == first_bad_reference(want_p, want_v)
+
+
+@pytest.mark.parametrize("name", UPDATES)
+def test_update_rejects_a_per_row_inverse_mass(name):
+    """(N,) instead of (N, 3) must raise, not read past the array."""
+    kernel, _ = UPDATES[name]
+    p, v, f, inverse, _ = random_state(5, seed=14)
+    with pytest.raises(ValueError, match="size"):
+        kernel(p, v, inverse, f, DT, STATE_LIMIT)

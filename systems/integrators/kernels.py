@@ -1,4 +1,5 @@
-"""Fused per-particle update loops shared by the integrators (float64 (N, 3) arrays, in place).
+"""Fused per-particle update loops shared by the integrators (C-contiguous float64 (N, 3) arrays,
+in place).
 
 The loops that write the final state also check it: they return (row, 0) for the first position,
 (row, 1) for the first velocity that is non-finite or beyond ``limit`` (float32's largest value,
@@ -22,12 +23,16 @@ STATE_LIMIT = float(np.finfo(np.float32).max)
 
 @njit(cache=True, nogil=True)
 def first_bad(position, velocity, limit, start, stop):
-    """(row, 0) for the first position, (row, 1) for the first velocity in rows [start, stop)
-    that is non-finite or beyond ``limit``, scanning row by row, x to z; (-1, -1) for none."""
+    """The first row in [start, stop) with a value that is non-finite (NaN too) or beyond
+    ``limit``: (row, 0) if its position is bad, else (row, 1) for its velocity; (-1, -1) for none.
+
+    The one definition of "first bad": the integrators' checks and the blow-up guard use it.
+    """
     for i in range(start, stop):
         for k in range(3):
             if not abs(position[i, k]) <= limit:
                 return i, 0
+        for k in range(3):
             if not abs(velocity[i, k]) <= limit:
                 return i, 1
     return -1, -1
@@ -42,8 +47,9 @@ def kick_drift_rows(
     With kick_dt = drift_dt = dt, one semi-implicit Euler step; with kick_dt = dt / 2, the first
     half of a velocity Verlet step.
     """
-    p, v = position.reshape(-1), velocity.reshape(-1)
-    w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
+    size = 3 * position.shape[0]  # not -1: a wrong-sized array raises rather than is overrun
+    p, v = position.reshape(size), velocity.reshape(size)
+    w, f = inverse_mass_xyz.reshape(size), force.reshape(size)
     ok = True
     for m in range(np.uint64(3 * start), np.uint64(3 * stop)):  # unsigned: no wraparound check
         new_v = v[m] + w[m] * kick_dt * f[m]
@@ -59,8 +65,9 @@ def kick_drift_rows(
 @njit(cache=True, nogil=True)
 def kick_checked_rows(velocity, inverse_mass_xyz, force, dt, position, limit, start, stop):
     """Rows [start, stop): v += (f / m) dt, then check the state (positions unchanged)."""
-    p, v = position.reshape(-1), velocity.reshape(-1)
-    w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
+    size = 3 * position.shape[0]  # not -1: a wrong-sized array raises rather than is overrun
+    p, v = position.reshape(size), velocity.reshape(size)
+    w, f = inverse_mass_xyz.reshape(size), force.reshape(size)
     ok = True
     for m in range(np.uint64(3 * start), np.uint64(3 * stop)):
         new_v = v[m] + w[m] * dt * f[m]
@@ -74,8 +81,9 @@ def kick_checked_rows(velocity, inverse_mass_xyz, force, dt, position, limit, st
 @njit(cache=True, nogil=True)
 def drift_kick_rows(position, velocity, inverse_mass_xyz, force, dt, limit, start, stop):
     """Rows [start, stop): p += v dt with the old v, then v += (f / m) dt (explicit Euler)."""
-    p, v = position.reshape(-1), velocity.reshape(-1)
-    w, f = inverse_mass_xyz.reshape(-1), force.reshape(-1)
+    size = 3 * position.shape[0]  # not -1: a wrong-sized array raises rather than is overrun
+    p, v = position.reshape(size), velocity.reshape(size)
+    w, f = inverse_mass_xyz.reshape(size), force.reshape(size)
     ok = True
     for m in range(np.uint64(3 * start), np.uint64(3 * stop)):
         new_p = p[m] + v[m] * dt
@@ -91,7 +99,13 @@ def drift_kick_rows(position, velocity, inverse_mass_xyz, force, dt, limit, star
 @njit(cache=True, nogil=True)
 def apply_increment(position, velocity, dp, dv, limit):
     """y0 += (dp, dv), each float64 (N, 3): Runge-Kutta's last stage; checked."""
-    p, v, dp, dv = position.reshape(-1), velocity.reshape(-1), dp.reshape(-1), dv.reshape(-1)
+    size = 3 * position.shape[0]
+    p, v, dp, dv = (
+        position.reshape(size),
+        velocity.reshape(size),
+        dp.reshape(size),
+        dv.reshape(size),
+    )
     ok = True
     for m in range(p.shape[0]):
         new_p = p[m] + dp[m]
@@ -121,6 +135,7 @@ def kick_drift(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, l
 def kick_drift_halves(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit):
     """:func:`kick_drift` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
+    same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
     found = np.full((2, 2), -1, dtype=np.int64)
     for half in prange(2):
         start, stop = half * n // 2, (half + 1) * n // 2
@@ -142,6 +157,7 @@ def kick_checked(velocity, inverse_mass_xyz, force, dt, position, limit):
 def kick_checked_halves(velocity, inverse_mass_xyz, force, dt, position, limit):
     """:func:`kick_checked` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
+    same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
     found = np.full((2, 2), -1, dtype=np.int64)
     for half in prange(2):
         start, stop = half * n // 2, (half + 1) * n // 2
@@ -161,12 +177,21 @@ def drift_kick(position, velocity, inverse_mass_xyz, force, dt, limit):
 def drift_kick_halves(position, velocity, inverse_mass_xyz, force, dt, limit):
     """:func:`drift_kick` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
+    same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
     found = np.full((2, 2), -1, dtype=np.int64)
     for half in prange(2):
         start, stop = half * n // 2, (half + 1) * n // 2
         row, kind = drift_kick_rows(position, velocity, w, force, dt, limit, start, stop)
         found[half, 0], found[half, 1] = row, kind
     return first_of_halves(found)
+
+
+@njit(cache=True, nogil=True)
+def same_sizes(position, velocity, inverse_mass_xyz, force):
+    """Raise ValueError unless all four arrays hold 3 N values, N = position's rows."""
+    size = 3 * position.shape[0]
+    if velocity.size != size or inverse_mass_xyz.size != size or force.size != size:
+        raise ValueError("array sizes differ: every array must be (N, 3)")
 
 
 @njit(cache=True, nogil=True)

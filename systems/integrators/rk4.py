@@ -25,14 +25,15 @@ from systems.integrators.kernels import STATE_LIMIT, apply_increment
 @njit(cache=True, nogil=True)
 def probe_state(p0, v0, v_prev, force_prev, inverse_mass_xyz, c, probe_p, probe_v):
     """probe = y0 + c k_prev, with k_prev = (v_prev, force_prev / m)."""
+    n = p0.size  # every array is (N, 3); a wrong-sized one raises in reshape
     p0, v0, v_prev, force_prev = (
-        p0.reshape(-1),
-        v0.reshape(-1),
-        v_prev.reshape(-1),
-        force_prev.reshape(-1),
+        p0.reshape(n),
+        v0.reshape(n),
+        v_prev.reshape(n),
+        force_prev.reshape(n),
     )
-    w, probe_p, probe_v = inverse_mass_xyz.reshape(-1), probe_p.reshape(-1), probe_v.reshape(-1)
-    for m in range(p0.shape[0]):
+    w, probe_p, probe_v = inverse_mass_xyz.reshape(n), probe_p.reshape(n), probe_v.reshape(n)
+    for m in range(n):
         probe_p[m] = p0[m] + c * v_prev[m]
         probe_v[m] = v0[m] + c * w[m] * force_prev[m]
 
@@ -40,21 +41,22 @@ def probe_state(p0, v0, v_prev, force_prev, inverse_mass_xyz, c, probe_p, probe_
 @njit(cache=True, nogil=True)
 def add_slope(dp, dv, v_stage, force_stage, inverse_mass_xyz, c, first):
     """(dp, dv) (+)= c k, with k = (v_stage, force_stage / m); ``first`` assigns."""
-    dp, dv, v_stage, force_stage = (
-        dp.reshape(-1),
-        dv.reshape(-1),
-        v_stage.reshape(-1),
-        force_stage.reshape(-1),
+    n = dp.size
+    dp, dv, v_stage, force = (
+        dp.reshape(n),
+        dv.reshape(n),
+        v_stage.reshape(n),
+        force_stage.reshape(n),
     )
-    w = inverse_mass_xyz.reshape(-1)
+    w = inverse_mass_xyz.reshape(n)
     if first:
-        for m in range(dp.shape[0]):
+        for m in range(n):
             dp[m] = c * v_stage[m]
-            dv[m] = c * w[m] * force_stage[m]
+            dv[m] = c * w[m] * force[m]
     else:
-        for m in range(dp.shape[0]):
+        for m in range(n):
             dp[m] += c * v_stage[m]
-            dv[m] += c * w[m] * force_stage[m]
+            dv[m] += c * w[m] * force[m]
 
 
 @register_integrator
