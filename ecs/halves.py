@@ -10,11 +10,15 @@ cloth: 91 -> 69 us a step once the clear and the update were split like the spri
 are independent in these passes, so the results do not depend on the number of threads.
 
 A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
-sums by halves (``row_halves = True``, the spring model from its own threshold on).
+sums by halves (``row_halves = True``, the spring model from its own threshold on), and only if
+:func:`threads_pay`. Otherwise the same passes run on one thread, in the same order: the
+results are the same bits either way.
 """
 
 from __future__ import annotations
 
+import numba
+import numpy as np
 from numba import njit, prange
 
 PARALLEL_MIN_PARTICLES = 20_000
@@ -37,3 +41,29 @@ def zero_halves(target):
     n = target.shape[0]
     for half in prange(2):
         target[half * n // 2 : (half + 1) * n // 2] = 0.0
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _start_threads(out):
+    for half in prange(2):
+        out[half] = half
+
+
+_threads_pay: bool | None = None
+
+
+def threads_pay() -> bool:
+    """Whether a parallel region is cheap enough for the halves: numba has two or more threads
+    and its threading layer is OpenMP or TBB, not its fallback, the workqueue.
+
+    The workqueue starts each parallel region so slowly that the halves would cost 6x (G = 100
+    cloth: 22-25 M particle-steps/s against 126-143 M with OpenMP). numba picks it when neither
+    TBB nor the system's OpenMP runtime (libgomp, Debian package ``libgomp1``) is installed.
+    The answer is found once per process, by starting the threading layer.
+    """
+    global _threads_pay
+    if _threads_pay is None:
+        _start_threads(np.zeros(2))
+        layer = numba.threading_layer()
+        _threads_pay = numba.config.NUMBA_NUM_THREADS >= 2 and layer != "workqueue"
+    return _threads_pay

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, zero_halves
+from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
 from ecs.schedule import Stage
 
 if TYPE_CHECKING:
@@ -104,11 +104,12 @@ class Forces:
             )
         only_zeroing = all(getattr(s, "zeroes_forces", False) for s in clear_systems)
         self.start_from_base = self.base is not None and only_zeroing
-        self.row_halves = count >= PARALLEL_MIN_PARTICLES or any(
+        split = count >= PARALLEL_MIN_PARTICLES or any(
             getattr(m, "row_halves", False) for m in models
         )
-        """Whether the per-row passes of a step split the rows in halves (see :mod:`ecs.halves`);
-        integrators read it to choose their update loop."""
+        self.row_halves = split and threads_pay()
+        """Whether the per-row passes of a step run in halves on two threads (see
+        :mod:`ecs.halves`); integrators read it to choose their update loop."""
         self.zero_by_halves = self.row_halves and only_zeroing
         self.evaluations = 0
 

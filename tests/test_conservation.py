@@ -134,6 +134,8 @@ def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(inte
     threads and the serial loops give the same bits."""
     import numba
 
+    from ecs.halves import threads_pay
+
     threads, runs = numba.get_num_threads(), []
     dt = 1 / 1200 if integrator == "explicit-euler" else 1 / 600  # explicit Euler grows energy
     try:
@@ -141,7 +143,7 @@ def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(inte
             numba.set_num_threads(used)
             world = big_cloth(integrator=integrator)
             world.run(1, dt)
-            assert world._forces.row_halves  # the split path is in use
+            assert world._forces.row_halves == threads_pay()  # the split path, if it pays
             world.run(59, dt)
             runs.append(world.positions.copy())
     finally:

@@ -8,16 +8,24 @@ scan, wherever the bad value sits.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from components import Mass, Position, Velocity
 from ecs import World
-from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, zero_halves
+from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
+from systems.forces.springs import accumulate_springs_halves, accumulate_springs_in_turn
 from systems.integrators import kernels
 from systems.integrators.kernels import STATE_LIMIT
+from tests.test_conservation import big_cloth
 
 DT = 1.0 / 600.0
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def random_state(count: int, seed: int):
@@ -160,12 +168,48 @@ def free_world(count: int) -> World:
 
 def test_rows_split_from_the_threshold_or_when_springs_split():
     assert not free_world(100)._forces.row_halves
-    assert free_world(PARALLEL_MIN_PARTICLES)._forces.row_halves
+    assert free_world(PARALLEL_MIN_PARTICLES)._forces.row_halves == threads_pay()
     cloth = World(gravity=(0.0, 0.0, -9.807))
     ids = [cloth.spawn(Position(i, 0, 0), Velocity(0, 0, 0), Mass(1.0)) for i in range(4500)]
     cloth.connect_grid(ids, columns=90, stiffness=10.0, rest_length=1.0)  # 8,910 springs
     cloth.schedule  # noqa: B018
-    assert cloth.force_models()[0].row_halves and cloth._forces.row_halves
+    springs = cloth.force_models()[0]
+    assert springs.row_halves  # the order is the scene's, whatever the machine
+    assert cloth._forces.row_halves == threads_pay()  # the threads are the machine's
+    # Summed in turn on one thread, the halves give the same bits as on two.
+    p = cloth.positions + np.random.default_rng(15).normal(0.0, 0.01, cloth.positions.shape)
+    arrays = (springs.end_a, springs.end_b, springs.stiffness, springs.rest_length, springs.bungee)
+    one, two = np.ones_like(p), np.ones_like(p)
+    accumulate_springs_in_turn(p, *arrays, springs.cuts, one)
+    accumulate_springs_halves(p, *arrays, springs.cuts, two)
+    assert np.array_equal(one, two) and not np.array_equal(one, np.ones_like(p))
+
+
+WORKQUEUE_RUN = """
+import numpy as np
+from ecs.halves import threads_pay
+from tests.test_conservation import big_cloth
+world = big_cloth()
+world.run(30, 1 / 600)
+print(threads_pay(), world._forces.row_halves)
+np.save({path!r}, world.positions)
+"""
+
+
+def test_without_a_fast_threading_layer_the_halves_run_in_turn_with_the_same_bits(tmp_path):
+    """numba falls back to its slow workqueue layer where no OpenMP or TBB runtime is installed;
+    motes then runs the halves on one thread, and the results do not change."""
+    path = tmp_path / "positions.npy"
+    env = {**os.environ, "NUMBA_THREADING_LAYER": "workqueue"}
+    done = subprocess.run(
+        [sys.executable, "-c", WORKQUEUE_RUN.format(path=str(path))],
+        env=env, capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "False"]
+    here = big_cloth()
+    here.run(30, 1 / 600)
+    assert np.array_equal(np.load(path), here.positions)
 
 
 def test_mass_edit_updates_the_per_component_inverse_mass():

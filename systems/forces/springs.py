@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit, prange
 
 from components import Spring
+from ecs.halves import threads_pay
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
@@ -85,6 +86,17 @@ def accumulate_springs_halves(position, end_a, end_b, stiffness, rest_length, bu
             cuts[half + 1],
             force,
         )
+
+
+@njit(cache=True, nogil=True)
+def accumulate_springs_in_turn(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
+    """:func:`accumulate_springs_halves` on one thread: the crossing springs, then each half.
+
+    Every particle sees the same additions in the same order, so the bits are the same; for
+    machines where threads do not pay (see :func:`ecs.halves.threads_pay`).
+    """
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[0], cuts[2], force)
 
 
 def two_halves(end_a: np.ndarray, end_b: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
@@ -245,15 +257,17 @@ class Springs(ForceModel):
 
     @property
     def row_halves(self) -> bool:
-        """Whether the sum splits the rows in halves (see :mod:`ecs.halves`)."""
+        """Whether the sum goes by row halves (see :mod:`ecs.halves`)."""
         return self.cuts is not None
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         arrays = (self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee)
         if self.cuts is None:
             accumulate_springs(position, *arrays, force)
-        else:
+        elif threads_pay():
             accumulate_springs_halves(position, *arrays, self.cuts, force)
+        else:
+            accumulate_springs_in_turn(position, *arrays, self.cuts, force)
 
     def in_entity_order(self) -> np.ndarray:
         """Indices that put this model's per-spring arrays in entity-id order."""
