@@ -40,13 +40,12 @@ def bare_kernels(world: World) -> Callable[[], None]:
     columns = world.columns
     position, velocity = columns.state.position.copy(), columns.state.velocity.copy()
     force, w = columns.force.copy(), columns.inverse_mass_xyz
-    halves = forces.row_halves
-    update = kick_drift_halves if halves else kick_drift
 
     def step() -> None:
         forces.clear(force)
         for model in forces.models:
             model.accumulate(position, velocity, force)
+        update = kick_drift_halves if forces.threads else kick_drift
         update(position, velocity, w, force, DT, DT, STATE_LIMIT)
 
     return step

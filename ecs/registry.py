@@ -10,7 +10,13 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
+from ecs.halves import (
+    PARALLEL_MIN_PARTICLES,
+    ThreadGovernor,
+    copy_halves,
+    threads_pay,
+    zero_halves,
+)
 from ecs.schedule import Stage
 
 if TYPE_CHECKING:
@@ -108,9 +114,13 @@ class Forces:
             getattr(m, "row_halves", False) for m in models
         )
         self.row_halves = split and threads_pay()
-        """Whether the per-row passes of a step run in halves on two threads (see
-        :mod:`ecs.halves`); integrators read it to choose their update loop."""
-        self.zero_by_halves = self.row_halves and only_zeroing
+        """Whether the per-row passes of a step may run in halves on two threads (see
+        :mod:`ecs.halves`); then ``governor`` chooses, step by step, whether they do."""
+        self.governor = ThreadGovernor() if self.row_halves else None
+        for model in models:
+            if getattr(model, "row_halves", False):
+                model.governor = self.governor
+        self.only_zeroing = only_zeroing
         self.evaluations = 0
 
     def __call__(self, state: State, out: np.ndarray) -> None:
@@ -119,15 +129,22 @@ class Forces:
         for model in self.models:
             model.accumulate(state.position, state.velocity, out)
 
+    @property
+    def threads(self) -> bool:
+        """Whether this step runs the row halves on two threads; integrators read it to choose
+        their update loop. Either way gives the same bits."""
+        return self.governor is not None and self.governor.threads
+
     def clear(self, out: np.ndarray) -> None:
         """The clear stage: ``out`` = the constant forces (zero without any)."""
+        threads = self.threads
         if self.start_from_base:
-            if self.row_halves:
+            if threads:
                 copy_halves(self.base, out)
             else:
                 np.copyto(out, self.base)
             return
-        if self.zero_by_halves:
+        if threads and self.only_zeroing:
             zero_halves(out)
         else:
             for system in self.clear_systems:

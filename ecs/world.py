@@ -11,6 +11,7 @@ import itertools
 import weakref
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
+from time import perf_counter
 from typing import Any, TypeVar
 
 import esper
@@ -290,9 +291,13 @@ class World:
             self._ensure_built()
         columns = self._columns
         forces = self._forces
+        governor = forces.governor  # times the stages that may run on two threads (ecs.halves)
+        started = perf_counter() if governor is not None else 0.0
         if not self._integrator.forces_at_start(columns, forces):
             forces(columns.state, columns.force)  # the clear and force stages
         check = self._integrator.step(columns, dt, forces)
+        if governor is not None:
+            governor.observe(perf_counter() - started)
         for system in self._post_step:
             system.advance(columns, dt, forces)
         # What the integrator found scanning the new state (see Integrator.step), trusted only if

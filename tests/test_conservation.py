@@ -150,7 +150,8 @@ def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(inte
         numba.set_num_threads(threads)
     serial = big_cloth(integrator=integrator)
     serial.run(1, dt)
-    serial._forces.row_halves = False  # serial clear and update; the spring sum keeps its order
+    if serial._forces.governor is not None:  # one thread; the spring sum keeps its order
+        serial._forces.governor.pin(False)
     serial.run(59, dt)
     assert np.array_equal(runs[0], runs[1])
     assert np.array_equal(runs[0], serial.positions)

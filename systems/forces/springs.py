@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit, prange
 
 from components import Spring
-from ecs.halves import threads_pay
+from ecs.halves import ThreadGovernor
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
@@ -93,7 +93,7 @@ def accumulate_springs_in_turn(position, end_a, end_b, stiffness, rest_length, b
     """:func:`accumulate_springs_halves` on one thread: the crossing springs, then each half.
 
     Every particle sees the same additions in the same order, so the bits are the same; for
-    machines where threads do not pay (see :func:`ecs.halves.threads_pay`).
+    steps and machines where threads do not pay (see :mod:`ecs.halves`).
     """
     add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
     add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[0], cuts[2], force)
@@ -254,6 +254,8 @@ class Springs(ForceModel):
             bungee[order],
         )
         self.inverse_mass_sum = columns.inverse_mass[self.end_a] + columns.inverse_mass[self.end_b]
+        self.governor: ThreadGovernor | None = None
+        """Set by the force evaluator when the halves may run on two threads (ecs.halves)."""
 
     @property
     def row_halves(self) -> bool:
@@ -264,7 +266,7 @@ class Springs(ForceModel):
         arrays = (self.end_a, self.end_b, self.stiffness, self.rest_length, self.bungee)
         if self.cuts is None:
             accumulate_springs(position, *arrays, force)
-        elif threads_pay():
+        elif self.governor is not None and self.governor.threads:
             accumulate_springs_halves(position, *arrays, self.cuts, force)
         else:
             accumulate_springs_in_turn(position, *arrays, self.cuts, force)

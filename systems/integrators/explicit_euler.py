@@ -21,5 +21,5 @@ class ExplicitEuler(Integrator):
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        update = drift_kick_halves if forces.row_halves else drift_kick  # see ecs.halves
+        update = drift_kick_halves if forces.threads else drift_kick  # see ecs.halves
         return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)

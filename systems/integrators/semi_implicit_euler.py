@@ -21,5 +21,5 @@ class SemiImplicitEuler(Integrator):
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        update = kick_drift_halves if forces.row_halves else kick_drift  # see ecs.halves
+        update = kick_drift_halves if forces.threads else kick_drift  # see ecs.halves
         return update(state.position, state.velocity, w, f, dt, dt, STATE_LIMIT)

@@ -51,8 +51,8 @@ class VelocityVerlet(Integrator):
         state, w = columns.state, columns.inverse_mass_xyz
         half = 0.5 * dt
         # Row halves (see ecs.halves) keep each row on the thread that sums its forces.
-        kick_drift_ = kick_drift_halves if forces.row_halves else kick_drift
-        kick_checked_ = kick_checked_halves if forces.row_halves else kick_checked
+        kick_drift_ = kick_drift_halves if forces.threads else kick_drift
+        kick_checked_ = kick_checked_halves if forces.threads else kick_checked
         # Kick by dt/2, drift by dt. Its check is not needed: the end of the step is checked.
         kick_drift_(state.position, state.velocity, w, columns.force, half, dt, STATE_LIMIT)
         forces(state, self.force_end)
