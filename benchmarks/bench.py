@@ -457,7 +457,7 @@ def to_json(
         "settings": {
             "quick": args.quick,
             "only": args.only,
-            "repeats": REPEATS,
+            "repeats": args.repeats,
             "deviation_tolerance_m": DEVIATION_TOLERANCE,
         },
         "scenes": scenes,
@@ -475,12 +475,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--only", nargs="+", metavar="NAME", choices=names, help=f"run only: {', '.join(names)}"
     )
+    parser.add_argument(
+        "--repeats", type=int, default=REPEATS, help=f"timed runs per backend (default {REPEATS})"
+    )
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
     selected = args.only or names
     began = time.perf_counter()
     machine = machine_info()
     mode = "quick" if args.quick else "full"
-    print(f"motes benchmark, {mode} run, median of {REPEATS} interleaved repeats")
+    print(f"motes benchmark, {mode} run, median of {args.repeats} interleaved repeats")
     print(
         f"machine: {machine['platform']}; {machine['cpu']}; {machine['cores']} cores; "
         f"load {', '.join(f'{x:.2f}' for x in machine['load_average'])}"
@@ -497,7 +502,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if name not in selected:
             continue
         scene = make()
-        timings, schedules[name] = measure_scene(scene, args.quick)
+        timings, schedules[name] = measure_scene(scene, args.quick, args.repeats)
         results[name] = (scene, timings)
     memory = None
     if "memory" in selected:
