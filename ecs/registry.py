@@ -186,6 +186,10 @@ class Integrator:
     def describe(self) -> str:
         return self.summary
 
+    def prime(self) -> None:
+        """Load the kernels of both ways of running row halves (see :mod:`ecs.halves`), so that
+        the governor's first switch does not load one inside a step. Default: nothing."""
+
     def forces_at_start(self, columns: Columns, forces: Forces) -> bool:
         """Write the forces at the current state into ``columns.force`` if already known.
 

@@ -410,6 +410,10 @@ class World:
                 system.rebuild(self)
         stages = self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE)
         self._forces = Forces(*stages, columns.count)
+        if self._forces.governor is not None:
+            for system in (*self._forces.models, self._integrator):
+                if hasattr(system, "prime"):
+                    system.prime()
         integrate = self._schedule.stage(Stage.INTEGRATE)
         self._post_step = [s for s in integrate if s is not self._integrator]
         self._post_step_keeps_finite = all(

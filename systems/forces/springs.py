@@ -257,6 +257,15 @@ class Springs(ForceModel):
         self.governor: ThreadGovernor | None = None
         """Set by the force evaluator when the halves may run on two threads (ecs.halves)."""
 
+    def prime(self) -> None:
+        """Load both ways' kernels now, not in the step where the governor first switches."""
+        if self.cuts is None:
+            return
+        arrays = (self.end_a[:0], self.end_b[:0], self.stiffness[:0], self.rest_length[:0])
+        empty, no_cuts = np.zeros((0, 3)), np.zeros(4, dtype=np.int64)
+        for kernel in (accumulate_springs_halves, accumulate_springs_in_turn):
+            kernel(empty, *arrays, self.bungee[:0], no_cuts, empty)
+
     @property
     def row_halves(self) -> bool:
         """Whether the sum goes by row halves (see :mod:`ecs.halves`)."""

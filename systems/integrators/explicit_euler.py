@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves
+from systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves, prime
 
 
 @register_integrator
@@ -17,6 +17,9 @@ class ExplicitEuler(Integrator):
     evaluations_per_step = 1
     stable_omega_dt = 0.0
     summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
+
+    def prime(self) -> None:
+        prime(drift_kick, drift_kick_halves)
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state

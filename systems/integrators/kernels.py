@@ -199,3 +199,15 @@ def first_of_halves(found):
     """The first half's (row, kind) if it found a bad value, else the second's; found (2, 2)."""
     first = 0 if found[0, 0] >= 0 else 1
     return found[first, 0], found[first, 1]
+
+
+def prime(*kernels) -> None:
+    """Call each update kernel once on empty (0, 3) arrays, loading it from numba's cache now."""
+    empty = np.zeros((0, 3))
+    for kernel in kernels:
+        if kernel is kick_checked or kernel is kick_checked_halves:
+            kernel(empty, empty, empty, 0.0, empty, STATE_LIMIT)
+        elif kernel is kick_drift or kernel is kick_drift_halves:
+            kernel(empty, empty, empty, empty, 0.0, 0.0, STATE_LIMIT)
+        else:
+            kernel(empty, empty, empty, empty, 0.0, STATE_LIMIT)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ecs.registry import Forces, Integrator, register_integrator
 from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves
+from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves, prime
 
 
 @register_integrator
@@ -17,6 +17,9 @@ class SemiImplicitEuler(Integrator):
     evaluations_per_step = 1
     stable_omega_dt = 2.0
     summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
+
+    def prime(self) -> None:
+        prime(kick_drift, kick_drift_halves)
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state = columns.state

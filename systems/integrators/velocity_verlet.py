@@ -20,6 +20,7 @@ from systems.integrators.kernels import (
     kick_checked_halves,
     kick_drift,
     kick_drift_halves,
+    prime,
 )
 
 
@@ -46,6 +47,9 @@ class VelocityVerlet(Integrator):
             return False
         np.copyto(columns.force, self.force_end)
         return True
+
+    def prime(self) -> None:
+        prime(kick_drift, kick_drift_halves, kick_checked, kick_checked_halves)
 
     def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
         state, w = columns.state, columns.inverse_mass_xyz
