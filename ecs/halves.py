@@ -80,7 +80,7 @@ class ThreadGovernor:
     choice is free to follow the clock: the world times each step's force and integrate stages,
     the governor takes the median over ``WINDOW`` steps per way, keeps the cheaper way, and now
     and then tries the other again, less often each time it clearly loses (from ``PROBE_FIRST``
-    windows up to ``PROBE_MOST``), and gives a try up after one hopeless step, so a way that
+    windows up to ``PROBE_MOST``), and gives a try up after a hopeless step, so a way that
     costs 10x costs about a percent in tries.
     """
 
@@ -97,7 +97,8 @@ class ThreadGovernor:
     LOST = 1.2
     """A try that came out this much dearer (try / other) waits twice as long for the next."""
     HOPELESS = 4.0
-    """A try ends after one step that took this many times the other way's mean."""
+    """A try ends after a step (its second or later) that took this many times the other way's
+    median."""
 
     def __init__(self) -> None:
         self.threads = True
@@ -120,7 +121,13 @@ class ThreadGovernor:
         window = self._window
         window.append(seconds)
         other = self.cost[not self.threads]
-        hopeless = self._probing and other is not None and seconds > self.HOPELESS * other
+        # A try's first step may wake sleeping threads or cold caches: judge from its second.
+        hopeless = (
+            self._probing
+            and other is not None
+            and len(window) >= 2
+            and seconds > self.HOPELESS * other
+        )
         if len(window) < self.WINDOW and not hopeless:
             return
         current = self.threads
