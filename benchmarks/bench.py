@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Side-by-side speed benchmark of motes against baselines and peers.
 
-    python benchmarks/bench.py [--quick] [--json FILE] [--only NAME ...]
+    python benchmarks/bench.py [--quick] [--json FILE] [--only NAME ...] [--repeats R]
 
 Scenes (see :mod:`scenes`): the hanging cloth at G = 32 and G = 100, 100,000 free particles, a
 1,000-particle chain, and pairwise gravity among 4,000 bodies. Backends: motes (its World API), the
@@ -10,7 +10,7 @@ when they are installed.
 
 Every backend is built (not timed), takes one warm-up step (so numba / Warp compilation is not
 timed), is put back to the initial state, then is timed over its steps; the repeats are interleaved
-across backends and the median of 3 is reported, so the ratios compare runs made under the same
+across backends and the median of R (3) is reported, so the ratios compare runs made under the same
 load. Rates are particle-steps per second (pairwise: pair interactions, N(N-1)/2 per step, per
 second). The final positions of each backend are compared with motes' after the same number of
 steps, and the G = 32 cloth is run 1,000 steps under tracemalloc to check that a step allocates
@@ -160,7 +160,8 @@ def measure_scene(
             finals[name].append(runner.positions())
     for name, runs in finals.items():
         timings[name].final = runs[0]
-        timings[name].repeats_identical = all(np.array_equal(runs[0], r) for r in runs[1:])
+        if len(runs) > 1:  # one run has nothing to be identical to: None, shown as '-'
+            timings[name].repeats_identical = all(np.array_equal(runs[0], r) for r in runs[1:])
     # Deviation from motes after the same number of steps (pymunk lags one step, see peers).
     motes = runners["motes"]
     references = {timings["motes"].steps: timings["motes"].final}
@@ -369,7 +370,7 @@ def report(results: dict[str, tuple[Scene, dict[str, Timing]]]) -> str:
                     "-" if t.deviation_m is None else f"{t.deviation_m:.2e}",
                     "-" if t.reference_steps is None else str(t.reference_steps),
                     check,
-                    "yes" if t.repeats_identical else "NO",
+                    {None: "-", True: "yes", False: "NO"}[t.repeats_identical],
                 ]
             )
     out.append(

@@ -54,8 +54,9 @@ _threads_pay: bool | None = None
 
 
 def threads_pay() -> bool:
-    """Whether a parallel region is cheap enough for the halves: numba has two or more threads
-    and its threading layer is OpenMP or TBB, not its fallback, the workqueue.
+    """Whether a parallel region is cheap enough for the halves: numba may use two or more
+    threads (``numba.config.NUMBA_NUM_THREADS``, the most it will start) and its threading layer
+    is OpenMP or TBB, not its fallback, the workqueue.
 
     The workqueue starts each parallel region so slowly that the halves would cost 6x (G = 100
     cloth: 22-25 M particle-steps/s against 126-143 M with OpenMP). numba picks it when neither
@@ -64,9 +65,10 @@ def threads_pay() -> bool:
     """
     global _threads_pay
     if _threads_pay is None:
-        _start_threads(np.zeros(2))
-        layer = numba.threading_layer()
-        _threads_pay = numba.config.NUMBA_NUM_THREADS >= 2 and layer != "workqueue"
+        _threads_pay = numba.config.NUMBA_NUM_THREADS >= 2  # e.g. NUMBA_NUM_THREADS=1, one core
+        if _threads_pay:
+            _start_threads(np.zeros(2))
+            _threads_pay = numba.threading_layer() != "workqueue"
     return _threads_pay
 
 
@@ -79,9 +81,9 @@ class ThreadGovernor:
     particle-steps/s with a busy loop on the second core). Both ways give the same bits, so the
     choice is free to follow the clock: the world times each step's force and integrate stages,
     the governor takes the median over ``WINDOW`` steps per way, keeps the cheaper way, and now
-    and then tries the other again, less often each time it clearly loses (from ``PROBE_FIRST``
-    windows up to ``PROBE_MOST``), and gives a try up after a hopeless step, so a way that
-    costs 10x costs about a percent in tries.
+    and then tries the other again: every ``PROBE_FIRST`` windows, twice as long after each try
+    that clearly lost (up to ``PROBE_MOST``), at once when the way in use surges; a try is given
+    up after a hopeless step. A way that costs 10x costs well under a percent in tries.
     """
 
     WINDOW = 8
@@ -90,9 +92,9 @@ class ThreadGovernor:
     PROBE_MOST = 1024
     """Windows between tries of the way not in use: doubled after each losing try, up to this."""
     MARGIN = 0.95
-    """The other way must be this much cheaper (mean time ratio) to be switched to."""
+    """A try must come out this much cheaper (median time ratio) than the way in use to be kept."""
     SURGE = 0.7
-    """A window of the way in use this much dearer than the other way's mean (other / current)
+    """A window of the way in use this much dearer than the other way's median (other / current)
     starts a try at once: a core that just got busy is left within a window."""
     LOST = 1.2
     """A try that came out this much dearer (try / other) waits twice as long for the next."""

@@ -93,7 +93,13 @@ class Forces:
     ``state``. ``evaluations`` counts calls, the force stage's own included.
     """
 
-    def __init__(self, clear_systems: list[Any], models: list[Any], count: int) -> None:
+    def __init__(
+        self,
+        clear_systems: list[Any],
+        models: list[Any],
+        count: int,
+        governor: ThreadGovernor | None = None,
+    ) -> None:
         self.clear_systems = clear_systems
         self.all_models = models
         # Models whose force never changes (uniform gravity) are summed once, at build, into
@@ -115,8 +121,10 @@ class Forces:
         )
         self.row_halves = split and threads_pay()
         """Whether the per-row passes of a step may run in halves on two threads (see
-        :mod:`ecs.halves`); then ``governor`` chooses, step by step, whether they do."""
-        self.governor = ThreadGovernor() if self.row_halves else None
+        :mod:`ecs.halves`); then ``governor`` chooses, window by window, whether they do. A
+        world hands its governor on from one rebuild to the next, so what it learnt and a pin
+        last."""
+        self.governor = (governor or ThreadGovernor()) if self.row_halves else None
         for model in models:
             if getattr(model, "row_halves", False):
                 model.governor = self.governor

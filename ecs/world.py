@@ -19,6 +19,7 @@ import numpy as np
 
 from components import Force, Mass, Name, Position, Spring, Velocity
 from components.base import Parameters, vector3
+from ecs.halves import ThreadGovernor
 from ecs.registry import SYSTEMS, ForceModel, Forces, Integrator, PostStep, integrator_class
 from ecs.schedule import Schedule, Stage
 from ecs.storage import Columns, State, build_columns
@@ -61,6 +62,7 @@ class World:
         self._structure_dirty = True
         self._model_dirty = True
         self._building = False
+        self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.halves)
         self.gravity = vector3(gravity, "gravity")
         self.integrator = integrator
         self.gravitational_constant = float(gravitational_constant)
@@ -409,8 +411,9 @@ class World:
             if hasattr(system, "rebuild"):
                 system.rebuild(self)
         stages = self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE)
-        self._forces = Forces(*stages, columns.count)
+        self._forces = Forces(*stages, columns.count, self._governor)
         if self._forces.governor is not None:
+            self._governor = self._forces.governor
             for system in (*self._forces.models, self._integrator):
                 if hasattr(system, "prime"):
                     system.prime()

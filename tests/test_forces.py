@@ -252,3 +252,41 @@ def test_damping_keeps_fraction_per_second():
     world.spawn(Position(0, 0, 0), Velocity(2.0, 0, 0), Mass(1.0), Damping(0.5))
     world.run(100, 0.01)
     assert world.velocities[0, 0] == pytest.approx(2.0 * 0.5, rel=1e-12)
+
+
+def pairs_reference(position, mass, G, softening2):
+    """Pairwise gravity in plain Python floats, pairs in the kernel's order: (a, b > a), with a's
+    own sum added after its pairs, so a correct kernel agrees bit for bit."""
+    n = len(mass)
+    p = [[float(c) for c in row] for row in position]
+    f = [[0.0, 0.0, 0.0] for _ in range(n)]
+    for a in range(n):
+        gm = G * mass[a]
+        s = [0.0, 0.0, 0.0]
+        for b in range(a + 1, n):
+            d = [p[a][k] - p[b][k] for k in range(3)]
+            r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + softening2
+            scale = gm * mass[b] / (r2 * math.sqrt(r2)) if r2 > 0.0 else 0.0
+            for k in range(3):
+                s[k] -= scale * d[k]
+                f[b][k] += scale * d[k]
+        for k in range(3):
+            f[a][k] += s[k]
+    return np.array(f).reshape(n, 3)
+
+
+@pytest.mark.parametrize("count", [0, 1, 2, 3, 17, 64])
+@pytest.mark.parametrize("softening", [0.0, 0.05])
+def test_pairwise_kernel_matches_a_plain_loop_bit_for_bit(count, softening):
+    from systems.forces.pairwise_gravity import accumulate_pairs
+
+    rng = np.random.default_rng(count)
+    position = rng.normal(size=(count, 3))
+    if count >= 3:
+        position[2] = position[0]  # coincident bodies
+    mass = rng.uniform(0.5, 2.0, count)
+    force = np.zeros((count, 3))
+    scratch = np.full((9, count), 7.0)  # leftovers must not leak into the result
+    accumulate_pairs(position, np.arange(count), mass, 0.8, softening**2, force, scratch)
+    want = pairs_reference(position, mass, 0.8, softening**2)
+    assert np.array_equal(force, want)

@@ -88,3 +88,66 @@ def test_switching_ways_every_step_changes_no_bit(integrator):
         world.run(40, 1 / 600)
         runs.append(world.positions.copy())
     assert np.array_equal(runs[0], runs[1]) and np.array_equal(runs[0], runs[2])
+
+
+def test_ways_within_the_margin_never_switch_after_the_first_tries():
+    governor = ThreadGovernor()
+    drive(governor, 100, lambda threads, _: 100.0 if threads else 97.0)  # 3 % cheaper
+    assert governor.threads
+    switches, last = 0, True
+    for _ in range(20_000):
+        governor.observe((100.0 if governor.threads else 97.0) * US)
+        if governor._probing is False and governor.threads != last:
+            switches += 1
+            last = governor.threads
+    # Tries of the other way come and go (often: it is close), but none of them is kept.
+    assert switches == 0 and governor.threads
+
+
+def test_a_long_busy_period_is_left_and_threads_return_within_the_cap():
+    governor = ThreadGovernor()
+    window, cap = ThreadGovernor.WINDOW, ThreadGovernor.PROBE_MOST
+    busy_steps = 3 * cap * window  # long enough for the tries to back off to the cap
+
+    def cost(threads: bool, step: int) -> float:
+        return (1000.0 if step < busy_steps else 70.0) if threads else 110.0
+
+    on_threads = drive(governor, busy_steps, cost)
+    assert not governor.threads and on_threads < 0.001 * busy_steps
+    step = busy_steps
+    while not governor.threads:
+        governor.observe(cost(governor.threads, step) * US)
+        step += 1
+    assert step - busy_steps <= (cap + 1) * window
+
+
+def test_a_hopeless_try_is_given_up_after_its_second_step():
+    governor = ThreadGovernor()
+    drive(governor, 200, lambda threads, _: 1000.0 if threads else 100.0)  # settled on one
+    assert not governor.threads
+    tries = []
+    for step in range(20_000):
+        if governor.threads:
+            tries.append(step)
+        governor.observe((1000.0 if governor.threads else 100.0) * US)
+    runs, start = [], None
+    for a, b in zip(tries, [*tries[1:], None], strict=True):
+        start = a if start is None else start
+        if b != a + 1:
+            runs.append(a - start + 1)
+            start = None
+    assert runs and max(runs) == 2  # the first step is forgiven, the second ends the try
+
+
+@pytest.mark.skipif(not threads_pay(), reason="two threads do not pay on this machine")
+def test_world_step_times_every_step_and_keeps_its_governor_across_rebuilds():
+    world = big_cloth()
+    world.run(1, 1 / 600)
+    governor = world._forces.governor
+    seen = []
+    governor.observe = seen.append
+    world.run(10, 1 / 600)
+    assert len(seen) == 10 and all(s > 0.0 for s in seen)
+    world.gravity = (0.0, 0.0, -1.0)  # a model setting: the model is rebuilt
+    world.run(1, 1 / 600)
+    assert world._forces.governor is governor and len(seen) == 11
