@@ -10,13 +10,8 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from ecs.halves import (
-    PARALLEL_MIN_PARTICLES,
-    ThreadGovernor,
-    copy_halves,
-    threads_pay,
-    zero_halves,
-)
+from ecs.governor import ThreadGovernor
+from ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
 from ecs.schedule import Stage
 
 if TYPE_CHECKING:

@@ -19,7 +19,7 @@ import numpy as np
 
 from components import Force, Mass, Name, Position, Spring, Velocity
 from components.base import Parameters, vector3
-from ecs.halves import ThreadGovernor
+from ecs.governor import ThreadGovernor
 from ecs.registry import SYSTEMS, ForceModel, Forces, Integrator, PostStep, integrator_class
 from ecs.schedule import Schedule, Stage
 from ecs.storage import Columns, State, build_columns

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ecs.halves import ThreadGovernor, threads_pay
+from ecs.governor import ThreadGovernor
+from ecs.halves import threads_pay
 from tests.test_conservation import big_cloth
 
 US = 1e-6

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit, prange
 
 from components import Spring
-from ecs.halves import ThreadGovernor
+from ecs.governor import ThreadGovernor
 from ecs.registry import ForceModel, register_system
 from ecs.world import World
 
