@@ -62,7 +62,7 @@ class World:
         self._structure_dirty = True
         self._model_dirty = True
         self._building = False
-        self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.halves)
+        self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.governor)
         self.gravity = vector3(gravity, "gravity")
         self.integrator = integrator
         self.gravitational_constant = float(gravitational_constant)
