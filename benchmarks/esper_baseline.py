@@ -180,13 +180,7 @@ class EsperRunner:
                 self.pos.append(pos)
                 self.vel.append(vel)
                 frc.append(f)
-            for a, b, k, rest in zip(
-                scene.spring_a.tolist(),
-                scene.spring_b.tolist(),
-                scene.stiffness.tolist(),
-                scene.rest_length.tolist(),
-                strict=True,
-            ):
+            for a, b, k, rest in scene.spring_rows():
                 esper.create_entity(Link(self.pos[a], self.pos[b], frc[a], frc[b], k, rest))
             gravity = tuple(float(g) for g in scene.gravity)
             esper.add_processor(ClearForces(), priority=4)

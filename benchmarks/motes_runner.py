@@ -33,13 +33,7 @@ class MotesRunner:
             world.spawn(Position(p), Velocity(v), Mass(m), *extra)
             for p, v, m in zip(scene.position, scene.velocity, scene.mass.tolist(), strict=True)
         ]
-        for a, b, k, rest in zip(
-            scene.spring_a.tolist(),
-            scene.spring_b.tolist(),
-            scene.stiffness.tolist(),
-            scene.rest_length.tolist(),
-            strict=True,
-        ):
+        for a, b, k, rest in scene.spring_rows():
             world.connect(ids[a], ids[b], stiffness=k, rest_length=rest)
         world.schedule  # noqa: B018  (builds the columns and the model now, not in a timed step)
         # Rows are in entity-id order, and the ids were handed out in scene order.

@@ -172,13 +172,7 @@ class PymunkRunner:
         space.add(*self.bodies)
         springs = [
             pymunk.DampedSpring(self.bodies[a], self.bodies[b], (0, 0), (0, 0), rest, k, 0.0)
-            for a, b, k, rest in zip(
-                scene.spring_a.tolist(),
-                scene.spring_b.tolist(),
-                scene.stiffness.tolist(),
-                scene.rest_length.tolist(),
-                strict=True,
-            )
+            for a, b, k, rest in scene.spring_rows()
         ]
         space.add(*springs)
 

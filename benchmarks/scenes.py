@@ -62,6 +62,11 @@ class Scene:
         """Number of springs S."""
         return int(self.spring_a.shape[0])
 
+    def spring_rows(self) -> list[tuple[int, int, float, float]]:
+        """Each spring as plain Python (row a, row b, stiffness N/m, rest length m), in order."""
+        columns = (self.spring_a, self.spring_b, self.stiffness, self.rest_length)
+        return list(zip(*(c.tolist() for c in columns), strict=True))
+
     @property
     def metric(self) -> str:
         """What the rate counts: ``pairs`` (pairwise gravity) or ``particle-steps``."""
