@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 import scenes  # noqa: E402
 from motes_runner import MotesRunner  # noqa: E402
 
-from components import Buoyancy, Gravitating, Mass, Position, Velocity  # noqa: E402
-from ecs import World  # noqa: E402
+from motes.components import Buoyancy, Gravitating, Mass, Position, Velocity  # noqa: E402
+from motes.ecs import World  # noqa: E402
 
 
 def cloth(grid: int, with_unused: bool) -> World:

@@ -18,8 +18,8 @@ class MotesRunner:
     name = "motes"
 
     def __init__(self, scene: Scene, integrator: str = "semi-implicit-euler") -> None:
-        from components import Gravitating, Mass, Position, Velocity
-        from ecs import World
+        from motes.components import Gravitating, Mass, Position, Velocity
+        from motes.ecs import World
 
         self.scene = scene
         world = World(

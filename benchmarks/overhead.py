@@ -27,9 +27,9 @@ for _path in (str(HERE.parent), str(HERE)):
 import scenes  # noqa: E402
 from motes_runner import MotesRunner  # noqa: E402
 
-from components import Mass, Position, Velocity  # noqa: E402
-from ecs import World  # noqa: E402
-from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves  # noqa: E402
+from motes.components import Mass, Position, Velocity  # noqa: E402
+from motes.ecs import World  # noqa: E402
+from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves  # noqa: E402
 
 DT = 1.0 / 600.0
 

@@ -23,9 +23,9 @@ import rerun as rr  # noqa: E402
 import scenes  # noqa: E402
 from motes_runner import MotesRunner  # noqa: E402
 
-from ecs import World  # noqa: E402
-from systems.record import RerunRecorder  # noqa: E402
-from systems.record_layers import default_blueprint  # noqa: E402
+from motes.ecs import World  # noqa: E402
+from motes.systems.record.layers import default_blueprint  # noqa: E402
+from motes.systems.record.recorder import RerunRecorder  # noqa: E402
 
 
 def cloth(grid: int) -> World:

@@ -1,8 +1,17 @@
 """motes components: plain data that entities carry. Units are SI, vectors float64 of shape (3,)."""
 
-from components.fluid import Buoyancy
-from components.links import Anchor, Spring
-from components.particle import Damping, Drag, Force, Gravitating, Mass, Name, Position, Velocity
+from motes.components.fluid import Buoyancy
+from motes.components.links import Anchor, Spring
+from motes.components.particle import (
+    Damping,
+    Drag,
+    Force,
+    Gravitating,
+    Mass,
+    Name,
+    Position,
+    Velocity,
+)
 
 __all__ = [
     "Anchor",

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from components.base import Parameters
+from motes.components.base import Parameters
 
 
 class Buoyancy(Parameters):

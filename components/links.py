@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from components.base import Parameters, vector3
+from motes.components.base import Parameters, vector3
 
 
 class Spring(Parameters):

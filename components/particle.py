@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from components.base import Parameters, StateVector
+from motes.components.base import Parameters, StateVector
 
 
 class Position(StateVector):

@@ -1,23 +1,37 @@
-"""motes: an entity-component-system particle engine that records its runs to Rerun.
+"""motes' engine core: the world, its columns, the stages of a step and what a system implements.
 
-``from ecs import World`` and the components of :mod:`components` are the API for composing worlds
-in code; :mod:`ecs.scene` loads TOML scenes and :mod:`ecs.cli` is the ``motes`` command.
+``from motes.ecs import World`` and the components of :mod:`motes.components` are the API for
+composing worlds in code. The core imports no system and no front-end: the built-in systems
+register through an entry point (see :mod:`motes.ecs.registry`). The front-ends live in rooms of
+their own: :mod:`motes.ecs.scene` (scene files), :mod:`motes.ecs.replay` (recordings as data,
+replays, testing helpers), :mod:`motes.ecs.study` (the speed/accuracy study) and
+:mod:`motes.ecs.cli` (the ``motes`` command).
 """
 
-import systems  # noqa: F401  (registers the built-in systems; systems imports ecs' core)
-from ecs.errors import BlowUpError, MotesError, SceneError
-from ecs.schedule import Stage
-from ecs.storage import Columns, State
-from ecs.world import DEFAULT_GRAVITY, GRAVITATIONAL_CONSTANT, World
+from motes.ecs.contracts import ForceEvaluator, ForceModel, Integrator, Links, PostStep, WorldView
+from motes.ecs.errors import BlowUpError, MotesError, SceneError
+from motes.ecs.registry import register_integrator, register_system
+from motes.ecs.schedule import Stage
+from motes.ecs.storage import Columns, State
+from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT, World
 
 __all__ = [
     "DEFAULT_GRAVITY",
+    "DEFAULT_INTEGRATOR",
     "GRAVITATIONAL_CONSTANT",
     "BlowUpError",
     "Columns",
+    "ForceEvaluator",
+    "ForceModel",
+    "Integrator",
+    "Links",
     "MotesError",
+    "PostStep",
     "SceneError",
     "Stage",
     "State",
     "World",
+    "WorldView",
+    "register_integrator",
+    "register_system",
 ]

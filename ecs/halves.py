@@ -11,7 +11,7 @@ are independent in these passes, so the results do not depend on the number of t
 
 A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
 sums by halves (``row_halves = True``, the spring model from its own threshold on), and only if
-:func:`threads_pay`; then its governor (:mod:`ecs.governor`) picks, from the measured step
+:func:`threads_pay`; then its governor (:mod:`motes.ecs.governor`) picks, from the measured step
 times, whether the halves run on two threads or in turn on one. On one thread the same passes
 run in the same order: the results are the same bits either way.
 """

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ecs.world import World
+from motes.ecs.contracts import WorldView
 
 
 @dataclass(frozen=True)
@@ -60,7 +60,7 @@ class Estimate:
         )
 
 
-def estimate(world: World, dt: float) -> Estimate:
+def estimate(world: WorldView, dt: float) -> Estimate:
     """The stability prediction for stepping ``world`` by ``dt`` s with its integrator."""
     integrator = world.active_integrator()
     inverse_mass = world.columns.inverse_mass

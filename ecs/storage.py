@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from components import Force, Mass, Position, Velocity
+from motes.components import Force, Mass, Position, Velocity
 
 
 @dataclass
@@ -90,7 +90,9 @@ Particle = tuple[int, Position, Velocity, Force, Mass]
 def build_columns(particles: list[Particle]) -> Columns:
     """Fresh columns for ``particles`` (sorted by entity id), re-pointing their state components.
 
-    This is the one per-entity Python loop of the engine; it runs on structural change only.
+    It loops over the particles in Python, so it costs O(N) per call; the world calls it only
+    after a structural change (an entity or component added or removed), never in a step that
+    follows no change.
     """
     particles = sorted(particles, key=lambda p: p[0])
     n = len(particles)

@@ -1,8 +1,10 @@
 """The world: a facade over an esper world that steps its particles on numpy columns.
 
 Entities and components live in esper, where users compose worlds. The per-frame work runs on the
-columns of :mod:`ecs.storage`, rebuilt only when the structure changes, through the stages of
-:mod:`ecs.schedule`. Which force models run is decided by the components present.
+columns of :mod:`motes.ecs.storage`, rebuilt only when the structure changes, through the stages
+of :mod:`motes.ecs.schedule`. Which force models run is decided by the components present; the
+systems come from :mod:`motes.ecs.registry`, which the core fills from entry points, never by
+importing them.
 """
 
 from __future__ import annotations
@@ -17,12 +19,16 @@ from typing import Any, TypeVar
 import esper
 import numpy as np
 
-from components import Force, Mass, Name, Position, Spring, Velocity
-from components.base import Parameters, vector3
-from ecs.governor import ThreadGovernor
-from ecs.registry import SYSTEMS, ForceModel, Forces, Integrator, PostStep, integrator_class
-from ecs.schedule import Schedule, Stage
-from ecs.storage import Columns, State, build_columns
+from motes.components import Force, Mass, Name, Position, Spring, Velocity
+from motes.components.base import Parameters, vector3
+from motes.ecs.contracts import ForceModel, Integrator
+from motes.ecs.esper_access import UNKNOWN, cached_query
+from motes.ecs.evaluator import Evaluator
+from motes.ecs.governor import ThreadGovernor
+from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
+from motes.ecs.registry import integrator_class, systems
+from motes.ecs.schedule import Schedule, Stage
+from motes.ecs.storage import Columns, State, build_columns
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.807)
 """m/s^2, z up."""
@@ -39,7 +45,7 @@ class World:
 
     ``gravity``: uniform acceleration, m/s^2, shape (3,). ``integrator``: a registered name.
     ``gravitational_constant`` (m^3 kg^-1 s^-2) and ``softening`` (m, Plummer) set pairwise gravity
-    among particles marked :class:`~components.Gravitating`.
+    among particles marked :class:`~motes.components.Gravitating`.
 
     Compose with :meth:`spawn` and :meth:`connect`, advance with :meth:`step` or :meth:`run`, read
     state through :attr:`positions` / :attr:`velocities` or the components' views.
@@ -58,15 +64,19 @@ class World:
         self._schedule = Schedule()
         self._columns: Columns | None = None
         self._integrator: Integrator | None = None
+        self._forces: Evaluator | TimedEvaluator | None = None
+        self._post_step: list[Any] = []
+        self._record_systems: list[Any] = []
+        self._post_step_keeps_finite = True
         self._probe: object = None
         self._structure_dirty = True
         self._model_dirty = True
         self._building = False
-        self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.governor)
-        self.gravity = vector3(gravity, "gravity")
+        self._governor: ThreadGovernor | None = None  # kept across rebuilds (motes.ecs.governor)
+        self.gravity = gravity  # type: ignore[assignment]  (the setter takes any 3 numbers)
         self.integrator = integrator
-        self.gravitational_constant = float(gravitational_constant)
-        self.softening = float(softening)
+        self.gravitational_constant = gravitational_constant
+        self.softening = softening
         self.frame = 0
         """Steps taken since the world was made."""
         self.time = 0.0
@@ -81,15 +91,49 @@ class World:
 
     # --- settings that change the model --------------------------------------------------------
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        if name in ("gravity", "integrator", "gravitational_constant", "softening"):
-            if name == "integrator":
-                integrator_class(value)
-            if name == "gravity":
-                value = vector3(value, "gravity")
-                value.flags.writeable = False  # assign a new vector, so the model hears of it
-            object.__setattr__(self, "_model_dirty", True)
-        object.__setattr__(self, name, value)
+    @property
+    def gravity(self) -> np.ndarray:
+        """Uniform gravity, m/s^2, float64 (3,), read-only: assign a new vector to change it."""
+        return self._gravity
+
+    @gravity.setter
+    def gravity(self, value: Iterable[float]) -> None:
+        vector = vector3(value, "gravity")
+        vector.flags.writeable = False  # an in-place edit would go unnoticed by the model
+        self._gravity = vector
+        self._model_dirty = True
+
+    @property
+    def integrator(self) -> str:
+        """The name of the integrator (a registered one)."""
+        return self._integrator_name
+
+    @integrator.setter
+    def integrator(self, name: str) -> None:
+        integrator_class(name)  # unknown names fail here, not at the next step
+        self._integrator_name = name
+        self._model_dirty = True
+
+    @property
+    def gravitational_constant(self) -> float:
+        """G of pairwise gravity among :class:`~motes.components.Gravitating` particles,
+        m^3 kg^-1 s^-2."""
+        return self._gravitational_constant
+
+    @gravitational_constant.setter
+    def gravitational_constant(self, value: float) -> None:
+        self._gravitational_constant = float(value)
+        self._model_dirty = True
+
+    @property
+    def softening(self) -> float:
+        """Plummer softening length of pairwise gravity, m."""
+        return self._softening
+
+    @softening.setter
+    def softening(self, value: float) -> None:
+        self._softening = float(value)
+        self._model_dirty = True
 
     # --- composing ------------------------------------------------------------------------------
 
@@ -215,7 +259,7 @@ class World:
 
         Stage methods: clear ``clear(force)``, force ``accumulate(position, velocity, force)``,
         integrate ``advance(columns, dt, forces)``, record ``observe(world)``. A system with a
-        ``rebuild(world)`` method gets it called after each rebuild of the columns.
+        ``rebuild(world)`` method gets it called after each rebuild of the model.
         """
         self._user_systems.append(system)
         self._schedule.add(system)
@@ -275,47 +319,97 @@ class World:
         assert self._integrator is not None
         return self._integrator
 
+    @property
+    def evaluator(self) -> Evaluator:
+        """The force evaluator of the current model: the clear and force stages on any state."""
+        self._ensure_built()
+        assert isinstance(self._forces, Evaluator)
+        return self._forces
+
     # --- stepping -------------------------------------------------------------------------------
 
     def evaluate_forces(self, state: State, out: np.ndarray) -> None:
         """Run the clear and force stages on ``state``, writing the total force (N) into ``out``."""
-        self._ensure_built()
-        self._forces(state, out)
+        self.evaluator(state, out)
 
     @property
     def force_evaluations(self) -> int:
         """Force-stage evaluations since the model was last built (all stages and integrators)."""
-        return self._forces.evaluations
+        return self.evaluator.evaluations
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds: clear, force, integrate, record."""
         if self._structure_dirty or self._model_dirty or self._structure_changed():
             self._ensure_built()
-        columns = self._columns
-        forces = self._forces
-        governor = forces.governor  # times the stages that may run on two threads (ecs.halves)
+        columns, forces, integrator = self._columns, self._forces, self._integrator
+        assert columns is not None and forces is not None and integrator is not None
+        governor = (
+            forces.governor
+        )  # times the stages that may run on two threads (motes.ecs.halves)
         started = perf_counter() if governor is not None else 0.0
-        if not self._integrator.forces_at_start(columns, forces):
+        if not integrator.forces_at_start(columns, forces):
             forces(columns.state, columns.force)  # the clear and force stages
-        check = self._integrator.step(columns, dt, forces)
+        check = integrator.step(columns, dt, forces)
         if governor is not None:
             governor.observe(perf_counter() - started)
         for system in self._post_step:
             system.advance(columns, dt, forces)
         # What the integrator found scanning the new state (see Integrator.step), trusted only if
         # no later system could have changed it; None makes the blow-up guard scan it itself.
-        d = self.__dict__  # plain attribute writes: World.__setattr__ watches model settings only
-        d["state_check"] = check if self._post_step_keeps_finite else None
-        d["frame"] += 1
-        d["time"] += dt
-        d["last_dt"] = dt
+        self.state_check = check if self._post_step_keeps_finite else None
+        self.frame += 1
+        self.time += dt
+        self.last_dt = dt
         for system in self._record_systems:
             system.observe(self)
+
+    def profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
+        """Step ``frames`` times (after one untimed step) timing every system: the cost per step
+        (s) of each, in schedule order with the clear stage first, and of the whole step.
+
+        The world really steps, and a model rebuild during the run ends the timing of the
+        systems it replaces: profile a copy (a world built the same way) before a real run.
+        """
+        self.step(dt)  # build, load the kernels, warm the caches
+        clear = SystemCost(
+            "clear", "clear-forces", "zero the accumulators, then add the constant forces"
+        )
+        costs = [clear]
+        stand_ins: dict[int, Any] = {}
+        for system in self.schedule:
+            if system.stage == Stage.CLEAR:
+                continue
+            describe = getattr(system, "describe", None)
+            cost = SystemCost(system.stage.label, system.name, describe() if describe else "")
+            costs.append(cost)
+            if getattr(system, "constant_force", None) is not None:
+                cost.description += " (constant: folded into clear)"
+                continue
+            method = _STAGE_METHOD[system.stage]
+            if system.stage == Stage.INTEGRATE and system is not self._integrator:
+                method = "advance"
+            stand_ins[id(system)] = Timed(system, method, cost)
+        evaluator = self.evaluator
+        models = [stand_ins[id(m)] for m in evaluator.models]
+        self._forces = TimedEvaluator(evaluator, models, clear)
+        self._integrator = stand_ins[id(self._integrator)]
+        self._post_step = [stand_ins[id(s)] for s in self._post_step]
+        self._record_systems = [stand_ins[id(s)] for s in self._record_systems]
+        try:
+            started = perf_counter()
+            self.run(frames, dt)
+            total = (perf_counter() - started) / frames
+        finally:
+            self._model_dirty = True  # rebuild without the stand-ins before the next step
+        for cost in costs:
+            cost.seconds /= frames
+        return costs, total
 
     @property
     def built_columns(self) -> Columns:
         """The columns as of the last rebuild, without checking for changes: for systems that run
         inside a step (after its check); elsewhere use :attr:`columns`."""
+        assert self._columns is not None
         return self._columns
 
     def run(self, frames: int, dt: float) -> None:
@@ -346,14 +440,10 @@ class World:
         esper hands back the same cached list from ``get_component`` until any structural
         change, so an identity test catches changes made through esper directly too.
         """
-        if esper.current_world == self._esper_name:
-            return esper.get_component(Position) is not self._probe
-        # Inactive, esper keeps the world's state in a tuple of its context map (esper 3.9:
-        # index 4 the query cache, 8 the cache-dirty flag). Reading it there spares the two
-        # world switches (half of a small world's step); any other layout falls back to them.
-        saved = esper._context_map.get(self._esper_name)
-        if saved is not None and len(saved) == 11 and isinstance(saved[4], dict):
-            return bool(saved[8]) or saved[4].get(Position) is not self._probe
+        if esper.current_world != self._esper_name:
+            cached = cached_query(self._esper_name, Position)  # spares two world switches
+            if cached is not UNKNOWN:
+                return cached is not self._probe
         with self._esper():
             return esper.get_component(Position) is not self._probe
 
@@ -365,13 +455,13 @@ class World:
             if not changed and not self._model_dirty:
                 return
             self._structure_dirty = changed
-        object.__setattr__(self, "_building", True)
+        self._building = True
         try:
             if self._structure_dirty:
                 self._rebuild_columns()
             self._rebuild_model()
         finally:
-            object.__setattr__(self, "_building", False)
+            self._building = False
 
     def _rebuild_columns(self) -> None:
         with self._esper():
@@ -404,14 +494,15 @@ class World:
             masses = [esper.component_for_entity(int(e), Mass).kg for e in columns.entity_ids]
         columns.set_masses(masses)
         self._integrator = integrator_class(self.integrator)(columns.count)
-        builtin = [cls(self) for cls in SYSTEMS.values() if cls.wanted(self)]
+        builtin = [cls(self) for cls in systems().values() if cls.wanted(self)]
         self._schedule = Schedule([*builtin, self._integrator])
         for system in self._user_systems:
             self._schedule.add(system)
             if hasattr(system, "rebuild"):
                 system.rebuild(self)
-        stages = self._schedule.stage(Stage.CLEAR), self._schedule.stage(Stage.FORCE)
-        self._forces = Forces(*stages, columns.count, self._governor)
+        clear = self._schedule.stage(Stage.CLEAR)
+        models = [s for s in self._schedule.stage(Stage.FORCE)]
+        self._forces = Evaluator(clear, models, columns.count, self._governor)
         if self._forces.governor is not None:
             self._governor = self._forces.governor
             for system in (*self._forces.models, self._integrator):
@@ -438,7 +529,7 @@ class World:
             esper.switch_world(previous)
 
     def _mark_model_dirty(self) -> None:
-        object.__setattr__(self, "_model_dirty", True)
+        self._model_dirty = True
 
     def particle_count(self) -> int:
         """Number of particles N."""
@@ -463,4 +554,6 @@ def _forget_esper_world(name: str) -> None:
         esper.delete_world(name)
 
 
-__all__ = ["DEFAULT_GRAVITY", "GRAVITATIONAL_CONSTANT", "PostStep", "World"]
+_STAGE_METHOD = {Stage.FORCE: "accumulate", Stage.INTEGRATE: "step", Stage.RECORD: "observe"}
+
+__all__ = ["DEFAULT_GRAVITY", "GRAVITATIONAL_CONSTANT", "World"]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.registry import register_system
-from ecs.schedule import Stage
-from ecs.world import World
+from motes.ecs.contracts import WorldView
+from motes.ecs.registry import register_system
+from motes.ecs.schedule import Stage
 
 
 @register_system
@@ -19,10 +19,10 @@ class ClearForces:
     zeroes_forces = True  # so the force evaluator may start from the constant forces instead
 
     @classmethod
-    def wanted(cls, world: World) -> bool:
+    def wanted(cls, world: WorldView) -> bool:
         return True
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         pass
 
     def clear(self, force: np.ndarray) -> None:

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.errors import BlowUpError
-from ecs.registry import register_system
-from ecs.schedule import Stage
-from ecs.stability import estimate
-from ecs.world import World
-from systems.integrators.kernels import STATE_LIMIT, first_bad
+from motes.ecs.errors import BlowUpError
+from motes.ecs.registry import register_system
+from motes.ecs.schedule import Stage
+from motes.ecs.stability import estimate
+from motes.ecs.world import World
+from motes.systems.integrators.kernels import STATE_LIMIT, first_bad
 
 
 def stiffest_part(world: World) -> tuple[float, str] | None:
@@ -51,7 +51,7 @@ def likely_cause(world: World, dt: float) -> str:
 
 @register_system
 class BlowUpGuard:
-    """Raise :class:`~ecs.errors.BlowUpError` on a non-finite or float32-overflowing state."""
+    """Raise :class:`~motes.ecs.errors.BlowUpError` on a non-finite or float32-overflowing state."""
 
     name = "blow-up-guard"
     stage = Stage.RECORD

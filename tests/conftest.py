@@ -1,11 +1,27 @@
-"""Shared fixtures: esper keeps worlds in module globals, so every test starts from a clean slate."""
+"""Shared fixtures: a clean esper for every test, strict Rerun, and the builders tests share.
+
+esper keeps worlds in module globals, so every test starts from a clean slate. Builders that
+several test files need are fixtures here (test files never import each other); the builders
+that users and the study need too live in the library (``motes.ecs.scene.cloth``,
+``motes.ecs.study.problems``).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+from pathlib import Path
+
 import esper
+import numpy as np
 import pytest
 
-import ecs  # noqa: F401  (registers the built-in systems)
+from motes.ecs import World
+from motes.ecs.scene.cloth import Cloth
+from motes.ecs.study.problems import oscillator as oscillator_world
+
+REPOSITORY = Path(__file__).resolve().parent.parent
+GOLDEN_DIR = REPOSITORY / "replays" / "golden"
 
 
 @pytest.fixture(autouse=True)
@@ -31,3 +47,66 @@ def rerun_strict_mode():
 
     rr.set_strict_mode(True)
     yield
+
+
+@pytest.fixture
+def repository() -> Path:
+    """The root of this repository (scene files, README, replays/golden)."""
+    return REPOSITORY
+
+
+@pytest.fixture
+def golden_dir() -> Path:
+    """``replays/golden`` of this repository."""
+    return GOLDEN_DIR
+
+
+@pytest.fixture
+def oscillator() -> Callable[..., World]:
+    """``oscillator(integrator, stiffness=1, mass=1, x0=1)``: an anchored zero-rest-length spring
+    along x without gravity, x'' = -(k/m) x (see ``motes.ecs.study.problems.oscillator``)."""
+    return oscillator_world
+
+
+@pytest.fixture
+def oscillator_energy() -> Callable[[World], float]:
+    """Kinetic plus potential energy of a world, J."""
+    return lambda world: world.kinetic_energy() + world.potential_energy()
+
+
+@pytest.fixture
+def run_for() -> Callable[[World, float, float], None]:
+    """``run_for(world, seconds, dt)``: step exactly round(seconds / dt) times."""
+    return lambda world, seconds, dt: world.run(round(seconds / dt), dt)
+
+
+@pytest.fixture
+def exact_oscillator_x() -> Callable[..., float]:
+    """x(t) = x0 cos(omega t) + (v0 / omega) sin(omega t), m."""
+
+    def x(t: float, omega: float, x0: float = 1.0, v0: float = 0.0) -> float:
+        return x0 * math.cos(omega * t) + (v0 / omega) * math.sin(omega * t)
+
+    return x
+
+
+@pytest.fixture
+def observed_order() -> Callable[..., np.ndarray]:
+    """log_ratio(e_i / e_{i+1}) for errors at steps divided by ``ratio`` each time."""
+
+    def order(errors: list[float], ratio: float = 2.0) -> np.ndarray:
+        e = np.asarray(errors)
+        return np.log(e[:-1] / e[1:]) / np.log(ratio)
+
+    return order
+
+
+@pytest.fixture
+def big_cloth() -> Callable[..., World]:
+    """``big_cloth(grid=70, integrator=...)``: a hanging cloth held by its whole top row, with
+    2 G (G - 1) = 9,660 springs at G = 70: enough for the two-halves parallel spring sum."""
+
+    def build(grid: int = 70, integrator: str = "semi-implicit-euler") -> World:
+        return Cloth(grid, pins="top").world(integrator)
+
+    return build

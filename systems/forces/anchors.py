@@ -3,7 +3,7 @@
 As for free springs, a compressed anchor pushes, a bungee only pulls, and a particle exactly on
 its anchor (L = 0) feels no force rather than NaN.
 
-The differential is the spring's (see :mod:`systems.forces.springs`), particle block only:
+The differential is the spring's (see :mod:`motes.systems.forces.springs`), particle block only:
 df/dp = -k [u u^T + max(0, 1 - l / L) (I - u u^T)], clamped so it is negative semi-definite.
 """
 
@@ -12,10 +12,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from components import Anchor
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
-from systems.forces.springs import differential_anchors, link_arrays, link_energy
+from motes.components import Anchor
+from motes.ecs.contracts import Links, WorldView
+from motes.ecs.registry import register_system
+from motes.systems.forces.base import PerParticleModel, require_non_negative
+from motes.systems.forces.springs import differential_anchors, link_arrays, link_energy
 
 
 @njit(cache=True, nogil=True)
@@ -37,27 +38,28 @@ def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, fo
 
 
 @register_system
-class Anchors(ForceModel):
-    """All :class:`~components.Anchor` components of a world."""
+class Anchors(PerParticleModel):
+    """All :class:`~motes.components.Anchor` components of a world."""
 
     name = "anchors"
+    component = Anchor
     has_differential = True
 
-    @classmethod
-    def wanted(cls, world: World) -> bool:
-        return bool(world.query(Anchor))
+    def check(self, entity: int, item: Anchor) -> None:
+        if not np.all(np.isfinite(item.point)):
+            raise ValueError(
+                f"entity {entity}: anchor point must be finite, got {item.point.tolist()}"
+            )
+        require_non_negative(entity, "anchor", item, ("stiffness", "rest_length"))
 
-    def __init__(self, world: World) -> None:
-        anchors = world.query(Anchor)
-        for entity, anchor in anchors:
-            _check_anchor(entity, anchor)
-        columns = world.columns
-        self.entities = np.array([e for e, _ in anchors], dtype=np.int64)
-        self.rows = columns.rows(self.entities)
-        self.point = np.array([a.point for _, a in anchors], dtype=np.float64).reshape(-1, 3)
-        self.stiffness, self.rest_length, self.bungee = link_arrays([a for _, a in anchors])
-        self.inverse_mass = columns.inverse_mass[self.rows]
+    def build(self, world: WorldView, items: list[Anchor]) -> None:
+        self.point = np.array([a.point for a in items], dtype=np.float64).reshape(-1, 3)
+        self.stiffness, self.rest_length, self.bungee = link_arrays(items)
+        self.inverse_mass = world.columns.inverse_mass[self.rows]
         self.labels = [world.label(int(e)) for e in self.entities]
+
+    def links(self) -> Links:
+        return Links(self.rows, None, self.point, self.rest_length)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         accumulate_anchors(
@@ -97,16 +99,3 @@ class Anchors(ForceModel):
 
     def describe(self) -> str:
         return f"{len(self.entities)} anchored springs"
-
-
-def _check_anchor(entity: int, anchor: Anchor) -> None:
-    if not np.all(np.isfinite(anchor.point)):
-        raise ValueError(
-            f"entity {entity}: anchor point must be finite, got {anchor.point.tolist()}"
-        )
-    for field in ("stiffness", "rest_length"):
-        value = getattr(anchor, field)
-        if not (np.isfinite(value) and value >= 0.0):
-            raise ValueError(
-                f"entity {entity}: anchor {field} must be finite and >= 0, got {value}"
-            )

@@ -2,7 +2,7 @@
 
 For a particle of half-height s whose centre is at height z below a surface at h, the submerged
 fraction is q = 1 for z <= h - s, 0 for z >= h + s, and (h + s - z) / (2 s) between: continuous at
-both boundaries. The force points up (+z) and includes g, unlike the seed's slide.
+both boundaries. The force points up (+z) and includes g, unlike the lecture's formula (and Cyclone's ``ParticleBuoyancy``).
 
 The differential is df_z/dz = -rho V g / (2 s) strictly inside the partial zone and 0 outside
 (at the two kinks the one-sided derivatives differ; the outside value, 0, is taken there).
@@ -13,23 +13,19 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from components import Buoyancy
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
+from motes.components import Buoyancy
+from motes.ecs.contracts import WorldView
+from motes.ecs.registry import register_system
+from motes.systems.forces.base import PerParticleModel, require_non_negative
 
 
 @njit(cache=True, nogil=True)
 def accumulate_buoyancy(position, rows, surface, half_height, full_force, force):
-    """force[row, 2] += rho V g q for each buoyant row; q as in :func:`submerged_fraction`."""
+    """force[row, 2] += rho V g q for each buoyant row, q = clip((h + s - z) / (2 s), 0, 1)."""
     for b in range(rows.shape[0]):
         i = np.uint64(rows[b])
         q = (surface[b] + half_height[b] - position[i, 2]) / (2.0 * half_height[b])
         force[i, 2] += full_force[b] * min(max(q, 0.0), 1.0)
-
-
-def submerged_fraction(z: np.ndarray, surface: np.ndarray, half_height: np.ndarray) -> np.ndarray:
-    """q in [0, 1] for centres at height ``z`` (m); all arrays of shape (B,)."""
-    return np.clip((surface + half_height - z) / (2.0 * half_height), 0.0, 1.0)
 
 
 @njit(cache=True, nogil=True)
@@ -44,28 +40,29 @@ def differential_buoyancy(position, rows, surface, half_height, full_force, dx, 
 
 
 @register_system
-class BuoyancyForce(ForceModel):
-    """All :class:`~components.Buoyancy` components of a world."""
+class BuoyancyForce(PerParticleModel):
+    """All :class:`~motes.components.Buoyancy` components of a world."""
 
     name = "buoyancy"
+    component = Buoyancy
     has_differential = True
 
-    @classmethod
-    def wanted(cls, world: World) -> bool:
-        return bool(world.query(Buoyancy))
+    def check(self, entity: int, item: Buoyancy) -> None:
+        if not (np.isfinite(item.max_depth) and item.max_depth > 0.0):
+            raise ValueError(
+                f"entity {entity}: buoyancy max_depth must be > 0, got {item.max_depth}"
+            )
+        require_non_negative(entity, "buoyancy", item, ("volume", "liquid_density"))
+        if not np.isfinite(item.liquid_height):
+            raise ValueError(f"entity {entity}: buoyancy liquid_height must be finite")
 
-    def __init__(self, world: World) -> None:
-        items = world.query(Buoyancy)
-        for entity, item in items:
-            _check_buoyancy(entity, item)
-        self.entities = np.array([e for e, _ in items], dtype=np.int64)
-        self.rows = world.columns.rows(self.entities)
-        self.surface = np.array([b.liquid_height for _, b in items], dtype=np.float64)
-        self.half_height = np.array([b.max_depth for _, b in items], dtype=np.float64)
+    def build(self, world: WorldView, items: list[Buoyancy]) -> None:
+        self.surface = np.array([b.liquid_height for b in items], dtype=np.float64)
+        self.half_height = np.array([b.max_depth for b in items], dtype=np.float64)
         self.g = float(np.linalg.norm(world.gravity))
         # Force when fully submerged, N: the weight of the displaced liquid, rho V g.
         self.full_force = np.array(
-            [b.liquid_density * b.volume * self.g for _, b in items], dtype=np.float64
+            [b.liquid_density * b.volume * self.g for b in items], dtype=np.float64
         )
         inverse_mass = world.columns.inverse_mass[self.rows]
         self.heave_omega2 = self.full_force * inverse_mass / (2.0 * self.half_height)
@@ -105,16 +102,3 @@ class BuoyancyForce(ForceModel):
 
     def describe(self) -> str:
         return f"{len(self.entities)} buoyant particles (g = {self.g:g} m/s^2)"
-
-
-def _check_buoyancy(entity: int, item: Buoyancy) -> None:
-    if not (np.isfinite(item.max_depth) and item.max_depth > 0.0):
-        raise ValueError(f"entity {entity}: buoyancy max_depth must be > 0, got {item.max_depth}")
-    for field in ("volume", "liquid_density"):
-        value = getattr(item, field)
-        if not (np.isfinite(value) and value >= 0.0):
-            raise ValueError(
-                f"entity {entity}: buoyancy {field} must be finite and >= 0, got {value}"
-            )
-    if not np.isfinite(item.liquid_height):
-        raise ValueError(f"entity {entity}: buoyancy liquid_height must be finite")

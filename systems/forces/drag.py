@@ -4,35 +4,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from components import Drag
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
+from motes.components import Drag
+from motes.ecs.contracts import WorldView
+from motes.ecs.registry import register_system
+from motes.systems.forces.base import PerParticleModel, require_non_negative
 
 
 @register_system
-class DragForce(ForceModel):
-    """All :class:`~components.Drag` components of a world; depends on velocity."""
+class DragForce(PerParticleModel):
+    """All :class:`~motes.components.Drag` components of a world; depends on velocity."""
 
     name = "drag"
+    component = Drag
     velocity_dependent = True
 
-    @classmethod
-    def wanted(cls, world: World) -> bool:
-        return bool(world.query(Drag))
+    def check(self, entity: int, item: Drag) -> None:
+        require_non_negative(entity, "drag", item, ("k1", "k2"))
 
-    def __init__(self, world: World) -> None:
-        items = world.query(Drag)
-        for entity, item in items:
-            for field in ("k1", "k2"):
-                value = getattr(item, field)
-                if not (np.isfinite(value) and value >= 0.0):
-                    raise ValueError(
-                        f"entity {entity}: drag {field} must be finite and >= 0, got {value}"
-                    )
-        self.entities = np.array([e for e, _ in items], dtype=np.int64)
-        self.rows = world.columns.rows(self.entities)
-        self.k1 = np.array([d.k1 for _, d in items], dtype=np.float64)
-        self.k2 = np.array([d.k2 for _, d in items], dtype=np.float64)
+    def build(self, world: WorldView, items: list[Drag]) -> None:
+        self.k1 = np.array([d.k1 for d in items], dtype=np.float64)
+        self.k2 = np.array([d.k2 for d in items], dtype=np.float64)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         v = velocity[self.rows]

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from components import Gravitating
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
+from motes.components import Gravitating
+from motes.ecs.contracts import ForceModel, WorldView
+from motes.ecs.registry import register_system
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -90,15 +90,15 @@ def pair_energy(position, rows, mass, G, softening2):  # noqa: N803
 
 @register_system
 class PairwiseGravity(ForceModel):
-    """Gravity among the world's :class:`~components.Gravitating` particles only."""
+    """Gravity among the world's :class:`~motes.components.Gravitating` particles only."""
 
     name = "pairwise-gravity"
 
     @classmethod
-    def wanted(cls, world: World) -> bool:
+    def wanted(cls, world: WorldView) -> bool:
         return bool(world.query(Gravitating))
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         self.entities = np.array([e for e, _ in world.query(Gravitating)], dtype=np.int64)
         columns = world.columns
         self.rows = columns.rows(self.entities)

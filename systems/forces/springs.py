@@ -15,7 +15,7 @@ one of rest length l > 0 contributes nothing (its direction, like its force, is 
 
 Order and threads: small networks are summed serially in entity-id order. From
 ``PARALLEL_MIN_SPRINGS`` springs on, the particles are cut into two halves by row (the halves of
-:mod:`ecs.halves`, which the clear stage and the update then use too); the springs
+:mod:`motes.ecs.halves`, which the clear stage and the update then use too); the springs
 that cross the cut are summed first, serially, then each half's own springs on a thread of its
 own (the halves write disjoint rows). Every particle then sees the same sequence of additions
 whatever the number of threads, so results are bit-identical run after run, and the scene
@@ -27,10 +27,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from components import Spring
-from ecs.governor import ThreadGovernor
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
+from motes.components import Spring
+from motes.ecs.contracts import ForceModel, Links, WorldView
+from motes.ecs.governor import ThreadGovernor
+from motes.ecs.registry import register_system
+from motes.systems.forces.base import require_non_negative
 
 PARALLEL_MIN_SPRINGS = 8192
 """From here the two-halves parallel sum pays (measured, G = 100 cloth: 98 -> 66 us a sum)."""
@@ -93,7 +94,7 @@ def accumulate_springs_in_turn(position, end_a, end_b, stiffness, rest_length, b
     """:func:`accumulate_springs_halves` on one thread: the crossing springs, then each half.
 
     Every particle sees the same additions in the same order, so the bits are the same; for
-    steps and machines where threads do not pay (see :mod:`ecs.halves`).
+    steps and machines where threads do not pay (see :mod:`motes.ecs.halves`).
     """
     add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
     add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[0], cuts[2], force)
@@ -173,7 +174,7 @@ def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee,
 def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
     """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
 
-    ``rows`` (A,) and ``point`` (A, 3) m as in :mod:`systems.forces.anchors`. It lives here, not
+    ``rows`` (A,) and ``point`` (A, 3) m as in :mod:`motes.systems.forces.anchors`. It lives here, not
     there, because numba's disk cache does not notice a change to a jitted callee in another
     module: beside :func:`spring_jacobian_apply`, editing this file recompiles both.
     """
@@ -215,7 +216,7 @@ def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
 
 def link_arrays(links: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stiffness (N/m, float64), rest length (m, float64) and bungee flags (bool), each (S,), of
-    a list of :class:`~components.Spring` or :class:`~components.Anchor` components."""
+    a list of :class:`~motes.components.Spring` or :class:`~motes.components.Anchor` components."""
     stiffness = np.array([link.stiffness for link in links], dtype=np.float64)
     rest_length = np.array([link.rest_length for link in links], dtype=np.float64)
     return stiffness, rest_length, np.array([link.bungee for link in links], dtype=np.bool_)
@@ -223,16 +224,16 @@ def link_arrays(links: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 @register_system
 class Springs(ForceModel):
-    """All :class:`~components.Spring` entities of a world."""
+    """All :class:`~motes.components.Spring` entities of a world."""
 
     name = "springs"
     has_differential = True
 
     @classmethod
-    def wanted(cls, world: World) -> bool:
+    def wanted(cls, world: WorldView) -> bool:
         return bool(world.query(Spring))
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         springs = world.query(Spring)
         for entity, spring in springs:
             _check_spring(entity, spring)
@@ -255,7 +256,7 @@ class Springs(ForceModel):
         )
         self.inverse_mass_sum = columns.inverse_mass[self.end_a] + columns.inverse_mass[self.end_b]
         self.governor: ThreadGovernor | None = None
-        """Set by the force evaluator when the halves may run on two threads (ecs.halves)."""
+        """Set by the force evaluator when the halves may run on two threads (motes.ecs.halves)."""
 
     def prime(self) -> None:
         """Load both ways' kernels now, not in the step where the governor first switches."""
@@ -268,7 +269,7 @@ class Springs(ForceModel):
 
     @property
     def row_halves(self) -> bool:
-        """Whether the sum goes by row halves (see :mod:`ecs.halves`)."""
+        """Whether the sum goes by row halves (see :mod:`motes.ecs.halves`)."""
         return self.cuts is not None
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
@@ -283,6 +284,10 @@ class Springs(ForceModel):
     def in_entity_order(self) -> np.ndarray:
         """Indices that put this model's per-spring arrays in entity-id order."""
         return np.argsort(self.entities, kind="stable")
+
+    def links(self) -> Links:
+        by_id = self.in_entity_order()  # drawn in entity order, whatever the summation order
+        return Links(self.end_a[by_id], self.end_b[by_id], None, self.rest_length[by_id])
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
         differential_springs(
@@ -328,9 +333,4 @@ class Springs(ForceModel):
 def _check_spring(entity: int, spring: Spring) -> None:
     if spring.a == spring.b:
         raise ValueError(f"spring entity {entity}: joins particle {spring.a} to itself")
-    for field in ("stiffness", "rest_length"):
-        value = getattr(spring, field)
-        if not (np.isfinite(value) and value >= 0.0):
-            raise ValueError(
-                f"spring entity {entity}: {field} must be finite and >= 0, got {value}"
-            )
+    require_non_negative(entity, "spring", spring, ("stiffness", "rest_length"))

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.registry import ForceModel, register_system
-from ecs.world import World
+from motes.ecs.contracts import ForceModel, WorldView
+from motes.ecs.registry import register_system
 
 
 @register_system
@@ -15,16 +15,16 @@ class UniformGravity(ForceModel):
     name = "uniform-gravity"
 
     @classmethod
-    def wanted(cls, world: World) -> bool:
+    def wanted(cls, world: WorldView) -> bool:
         return bool(np.any(world.gravity != 0.0)) and world.columns.count > 0
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         columns = world.columns
         self.gravity = world.gravity.copy()
         movable = columns.inverse_mass > 0
         self.movable_mass = np.where(movable, columns.mass, 0.0)
         # The weight of each particle, float64 (N, 3), N: constant until the model is rebuilt, so
-        # the force evaluator folds it into the clear stage (see ecs.registry.Forces).
+        # the force evaluator folds it into the clear stage (see motes.ecs.evaluator).
         self.weight = self.movable_mass[:, None] * self.gravity[None, :]
         self.constant_force = self.weight
 

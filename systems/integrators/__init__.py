@@ -1,11 +1,11 @@
-"""Integrators, chosen by name: ``INTEGRATORS[name]`` (see :mod:`ecs.registry`).
+"""Integrators, chosen by name (see :func:`motes.ecs.registry.integrator_class`).
 
-``explicit-euler`` (the seed's Update), ``semi-implicit-euler`` (default), ``velocity-verlet``,
-``rk4``, ``implicit-euler`` (Baraff-Witkin). Each module registers its class on import.
+``explicit-euler`` (Millington's ``Particle::integrate``), ``semi-implicit-euler`` (default),
+``velocity-verlet``, ``rk4``, ``implicit-euler`` (Baraff-Witkin). Each module registers its class
+on import.
 """
 
-from ecs.registry import INTEGRATORS, integrator_class
-from systems.integrators import (
+from motes.systems.integrators import (
     explicit_euler,
     implicit_euler,
     rk4,
@@ -14,10 +14,8 @@ from systems.integrators import (
 )
 
 __all__ = [
-    "INTEGRATORS",
     "explicit_euler",
     "implicit_euler",
-    "integrator_class",
     "rk4",
     "semi_implicit_euler",
     "velocity_verlet",

@@ -6,23 +6,24 @@ never stable there: it is here as the seed's method and as the baseline of the s
 
 from __future__ import annotations
 
-from ecs.registry import Forces, Integrator, register_integrator
-from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves, prime
+from motes.ecs.contracts import ForceEvaluator, Integrator
+from motes.ecs.registry import register_integrator
+from motes.ecs.storage import Columns
+from motes.systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves, prime
 
 
 @register_integrator
 class ExplicitEuler(Integrator):
     name = "explicit-euler"
-    evaluations_per_step = 1
+    convergence_order = 1
     stable_omega_dt = 0.0
     summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
 
     def prime(self) -> None:
         prime(drift_kick, drift_kick_halves)
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        update = drift_kick_halves if forces.threads else drift_kick  # see ecs.halves
+        update = drift_kick_halves if forces.threads else drift_kick  # see motes.ecs.halves
         return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)

@@ -13,7 +13,7 @@ with K = df/dx at x0 and x1 - x0 = h (v0 + dv), gives one linear system for dv:
   still hold. Uniform gravity is constant, so leaving it out of K is exact. Drag's velocity
   derivative (B&W's df/dv term) is not used either.
 - The solve is matrix-free conjugate gradients (CG). K is symmetric and, with the springs'
-  clamped transverse term (see :mod:`systems.forces.springs`), negative semi-definite, so
+  clamped transverse term (see :mod:`motes.systems.forces.springs`), negative semi-definite, so
   M - h^2 K is symmetric positive definite and CG converges. CG runs on the mass-scaled system
   (I - h^2 S K S) y = h S (f0 + h K v0), dv = S y, S = M^-1/2: that is CG with the exact Jacobi
   preconditioner of M, and it is also B&W's constraint filter for immovable particles: their
@@ -34,12 +34,13 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from ecs.registry import Forces, Integrator, register_integrator
-from ecs.storage import Columns, State
+from motes.ecs.contracts import ForceEvaluator, Integrator
+from motes.ecs.registry import register_integrator
+from motes.ecs.storage import Columns, State
 
 
 @njit(cache=True, nogil=True)
-def scale_rows(out, scale, x):
+def scale_by_row(out, scale, x):
     """out = S x: each row of ``x`` (N, 3) times ``scale`` (N,)."""
     for i in range(x.shape[0]):
         for k in range(3):
@@ -125,7 +126,7 @@ class ImplicitEuler(Integrator):
     """
 
     name = "implicit-euler"
-    evaluations_per_step = 1  # f0 is the force stage's; differentials are not evaluations
+    convergence_order = 1
     stable_omega_dt = math.inf
     summary = (
         "order 1, 1 force evaluation + a CG solve on df/dx, not symplectic: energy decays, "
@@ -149,7 +150,7 @@ class ImplicitEuler(Integrator):
         self.residual = 0.0
         self.converged = True
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> None:
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
         state = columns.state
         np.sqrt(columns.inverse_mass, out=self.scale)
         # b = h S (f0 + h K v0): K v0 is the force change along the unperturbed drift.
@@ -159,14 +160,14 @@ class ImplicitEuler(Integrator):
         self._solve(state, dt, forces, b_norm2)
         advance(state.position, state.velocity, self.scale, self.y, dt)
 
-    def _apply(self, state: State, h2: float, forces: Forces, p: np.ndarray) -> float:
+    def _apply(self, state: State, h2: float, forces: ForceEvaluator, p: np.ndarray) -> float:
         """a_p = (I - h^2 S K S) p; returns p . a_p."""
-        scale_rows(self.scaled, self.scale, p)
+        scale_by_row(self.scaled, self.scale, p)
         self.k_scaled.fill(0.0)
         forces.add_differential(state, self.scaled, self.k_scaled)
         return finish_operator(self.a_p, p, self.scale, self.k_scaled, h2)
 
-    def _solve(self, state: State, h: float, forces: Forces, b_norm2: float) -> None:
+    def _solve(self, state: State, h: float, forces: ForceEvaluator, b_norm2: float) -> None:
         """Conjugate gradients on (I - h^2 S K S) y = b, into ``self.y``."""
         h2 = h * h
         self.iterations = 0

@@ -6,7 +6,7 @@ The loops that write the final state also check it: they return (row, 0) for the
 so the recording can hold it), or (-1, -1). That saves the blow-up guard a pass over the state.
 
 The loops run over the 3N flat components with the inverse mass repeated per component
-(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`ecs.storage.Columns.inverse_mass_xyz`) and fold the
+(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`motes.ecs.storage.Columns.inverse_mass_xyz`) and fold the
 check into one and-reduction; only when it fails is the state scanned again for the first bad
 row. That way LLVM vectorizes them: a row loop with a branchy first-bad-row check ran 3x slower
 (10,000 particles: 44 -> 13 us an update). Each component sees the same operations in the same
@@ -118,7 +118,7 @@ def apply_increment(position, velocity, dp, dv, limit):
     return first_bad(position, velocity, limit, 0, position.shape[0])
 
 
-# Each update comes serial and in row halves (see ecs.halves); rows are independent, so both
+# Each update comes serial and in row halves (see motes.ecs.halves); rows are independent, so both
 # give the same bits, and the halves report the first half's bad row if it has one.
 
 

@@ -14,12 +14,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ecs.registry import Forces, Integrator, register_integrator
-from ecs.storage import Columns, State
-from systems.integrators.kernels import STATE_LIMIT, apply_increment
+from motes.ecs.contracts import ForceEvaluator, Integrator
+from motes.ecs.registry import register_integrator
+from motes.ecs.storage import Columns, State
+from motes.systems.integrators.kernels import STATE_LIMIT, apply_increment
 
 # Flat loops over the 3N components with a per-component inverse mass vectorize (see
-# systems.integrators.kernels); each component sees the operations of the row loop, in its order.
+# motes.systems.integrators.kernels); each component sees the operations of the row loop, in its order.
 
 
 @njit(cache=True, nogil=True)
@@ -62,7 +63,7 @@ def add_slope(dp, dv, v_stage, force_stage, inverse_mass_xyz, c, first):
 @register_integrator
 class RungeKutta4(Integrator):
     name = "rk4"
-    evaluations_per_step = 4
+    convergence_order = 4
     stable_omega_dt = 2.0 * np.sqrt(2.0)
     summary = "order 4, 4 force evaluations, not symplectic: slow energy loss, omega dt < 2.83"
 
@@ -73,7 +74,7 @@ class RungeKutta4(Integrator):
         self.dp = np.zeros((count, 3))
         self.dv = np.zeros((count, 3))
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state, w = columns.state, columns.inverse_mass_xyz
         p0, v0 = state.position, state.velocity
         add_slope(self.dp, self.dv, v0, columns.force, w, dt / 6.0, True)  # k1

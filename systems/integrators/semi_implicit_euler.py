@@ -6,23 +6,24 @@ oscillator while omega dt < 2. The default integrator.
 
 from __future__ import annotations
 
-from ecs.registry import Forces, Integrator, register_integrator
-from ecs.storage import Columns
-from systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves, prime
+from motes.ecs.contracts import ForceEvaluator, Integrator
+from motes.ecs.registry import register_integrator
+from motes.ecs.storage import Columns
+from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves, prime
 
 
 @register_integrator
 class SemiImplicitEuler(Integrator):
     name = "semi-implicit-euler"
-    evaluations_per_step = 1
+    convergence_order = 1
     stable_omega_dt = 2.0
     summary = "order 1, 1 force evaluation, symplectic: bounded energy for omega dt < 2 (default)"
 
     def prime(self) -> None:
         prime(kick_drift, kick_drift_halves)
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        update = kick_drift_halves if forces.threads else kick_drift  # see ecs.halves
+        update = kick_drift_halves if forces.threads else kick_drift  # see motes.ecs.halves
         return update(state.position, state.velocity, w, f, dt, dt, STATE_LIMIT)

@@ -12,9 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ecs.registry import Forces, Integrator, register_integrator
-from ecs.storage import Columns
-from systems.integrators.kernels import (
+from motes.ecs.contracts import ForceEvaluator, Integrator
+from motes.ecs.registry import register_integrator
+from motes.ecs.storage import Columns
+from motes.systems.integrators.kernels import (
     STATE_LIMIT,
     kick_checked,
     kick_checked_halves,
@@ -27,7 +28,7 @@ from systems.integrators.kernels import (
 @register_integrator
 class VelocityVerlet(Integrator):
     name = "velocity-verlet"
-    evaluations_per_step = 1
+    convergence_order = 2
     stable_omega_dt = 2.0
     summary = (
         "order 2, 1 force evaluation (2 with velocity-dependent forces), symplectic: "
@@ -39,7 +40,7 @@ class VelocityVerlet(Integrator):
         self.position_end = np.zeros((count, 3))
         self.reusable = False
 
-    def forces_at_start(self, columns: Columns, forces: Forces) -> bool:
+    def forces_at_start(self, columns: Columns, forces: ForceEvaluator) -> bool:
         """Reuse the last step's end forces if they are the forces at the current state."""
         if not self.reusable or forces.velocity_dependent:
             return False
@@ -51,10 +52,10 @@ class VelocityVerlet(Integrator):
     def prime(self) -> None:
         prime(kick_drift, kick_drift_halves, kick_checked, kick_checked_halves)
 
-    def step(self, columns: Columns, dt: float, forces: Forces) -> tuple[int, int]:
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state, w = columns.state, columns.inverse_mass_xyz
         half = 0.5 * dt
-        # Row halves (see ecs.halves) keep each row on the thread that sums its forces.
+        # Row halves (see motes.ecs.halves) keep each row on the thread that sums its forces.
         kick_drift_ = kick_drift_halves if forces.threads else kick_drift
         kick_checked_ = kick_checked_halves if forces.threads else kick_checked
         # Kick by dt/2, drift by dt. Its check is not needed: the end of the step is checked.

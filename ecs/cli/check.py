@@ -1,0 +1,28 @@
+"""``motes check SCENE``: predict the largest stable dt before running (:mod:`motes.ecs.stability`).
+
+Exit status 0 when the scene's dt is within the prediction, 1 when it is above it, 2 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from motes.ecs.cli.run import scene_with_overrides
+from motes.ecs.cli.status import Exit
+from motes.ecs.scene.build import build_world
+from motes.ecs.stability import estimate
+
+
+def check_command(args: argparse.Namespace) -> int:
+    args.frames = args.record_every = None
+    scene, _ = scene_with_overrides(args)
+    world, _ = build_world(scene)
+    prediction = estimate(world, scene.settings.dt)
+    if args.json:
+        print(json.dumps({"scene": scene.name, **prediction.as_dict()}, sort_keys=True))
+    else:
+        print(f"{scene.name}: {prediction.sentence()}")
+        for name, omega in sorted(prediction.parts.items()):
+            print(f"  {name}: omega <= {omega:.4g} rad/s")
+    return Exit.OK if prediction.stable else Exit.DIFFERS

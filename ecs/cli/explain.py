@@ -1,0 +1,23 @@
+"""``motes run SCENE --explain``: the systems a scene activates and what each costs per frame.
+
+The costs are measured by :meth:`motes.ecs.World.profile` on a throwaway copy of the world (built
+from the same scene), so the run itself is unaffected.
+"""
+
+from __future__ import annotations
+
+from motes.ecs.world import World
+
+
+def report(name: str, world: World, dt: float, frames: int = 200) -> str:
+    """The table ``--explain`` prints, measured over ``frames`` steps of ``world``."""
+    costs, total = world.profile(frames, dt)
+    lines = [f"{name}: {world.particle_count()} particles; active systems, cost per frame:"]
+    for cost in costs:
+        lines.append(
+            f"  {cost.stage:<9} {cost.name:<20} {1e6 * cost.seconds:9.1f} us  {cost.description}"
+        )
+    accounted = sum(c.seconds for c in costs)
+    lines.append(f"  {'':<9} {'engine overhead':<20} {1e6 * (total - accounted):9.1f} us")
+    lines.append(f"  {'':<9} {'whole step':<20} {1e6 * total:9.1f} us")
+    return "\n".join(lines)

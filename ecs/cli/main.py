@@ -1,0 +1,111 @@
+"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``study``, ``replay``, ``view``.
+
+The only place that parses arguments. Exit statuses are those of :class:`~motes.ecs.cli.status.Exit`;
+errors are one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from motes.ecs.cli.status import Exit
+from motes.ecs.errors import MotesError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="motes", description="Compose particle worlds, run them, record them to Rerun."
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+    commands.required = True
+
+    run = commands.add_parser("run", help="run a scene file or built-in scene and record it")
+    run.add_argument("scene", nargs="?", default=None, help="scene file or built-in name")
+    run.add_argument("--out", help="recording to write (default replays/NAME.rrd)")
+    run.add_argument("--frames", type=int, help="steps to simulate (overrides the scene)")
+    run.add_argument("--dt", type=float, help="time step in s (overrides the scene)")
+    run.add_argument("--integrator", help="integrator name (overrides the scene)")
+    run.add_argument("--record-every", type=int, help="record frame 0 and every K-th after")
+    run.add_argument("--no-record", action="store_true", help="simulate without recording")
+    run.add_argument(
+        "--explain", action="store_true", help="print the active models and their cost per frame"
+    )
+
+    commands.add_parser("scenes", help="list the built-in scenes")
+
+    check = commands.add_parser("check", help="predict the largest stable dt of a scene")
+    check.add_argument("scene", nargs="?", default=None, help="scene file or built-in name")
+    check.add_argument("--dt", type=float, help="time step in s (overrides the scene)")
+    check.add_argument("--integrator", help="integrator name (overrides the scene)")
+    check.add_argument("--json", action="store_true", help="print a JSON object instead")
+
+    study = commands.add_parser("study", help="measure speed against accuracy of every integrator")
+    study.add_argument(
+        "--quick", action="store_true", help="fewer timesteps and shorter runs (under a minute)"
+    )
+    study.add_argument(
+        "--out", default="study", help="directory for study.csv, .md and .png (default study/)"
+    )
+
+    replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
+    replay.add_argument("file", help="a recording made by motes run")
+    replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
+
+    view = commands.add_parser("view", help="open a recording in the Rerun viewer")
+    view.add_argument("file", help="a .rrd recording")
+    view.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
+    view.add_argument("--port", type=int, default=9876, help="gRPC port for --web")
+    view.add_argument("--web-port", type=int, default=9090, help="HTTP port for --web")
+    view.add_argument("--print-command", action="store_true", help="print the viewer command only")
+    return parser
+
+
+def dispatch(args: argparse.Namespace) -> int:
+    """Run the subcommand of parsed ``args`` (each module is imported only when used)."""
+    if args.command == "run":
+        from motes.ecs.cli.run import run_command
+
+        return run_command(args)
+    if args.command == "check":
+        from motes.ecs.cli.check import check_command
+
+        return check_command(args)
+    if args.command == "study":
+        from motes.ecs.cli.study import study_command
+
+        return study_command(args)
+    if args.command == "replay":
+        from motes.ecs.cli.replay import replay_command
+
+        return replay_command(args)
+    if args.command == "view":
+        from motes.ecs.cli.view import view_command
+
+        return view_command(args)
+    if args.command == "scenes":
+        from motes.ecs.scene.builtin import list_scenes
+
+        for name, description in list_scenes():
+            print(f"{name}  {description}")
+        return Exit.OK
+    raise AssertionError(args.command)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``motes`` and ``python -m motes``; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(dispatch(args))
+    except MotesError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return Exit.BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return Exit.SIGINT
+
+
+def entry_point() -> None:
+    """Console-script wrapper: exit with :func:`main`'s status."""
+    sys.exit(main())

@@ -1,0 +1,67 @@
+"""``motes view FILE.rrd``: open a recording in the Rerun viewer, native or web (``--web``).
+
+The web viewer is served on 127.0.0.1 only, for machines without a display; the command prints
+the address to open and runs until interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from motes.ecs.replay.reader import RecordingError
+
+
+def rerun_executable() -> str:
+    """The Rerun viewer binary installed with rerun-sdk.
+
+    The ``rerun`` script on PATH is a Python wrapper that runs the binary as a child; exec'ing
+    the binary itself lets signals reach the viewer (see :func:`view_command`).
+    """
+    try:
+        import rerun_cli
+
+        binary = Path(rerun_cli.__file__).parent / "rerun"
+        if binary.is_file():
+            return str(binary)
+    except ImportError:
+        pass
+    beside = Path(sys.executable).parent / "rerun"
+    if beside.is_file():
+        return str(beside)
+    found = shutil.which("rerun")
+    if found is None:
+        raise RecordingError(
+            "rerun: the Rerun viewer command is not installed (pip install rerun-sdk)"
+        )
+    return found
+
+
+def viewer_command(path: Path, web: bool, port: int, web_port: int) -> list[str]:
+    """The command line that opens ``path``: ``rerun FILE`` or a loopback-only web server."""
+    command = [rerun_executable()]
+    if web:
+        command += ["--serve-web", "--bind", "127.0.0.1", "--port", str(port)]
+        command += ["--web-viewer-port", str(web_port)]
+    return [*command, str(path)]
+
+
+def view_command(args: argparse.Namespace) -> int:
+    """Carry out ``motes view``; returns the viewer's exit status."""
+    path = Path(args.file)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    command = viewer_command(path, args.web, args.port, args.web_port)
+    if args.web:
+        print(f"serving {path} at http://127.0.0.1:{args.web_port} (Ctrl-C to stop)", flush=True)
+    if args.print_command:
+        print(" ".join(command))
+        return 0
+    sys.stdout.flush()
+    # Become the viewer rather than wait on it as a child: a signal sent to `motes view` (Ctrl-C,
+    # SIGTERM from a supervisor) then reaches the viewer itself and leaves nothing running.
+    os.execv(command[0], command)
+    return 0  # not reached

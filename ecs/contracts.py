@@ -1,0 +1,250 @@
+"""What a system implements: the contracts of force models, integrators and post-step systems.
+
+A built-in or third-party package implements these classes and registers them (see
+:mod:`motes.ecs.registry`); the world builds the ones whose components are present. Systems see
+the world only through :class:`WorldView`, the part of it they may read, so this module and the
+whole core import no system and no front-end, not even for type annotations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Protocol, TypeVar
+
+import numpy as np
+
+from motes.ecs.schedule import Stage
+from motes.ecs.storage import Columns, State
+
+C = TypeVar("C")
+
+
+class WorldView(Protocol):
+    """What force models, post-step systems and the stability estimate read of a world."""
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Uniform gravity, m/s^2, float64 (3,)."""
+        ...
+
+    @property
+    def gravitational_constant(self) -> float:
+        """G of pairwise gravity, m^3 kg^-1 s^-2."""
+        ...
+
+    @property
+    def softening(self) -> float:
+        """Plummer softening of pairwise gravity, m."""
+        ...
+
+    @property
+    def columns(self) -> Columns:
+        """The particle columns (rows in entity-id order)."""
+        ...
+
+    @property
+    def particles(self) -> np.ndarray:
+        """Entity ids of the particles, int64 (N,), in row order."""
+        ...
+
+    def query(self, component_type: type[C]) -> list[tuple[int, C]]:
+        """(entity, component) pairs of one component type, sorted by entity id."""
+        ...
+
+    def label(self, entity: int) -> str:
+        """How messages name ``entity``."""
+        ...
+
+    def force_models(self) -> list[ForceModel]:
+        """The active force models, in run order."""
+        ...
+
+    def active_integrator(self) -> Integrator:
+        """The integrator the next step uses."""
+        ...
+
+
+@dataclass(frozen=True)
+class Links:
+    """Straight links a force model draws in a recording: springs, anchors.
+
+    ``start_rows``: int64 (L,), the particle at one end. ``end_rows``: int64 (L,), the particle at
+    the other end, or None when every link ends at a fixed point of ``points`` (float64 (L, 3),
+    m). ``rest_length``: float64 (L,), m, from which the drawing computes the strain. Links are
+    listed in entity-id order.
+    """
+
+    start_rows: np.ndarray
+    end_rows: np.ndarray | None
+    points: np.ndarray | None
+    rest_length: np.ndarray
+
+
+class ForceModel:
+    """A force law: built from a world's components, evaluated on any state.
+
+    Subclasses set ``name``, decide in ``wanted`` whether a world needs them, build their
+    parameter arrays in ``__init__`` and add forces in ``accumulate``. A model reads only the
+    state it is given, never the world's, so integrators can evaluate it anywhere.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.FORCE
+    order: ClassVar[int] = 0
+    """The model's slot within the force stage (run order; ties go by name)."""
+    velocity_dependent: ClassVar[bool] = False
+    has_differential: ClassVar[bool] = False
+    constant_force: np.ndarray | None = None
+    """A force (N, float64 (N, 3)) that never changes until the model is rebuilt, or None; the
+    force evaluator sums such models once and starts every evaluation from them."""
+
+    @classmethod
+    def wanted(cls, world: WorldView) -> bool:
+        """True when ``world`` has what this model acts on (else it is left out of the schedule)."""
+        raise NotImplementedError
+
+    def __init__(self, world: WorldView) -> None:
+        raise NotImplementedError
+
+    def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        """Add this model's force (N) at ``position`` (m) and ``velocity`` (m/s) into ``force``.
+
+        All three are float64 arrays of shape (N, 3), rows in entity-id order.
+        """
+        raise NotImplementedError
+
+    def potential_energy(self, position: np.ndarray) -> float:
+        """Potential energy (J) at ``position``; 0 for non-conservative models."""
+        return 0.0
+
+    def describe(self) -> str:
+        """A short phrase for ``--explain``: what the model acts on."""
+        return self.name
+
+    def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
+        """Add (df/dx) dx, the force change (N) for a position change ``dx`` (m), into ``out``.
+
+        Only models with ``has_differential`` provide it; implicit integrators treat the others
+        explicitly. All arrays float64 (N, 3).
+        """
+        raise NotImplementedError
+
+    def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
+        """Per-particle Gershgorin row sums of M^-1/2 (-df/dx) M^-1/2, (rad/s)^2, shape (N,).
+
+        Their maximum over particles, summed over models, bounds omega_max^2 from above: the
+        basis of ``motes check``. None for models without a stiffness (gravity, drag).
+        """
+        return None
+
+    def stiffest(self) -> tuple[float, str] | None:
+        """The highest angular frequency (rad/s) this model can drive, and what drives it.
+
+        Used to predict the largest stable dt and to explain a blow-up; None if not oscillatory.
+        """
+        return None
+
+    def links(self) -> Links | None:
+        """The straight links this model draws in a recording, or None (the default)."""
+        return None
+
+    def prime(self) -> None:
+        """Load every kernel a step may call now, not inside a step. Default: nothing."""
+
+
+class ForceEvaluator(Protocol):
+    """The clear and force stages as a function of any state: what integrators call.
+
+    ``evaluator(state, out)`` writes the total force (N, float64 (N, 3)) at ``state`` into
+    ``out``. See :class:`motes.ecs.evaluator.Evaluator`, the implementation.
+    """
+
+    @property
+    def threads(self) -> bool:
+        """Whether this step runs the row halves on two threads (same bits either way)."""
+        ...
+
+    @property
+    def velocity_dependent(self) -> bool:
+        """Whether some active model's force depends on velocity."""
+        ...
+
+    def __call__(self, state: State, out: np.ndarray) -> None: ...
+
+    def add_differential(self, state: State, dx: np.ndarray, out: np.ndarray) -> None:
+        """Add (df/dx) dx of every model that has a differential into ``out``."""
+        ...
+
+
+class Integrator:
+    """A time-stepping method: advances a world's columns by ``dt`` in place.
+
+    ``step`` receives the columns, whose ``force`` already holds the forces at the current state
+    (the force stage ran), and the force evaluator, which evaluates forces at any other state.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.INTEGRATE
+    order: ClassVar[int] = 0
+    """The integrator's slot in the integrate stage: before the post-step systems."""
+    convergence_order: ClassVar[int]
+    """The global error is O(dt ** convergence_order) on smooth problems."""
+    stable_omega_dt: ClassVar[float] = 2.0
+    """Largest omega * dt for which the method is stable on an undamped oscillator."""
+    summary: ClassVar[str] = ""
+
+    def __init__(self, count: int) -> None:
+        """Allocate scratch arrays for ``count`` particles (called again after each rebuild)."""
+
+    def describe(self) -> str:
+        return self.summary
+
+    def prime(self) -> None:
+        """Load the kernels of both ways of running row halves (see :mod:`motes.ecs.halves`), so
+        that the governor's first switch does not load one inside a step. Default: nothing."""
+
+    def forces_at_start(self, columns: Columns, forces: ForceEvaluator) -> bool:
+        """Write the forces at the current state into ``columns.force`` if already known.
+
+        An integrator whose last evaluation was at exactly the state the next step starts from
+        (velocity Verlet's end-of-step forces) returns True after writing them, and the world
+        skips that step's force stage. It must only do so when the values are identical to what
+        the force stage would give. Default: False.
+        """
+        return False
+
+    def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int] | None:
+        """Advance ``columns.state`` by ``dt`` s in place.
+
+        May return what it saw of the new state while writing it: (row, 0) for the first
+        position, (row, 1) for the first velocity that is non-finite or beyond float32, or
+        (-1, -1) for none; the blow-up guard then need not scan the state again. None: not checked.
+        """
+        raise NotImplementedError
+
+
+class PostStep:
+    """A system of the integrate stage that runs after the integrator (damping, for one).
+
+    Like a force model it declares ``wanted`` and is built from the world; ``advance`` changes the
+    columns after the integrator's step of ``dt`` seconds.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.INTEGRATE
+    order: ClassVar[int] = 1
+    keeps_finite: ClassVar[bool] = False
+    """True if the system cannot turn a finite state into a non-finite or larger one."""
+
+    @classmethod
+    def wanted(cls, world: WorldView) -> bool:
+        raise NotImplementedError
+
+    def __init__(self, world: WorldView) -> None:
+        raise NotImplementedError
+
+    def advance(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name

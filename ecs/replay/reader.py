@@ -1,0 +1,135 @@
+"""Read a motes recording (``.rrd``) back into numpy arrays, through ``rerun.chunk.RrdReader``.
+
+The layout written by :mod:`motes.systems.record.recorder` is documented there and in the README.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import rerun.chunk as rrc
+
+from motes.ecs.errors import MotesError
+from motes.systems.record.layout import (
+    FRAME,
+    PARTICLES,
+    SCENE,
+    SETTINGS,
+    SIM_TIME,
+    STATE,
+    STATE_FIELD,
+    unpack_states,
+)
+
+
+class RecordingError(MotesError):
+    """A file that cannot be read as a motes recording."""
+
+
+@dataclass
+class Recording:
+    """The frames of a recording, sorted by frame number (F recorded frames, N particles).
+
+    ``frames``: int64 (F,). ``sim_time``: float64 (F,), s. ``points``: float32 (F, N, 3), m, the
+    viewer's positions. ``position`` / ``velocity``: float64 (F, N, 3), the exact state (absent
+    from recordings that carry none). ``scene_text``: the static scene TOML, or None.
+    ``settings``: the effective settings, or {}. ``state_time``: float64 (F,), s, the exact
+    simulated time of each frame (None when not recorded). ``static_text``: every static text
+    document, by entity path.
+    """
+
+    path: str
+    frames: np.ndarray
+    sim_time: np.ndarray
+    points: np.ndarray
+    position: np.ndarray | None
+    velocity: np.ndarray | None
+    scene_text: str | None
+    settings: dict[str, Any]
+    static_text: dict[str, str] = field(default_factory=dict)
+    state_time: np.ndarray | None = None
+
+    def frame_index(self, frame: int) -> int:
+        """Index into the arrays of recorded frame number ``frame``; ``KeyError`` if absent."""
+        hits = np.flatnonzero(self.frames == frame)
+        if not hits.size:
+            raise KeyError(f"frame {frame} is not in {self.path}")
+        return int(hits[0])
+
+
+def read_recording(path: str | Path) -> Recording:
+    """Load ``path``; :class:`RecordingError` (one line) if it is missing or unreadable."""
+    path = Path(path)
+    if not path.is_file():
+        raise RecordingError(f"{path}: no such recording")
+    try:
+        chunks = list(rrc.RrdReader(path).stream())
+    except Exception as error:  # the reader raises several types for damaged files
+        raise RecordingError(f"{path}: cannot read as a Rerun recording: {error}") from None
+    static_text: dict[str, str] = {}
+    per_frame: dict[str, list[pa.RecordBatch]] = {}
+    for chunk in chunks:
+        batch = chunk.to_record_batch()
+        if chunk.is_static:
+            if "TextDocument:text" in batch.schema.names:
+                static_text[chunk.entity_path] = batch.column("TextDocument:text")[0].as_py()[0]
+        elif FRAME in batch.schema.names:
+            per_frame.setdefault(chunk.entity_path, []).append(batch)
+    if PARTICLES not in per_frame:
+        raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
+    try:
+        frames, sim_time, points = _points(per_frame[PARTICLES])
+    except (KeyError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: {PARTICLES} is not laid out as motes writes it ({error})"
+        ) from None
+    position = velocity = state_time = None
+    if STATE in per_frame:
+        state_frames, position, velocity, state_time = _state(per_frame[STATE], points.shape[1])
+        if not np.array_equal(state_frames, frames):
+            raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
+    settings_text = static_text.get(SETTINGS)
+    settings = json.loads(settings_text) if settings_text else {}
+    return Recording(
+        str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
+        static_text, state_time,
+    )  # fmt: skip
+
+
+def _sorted_table(batches: list[pa.RecordBatch]) -> pa.Table:
+    table = pa.Table.from_batches(batches)
+    order = np.argsort(table.column(FRAME).to_numpy(), kind="stable")
+    return table.take(pa.array(order))
+
+
+def _flat(column: pa.ChunkedArray) -> np.ndarray:
+    """Concatenate a column of lists (of lists) into one flat numpy array."""
+    array = column.combine_chunks()
+    while pa.types.is_list(array.type) or pa.types.is_fixed_size_list(array.type):
+        array = array.flatten()
+    return array.to_numpy(zero_copy_only=False)
+
+
+def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    table = _sorted_table(batches)
+    frames = table.column(FRAME).to_numpy().astype(np.int64)
+    if SIM_TIME in table.column_names:
+        nanoseconds = table.column(SIM_TIME).cast(pa.int64()).to_numpy()
+    else:
+        nanoseconds = np.zeros(len(frames), dtype=np.int64)
+    points = _flat(table.column("Points3D:positions")).astype(np.float32)
+    count = len(frames)
+    return frames, nanoseconds.astype(np.float64) * 1e-9, points.reshape(count, -1, 3)
+
+
+def _state(batches: list[pa.RecordBatch], n: int) -> tuple[np.ndarray, ...]:
+    table = _sorted_table(batches)
+    frames = table.column(FRAME).to_numpy().astype(np.int64)
+    packed = _flat(table.column(STATE_FIELD)).astype(np.float64)
+    position, velocity, time = unpack_states(packed.reshape(len(frames), -1), n)
+    return frames, position, velocity, time

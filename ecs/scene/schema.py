@@ -1,0 +1,346 @@
+"""Scene files: TOML in, a validated :class:`Scene` out (:mod:`motes.ecs.scene.build` builds the
+world).
+
+Validation happens before anything runs or is written. Every error is a :class:`SceneError` whose
+one-line message names the file, the entry and the field, e.g.
+``scene.toml: particles[2] (bob): mass: must be > 0 or inf, got -1.0``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from motes.ecs.errors import SceneError
+from motes.ecs.registry import integrators
+from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
+
+WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every"}
+PAIRWISE_KEYS = {"G", "softening"}
+PARTICLE_KEYS = {
+    "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
+}  # fmt: skip
+SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee"}
+TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs"}
+
+
+@dataclass(frozen=True)
+class Field:
+    """How one field of an optional table is checked: its ``kind`` (``number``, ``vector`` or
+    ``boolean``), its ``default`` (None: required) and, for numbers, the allowed range."""
+
+    kind: str
+    default: Any = None
+    minimum: float | None = None
+    positive: bool = False
+
+
+ANCHOR_FIELDS = {
+    "point": Field("vector"),
+    "stiffness": Field("number", minimum=0.0),
+    "rest_length": Field("number", 0.0, minimum=0.0),
+    "bungee": Field("boolean", False),
+}
+BUOYANCY_FIELDS = {
+    "volume": Field("number", minimum=0.0),
+    "max_depth": Field("number", positive=True),
+    "liquid_height": Field("number", 0.0),
+    "liquid_density": Field("number", 1000.0, minimum=0.0),
+}
+DRAG_FIELDS = {"k1": Field("number", 0.0, minimum=0.0), "k2": Field("number", 0.0, minimum=0.0)}
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The ``[world]`` table: dt (s), frames, integrator name, gravity (m/s^2), record_every."""
+
+    dt: float = 0.01
+    frames: int = 1000
+    integrator: str = DEFAULT_INTEGRATOR
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    record_every: int = 1
+
+
+@dataclass(frozen=True)
+class ParticleSpec:
+    """One ``[[particles]]`` entry; optional tables are dicts of their validated fields."""
+
+    name: str
+    position: tuple[float, float, float]
+    mass: float
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    damping: float = 1.0
+    gravitating: bool = False
+    anchor: dict[str, Any] | None = None
+    buoyancy: dict[str, Any] | None = None
+    drag: dict[str, float] | None = None
+
+
+@dataclass(frozen=True)
+class SpringSpec:
+    """One ``[[springs]]`` entry: particle names, stiffness N/m, rest length m, bungee."""
+
+    a: str
+    b: str
+    stiffness: float
+    rest_length: float
+    bungee: bool = False
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene: where it came from, its text, settings and entities in file order."""
+
+    source: str
+    text: str
+    settings: Settings
+    particles: tuple[ParticleSpec, ...]
+    springs: tuple[SpringSpec, ...] = ()
+    gravitational_constant: float = GRAVITATIONAL_CONSTANT
+    softening: float = 0.0
+    name: str = field(default="scene")
+
+    def with_settings(self, **changes: Any) -> Scene:
+        """A copy whose settings have ``changes`` (validated like the file's)."""
+        merged = {**self.settings.__dict__, **{k: v for k, v in changes.items() if v is not None}}
+        checker = _Checker(self.source)
+        return replace(self, settings=checker.settings(merged, "command line"))
+
+    def particle_names(self) -> list[str]:
+        return [p.name for p in self.particles]
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate the scene file at ``path``."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneError(f"{source}: no such scene file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise SceneError(f"{source}: cannot read: {error}") from None
+    return parse_scene(text, source, name=path.stem)
+
+
+def parse_scene(text: str, source: str = "<scene>", name: str = "scene") -> Scene:
+    """Parse and validate TOML ``text``; ``source`` names it in error messages."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SceneError(f"{source}: malformed TOML: {error}") from None
+    return _Checker(source).scene(data, text, name)
+
+
+class _Checker:
+    """Validates scene data, raising one-line :class:`SceneError` messages."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, entry: str, key: str, problem: str) -> SceneError:
+        return SceneError(f"{self.source}: {entry}: {key}: {problem}")
+
+    def scene(self, data: dict[str, Any], text: str, name: str) -> Scene:
+        self.keys(data, TOP_KEYS, "top level")
+        settings = self.settings(self.table(data, "world", "top level"), "[world]")
+        pairwise = self.table(data, "pairwise_gravity", "top level")
+        self.keys(pairwise, PAIRWISE_KEYS, "[pairwise_gravity]")
+        G = self.number(pairwise, "G", "[pairwise_gravity]", GRAVITATIONAL_CONSTANT, minimum=0.0)  # noqa: N806
+        eps = self.number(pairwise, "softening", "[pairwise_gravity]", 0.0, minimum=0.0)
+        particles = tuple(
+            self.particle(entry, f"particles[{i}]")
+            for i, entry in enumerate(self.entries(data, "particles"))
+        )
+        names: dict[str, int] = {}
+        for i, particle in enumerate(particles):
+            if particle.name in names:
+                where = f"particles[{i}] ({particle.name})"
+                raise self.fail(where, "name", f"duplicate of particles[{names[particle.name]}]")
+            names[particle.name] = i
+        springs = tuple(
+            self.spring(entry, f"springs[{i}]", names)
+            for i, entry in enumerate(self.entries(data, "springs"))
+        )
+        return Scene(self.source, text, settings, particles, springs, G, eps, name)
+
+    def settings(self, table: dict[str, Any], entry: str) -> Settings:
+        self.keys(table, WORLD_KEYS, entry)
+        defaults = Settings()
+        dt = self.number(table, "dt", entry, defaults.dt, positive=True)
+        frames = self.integer(table, "frames", entry, defaults.frames, minimum=0)
+        record_every = self.integer(table, "record_every", entry, defaults.record_every, minimum=1)
+        integrator = table.get("integrator", defaults.integrator)
+        if not isinstance(integrator, str) or integrator not in integrators():
+            known = ", ".join(sorted(integrators()))
+            raise self.fail(
+                entry, "integrator", f"unknown integrator {integrator!r} (known: {known})"
+            )
+        gravity = self.vector(table, "gravity", entry, defaults.gravity)
+        return Settings(dt, frames, integrator, gravity, record_every)
+
+    def particle(self, entry: Any, where: str) -> ParticleSpec:
+        if not isinstance(entry, dict):
+            raise SceneError(f"{self.source}: {where}: must be a table")
+        name = entry.get("name")
+        if not isinstance(name, str) or not name:
+            raise self.fail(where, "name", "missing or not a non-empty string")
+        where = f"{where} ({name})"
+        self.keys(entry, PARTICLE_KEYS, where)
+        if "mass" not in entry:
+            raise self.fail(where, "mass", "missing (kg, > 0 or inf)")
+        mass = self.number(entry, "mass", where, None, positive=True, allow_inf=True)
+        gravitating = self.boolean(entry, "gravitating", where, False)
+        if gravitating and math.isinf(mass):
+            raise self.fail(
+                where, "gravitating", "an immovable (inf mass) particle cannot gravitate"
+            )
+        damping = self.number(entry, "damping", where, 1.0, positive=True)
+        if damping > 1.0:
+            raise self.fail(where, "damping", f"must be in (0, 1], got {damping}")
+        return ParticleSpec(
+            name=name,
+            position=self.vector(entry, "position", where, None),
+            mass=mass,
+            velocity=self.vector(entry, "velocity", where, (0.0, 0.0, 0.0)),
+            damping=damping,
+            gravitating=gravitating,
+            anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
+            buoyancy=self.fields(entry, "buoyancy", where, BUOYANCY_FIELDS),
+            drag=self.fields(entry, "drag", where, DRAG_FIELDS),
+        )
+
+    def fields(
+        self, entry: dict[str, Any], key: str, where: str, spec: dict[str, Field]
+    ) -> dict[str, Any] | None:
+        """Table ``key`` of ``entry`` with its fields checked by ``spec``; None if absent."""
+        table = self.optional_table(entry, key, where)
+        if table is None:
+            return None
+        where = f"{where} {key}"
+        self.keys(table, set(spec), where)
+        values: dict[str, Any] = {}
+        for name, field_ in spec.items():
+            if field_.kind == "vector":
+                values[name] = self.vector(table, name, where, field_.default)
+            elif field_.kind == "boolean":
+                values[name] = self.boolean(table, name, where, field_.default)
+            else:
+                values[name] = self.number(
+                    table, name, where, field_.default, positive=field_.positive,
+                    minimum=field_.minimum,
+                )  # fmt: skip
+        return values
+
+    def spring(self, entry: Any, where: str, names: dict[str, int]) -> SpringSpec:
+        if not isinstance(entry, dict):
+            raise SceneError(f"{self.source}: {where}: must be a table")
+        self.keys(entry, SPRING_KEYS, where)
+        ends = []
+        for key in ("a", "b"):
+            value = entry.get(key)
+            if not isinstance(value, str):
+                raise self.fail(where, key, "missing or not a particle name")
+            if value not in names:
+                raise self.fail(where, key, f"unknown particle {value!r}")
+            ends.append(value)
+        if ends[0] == ends[1]:
+            raise self.fail(where, "b", f"joins {ends[0]!r} to itself")
+        return SpringSpec(
+            a=ends[0],
+            b=ends[1],
+            stiffness=self.number(entry, "stiffness", where, None, minimum=0.0),
+            rest_length=self.number(entry, "rest_length", where, None, minimum=0.0),
+            bungee=self.boolean(entry, "bungee", where, False),
+        )
+
+    # --- field checks ---------------------------------------------------------------------------
+
+    def keys(self, table: dict[str, Any], allowed: set[str], where: str) -> None:
+        for key in table:
+            if key not in allowed:
+                raise self.fail(where, key, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+
+    def table(self, data: dict[str, Any], key: str, where: str) -> dict[str, Any]:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            raise self.fail(where, key, "must be a table")
+        return value
+
+    def optional_table(self, data: dict[str, Any], key: str, where: str) -> dict[str, Any] | None:
+        if key not in data:
+            return None
+        value = data[key]
+        if not isinstance(value, dict):
+            raise self.fail(where, key, "must be a table")
+        return value
+
+    def entries(self, data: dict[str, Any], key: str) -> list[Any]:
+        value = data.get(key, [])
+        if not isinstance(value, list):
+            raise self.fail("top level", key, "must be an array of tables ([[" + key + "]])")
+        return value
+
+    def number(
+        self,
+        table: dict[str, Any],
+        key: str,
+        where: str,
+        default: float | None,
+        *,
+        positive: bool = False,
+        minimum: float | None = None,
+        allow_inf: bool = False,
+    ) -> float:
+        if key not in table:
+            if default is None:
+                raise self.fail(where, key, "missing")
+            return float(default)
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(where, key, f"must be a number, got {value!r}")
+        value = float(value)
+        if math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
+            raise self.fail(
+                where, key, f"must be finite{' or inf' if allow_inf else ''}, got {value}"
+            )
+        if positive and not value > 0:
+            raise self.fail(where, key, f"must be > 0{' or inf' if allow_inf else ''}, got {value}")
+        if minimum is not None and value < minimum:
+            raise self.fail(where, key, f"must be >= {minimum:g}, got {value}")
+        return value
+
+    def integer(
+        self, table: dict[str, Any], key: str, where: str, default: int, *, minimum: int
+    ) -> int:
+        value = table.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(where, key, f"must be an integer, got {value!r}")
+        if value < minimum:
+            raise self.fail(where, key, f"must be >= {minimum}, got {value}")
+        return value
+
+    def boolean(self, table: dict[str, Any], key: str, where: str, default: bool) -> bool:
+        value = table.get(key, default)
+        if not isinstance(value, bool):
+            raise self.fail(where, key, f"must be true or false, got {value!r}")
+        return value
+
+    def vector(
+        self, table: dict[str, Any], key: str, where: str, default: tuple[float, ...] | None
+    ) -> tuple[float, float, float]:
+        if key not in table:
+            if default is None:
+                raise self.fail(where, key, "missing (3 numbers)")
+            return tuple(float(x) for x in default)  # type: ignore[return-value]
+        value = table[key]
+        ok = isinstance(value, list | tuple) and len(value) == 3
+        ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
+        if not ok:
+            raise self.fail(where, key, f"must be 3 numbers, got {value!r}")
+        if not all(math.isfinite(x) for x in value):
+            raise self.fail(where, key, f"must be finite, got {value!r}")
+        return tuple(float(x) for x in value)  # type: ignore[return-value]

@@ -1,0 +1,139 @@
+"""``motes check`` and the stability prediction behind it (motes.ecs.stability)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+
+import numpy as np
+import pytest
+
+from motes.components import Anchor, Mass, Position
+from motes.ecs import World
+from motes.ecs.cli.main import main
+from motes.ecs.stability import estimate
+
+
+def anchored(k: float, m: float, integrator: str = "semi-implicit-euler") -> World:
+    world = World(gravity=(0, 0, 0), integrator=integrator)
+    world.spawn(Position(1, 0, 0), Mass(m), Anchor((0, 0, 0), stiffness=k, rest_length=0.0))
+    return world
+
+
+def true_omega_max(world: World) -> float:
+    """sqrt of the largest eigenvalue of M^-1/2 (-df/dx) M^-1/2, assembled by finite differences."""
+    n = world.particle_count()
+    movable = np.flatnonzero(world.columns.inverse_mass > 0)
+    base = world.state.copy()
+    jacobian = np.zeros((3 * n, 3 * n))
+    out_plus, out_minus = np.zeros((n, 3)), np.zeros((n, 3))
+    h = 1e-6
+    for column in range(3 * n):
+        for sign, out in ((1, out_plus), (-1, out_minus)):
+            probe = base.copy()
+            probe.position.reshape(-1)[column] += sign * h
+            world.evaluate_forces(probe, out)
+        jacobian[:, column] = (out_plus - out_minus).reshape(-1) / (2 * h)
+    keep = np.concatenate([3 * movable + k for k in range(3)])
+    keep.sort()
+    scale = np.sqrt(np.repeat(world.columns.inverse_mass, 3))[keep]
+    a = -scale[:, None] * jacobian[np.ix_(keep, keep)] * scale[None, :]
+    return float(np.sqrt(max(np.linalg.eigvalsh(0.5 * (a + a.T)).max(), 0.0)))
+
+
+@pytest.mark.parametrize(
+    ("integrator", "limit"),
+    [("semi-implicit-euler", 2.0), ("velocity-verlet", 2.0), ("rk4", 2 * math.sqrt(2))],
+)
+def test_single_anchored_spring_limit_is_within_2_percent(integrator, limit):
+    k, m = 50.0, 2.0
+    prediction = estimate(anchored(k, m, integrator), 0.01)
+    assert prediction.dt_max == pytest.approx(limit / math.sqrt(k / m), rel=0.02)
+
+
+def test_prediction_separates_stable_from_unstable_runs():
+    k, m = 400.0, 1.0
+    dt_max = estimate(anchored(k, m), 0.01).dt_max
+    for factor, finite in ((0.98, True), (1.02, False)):
+        world = anchored(k, m)
+        try:
+            world.run(3000, factor * dt_max)
+            grew = np.abs(world.positions).max() > 1e3
+        except FloatingPointError:  # motes.ecs.BlowUpError: the guard stopped it
+            grew = True
+        assert grew is not finite
+
+
+def network(kind: str, rng: np.random.Generator) -> World:
+    world = World(gravity=(0, 0, 0))
+    if kind == "chain":
+        ids = [
+            world.spawn_particle((i, 0, 0), mass=math.inf if i in (0, 9) else 1.0)
+            for i in range(10)
+        ]
+        for a, b in itertools.pairwise(ids):
+            world.connect(a, b, stiffness=100.0, rest_length=1.0)
+    elif kind == "cloth":
+        g = 6
+        ids = [
+            world.spawn_particle(
+                (j, i, 0), mass=math.inf if (i, j) in ((0, 0), (0, g - 1)) else 0.5
+            )
+            for i in range(g)
+            for j in range(g)
+        ]
+        world.connect_grid(ids, g, 300.0, 1.0)
+    else:
+        ids = [
+            world.spawn_particle(rng.normal(size=3), mass=rng.uniform(0.1, 5.0)) for _ in range(8)
+        ]
+        for _ in range(14):
+            a, b = rng.choice(8, size=2, replace=False)
+            world.connect(ids[a], ids[b], stiffness=rng.uniform(1, 1000))  # at rest length
+        world.add_component(ids[0], Anchor((0, 0, 0), 50.0, 0.0))
+    return world
+
+
+@pytest.mark.parametrize("kind", ["chain", "cloth", "random-0", "random-1", "random-2", "random-3"])
+def test_network_prediction_is_conservative_but_not_below_half(kind):
+    rng = np.random.default_rng(int(kind[-1]) if kind[-1].isdigit() else 0)
+    world = network(kind.split("-")[0], rng)
+    world.step(0.0)
+    true_dt_max = 2.0 / true_omega_max(world)
+    predicted = estimate(world, 0.001).dt_max
+    assert 0.5 * true_dt_max <= predicted <= true_dt_max * (1 + 1e-6)
+
+
+def test_check_prints_a_line_and_json(capsys):
+    assert main(["check", "cloth"]) == 0
+    assert "predicted dt_max" in capsys.readouterr().out
+    assert main(["check", "cloth", "--json", "--dt", "0.01"]) == 1
+    data = json.loads(capsys.readouterr().out)
+    assert {"integrator", "dt", "dt_max", "stable"} <= set(data)
+    assert data["stable"] is False and data["dt"] == 0.01
+    assert data["dt_max"] == pytest.approx(
+        2 / 800, rel=1e-9
+    )  # 2 / sqrt(8 k / m), k = 4000, m = 0.05
+
+
+def test_check_of_explicit_euler_and_implicit_euler(capsys):
+    assert main(["check", "hanging-spring", "--integrator", "explicit-euler"]) == 1
+    assert "UNSTABLE" in capsys.readouterr().out
+    assert main(["check", "cloth", "--integrator", "implicit-euler", "--dt", "0.1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dt_max"] is None  # no limit from any model
+
+
+def test_run_warns_but_still_runs_when_dt_is_above_the_limit(tmp_path, capsys):
+    status = main(["run", "hanging-spring", "--dt", "0.3", "--frames", "3", "--no-record"])
+    err = capsys.readouterr().err
+    assert status == 0
+    assert err.startswith("warning: ") and "dt <= 0.242 s would be stable" in err
+
+
+def test_explain_lists_only_the_active_models_with_their_cost(capsys):
+    assert main(["run", "buoys", "--explain", "--no-record", "--frames", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "buoyancy" in out and "semi-implicit-euler" in out and "whole step" in out
+    assert "springs" not in out and "pairwise-gravity" not in out and "anchors" not in out
+    assert " us " in out

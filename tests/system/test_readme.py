@@ -1,0 +1,32 @@
+"""The README's examples run as written (docs that match the code)."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def test_composing_example_runs_and_does_what_it_says(capsys):
+    text = README.read_text(encoding="utf-8")
+    block = re.search(r"## Composing a world in code\n\n```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(block, str(README), "exec"), namespace)
+    world = namespace["world"]
+    assert world.frame == 600 and abs(world.time - 1.0) < 1e-12
+    assert world.positions[0].tolist() == [0.0, 0.0, 2.0]  # the immovable post
+    assert np.all(np.isfinite(world.positions))
+    assert "Position(" in capsys.readouterr().out
+
+
+def test_readme_commands_name_real_subcommands():
+    from motes.ecs.cli.main import build_parser
+
+    text = README.read_text(encoding="utf-8")
+    blocks = "\n".join(re.findall(r"```sh\n(.*?)```", text, re.S))
+    used = set(re.findall(r"^motes (\w+)", blocks, re.M))
+    known = set(build_parser()._subparsers._group_actions[0].choices)
+    assert used and used <= known

@@ -1,0 +1,145 @@
+"""What a recording holds: layers a person wants to see, exact state, settings, blueprint."""
+
+from __future__ import annotations
+
+import io
+import textwrap
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun.chunk as rrc
+
+from motes.ecs.cli.main import main
+from motes.ecs.cli.progress import Progress
+from motes.ecs.replay.reader import read_recording
+from motes.ecs.scene.build import build_world
+from motes.ecs.scene.schema import parse_scene
+
+LINKS = textwrap.dedent(
+    """\
+    [world]
+    dt = 0.001
+    frames = 20
+    gravity = [0.0, 0.0, 0.0]
+    record_every = 10
+
+    [[particles]]
+    name = "left"
+    position = [0.0, 0.0, 0.0]
+    mass = inf
+
+    [[particles]]
+    name = "stretched"
+    position = [2.0, 0.0, 0.0]
+    mass = 1.0
+    anchor = { point = [2.0, 0.0, 1.0], stiffness = 5.0, rest_length = 0.5 }
+
+    [[particles]]
+    name = "squeezed"
+    position = [0.0, 0.5, 0.0]
+    mass = 1.0
+    buoyancy = { volume = 0.001, max_depth = 0.05, liquid_height = -1.0, liquid_density = 1000.0 }
+
+    [[springs]]
+    a = "left"
+    b = "stretched"
+    stiffness = 10.0
+    rest_length = 1.0
+
+    [[springs]]
+    a = "left"
+    b = "squeezed"
+    stiffness = 10.0
+    rest_length = 1.0
+    """
+)
+
+
+@pytest.fixture()
+def recorded(tmp_path):
+    scene, out = tmp_path / "links.toml", tmp_path / "links.rrd"
+    scene.write_text(LINKS)
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    return out
+
+
+def entity_columns(path, entity: str) -> pa.Table:
+    chunks = [c for c in rrc.RrdReader(path).stream() if c.entity_path == entity]
+    tables = [pa.Table.from_batches([c.to_record_batch()]) for c in chunks]
+    return pa.concat_tables(tables, promote_options="default")
+
+
+def unpack(colour: int) -> tuple[int, int, int]:
+    return (colour >> 24) & 255, (colour >> 16) & 255, (colour >> 8) & 255
+
+
+def test_springs_are_coloured_by_strain(recorded):
+    table = entity_columns(recorded, "/world/springs")
+    colours = table.column("LineStrips3D:colors")[0].as_py()  # frame 0, springs in id order
+    (r1, _, b1), (r2, _, b2) = unpack(colours[0]), unpack(colours[1])
+    assert r1 > 200 and b1 < 100  # stretched by 100 %: red
+    assert b2 > 200 and r2 < 100  # compressed by 50 %: blue
+    strips = table.column("LineStrips3D:strips")[0].as_py()
+    assert np.allclose(strips[0], [[0, 0, 0], [2, 0, 0]])
+
+
+def test_anchors_liquid_and_view_are_drawn(recorded):
+    assert entity_columns(recorded, "/world/anchors/springs").num_rows >= 1
+    points = entity_columns(recorded, "/world/anchors/points").column("Points3D:positions")
+    assert np.allclose(points[0].as_py(), [[2.0, 0.0, 1.0]])
+    liquid = entity_columns(recorded, "/world/liquid")
+    assert liquid.column("Boxes3D:centers")[0].as_py()[0][2] == -1.0
+    assert entity_columns(recorded, "/world").num_rows == 1  # view coordinates
+    radii = entity_columns(recorded, "/world/particles").column("Points3D:radii")
+    values = next(r for r in radii.to_pylist() if r is not None)
+    assert values[2] == pytest.approx((3 * 0.001 / (4 * np.pi)) ** (1 / 3), rel=1e-6)
+
+
+def test_energies_are_recorded_and_match_the_world(recorded, tmp_path):
+    world, _ = build_world(parse_scene(LINKS, "links"))
+    expected = world.kinetic_energy() + world.potential_energy()
+    total = entity_columns(recorded, "/energy/total")
+    frames = total.column("frame").to_numpy()
+    values = np.array([v[0] for v in total.column("Scalars:scalars").to_pylist()])
+    assert values[np.argmin(frames)] == pytest.approx(expected, rel=1e-12)
+    kinetic = entity_columns(recorded, "/energy/kinetic").column("Scalars:scalars").to_pylist()
+    assert len(kinetic) == 3
+
+
+def test_exact_state_and_settings_are_recorded(recorded):
+    recording = read_recording(recorded)
+    assert recording.frames.tolist() == [0, 10, 20]
+    assert recording.position.dtype == np.float64 and recording.position.shape == (3, 3, 3)
+    assert recording.state_time[-1] == pytest.approx(0.02, rel=1e-12)
+    assert recording.settings["dt"] == 0.001 and recording.settings["record_every"] == 10
+
+
+def test_a_default_blueprint_is_saved(recorded):
+    assert rrc.RrdReader(recorded).blueprints()
+
+
+def test_blow_up_is_logged_as_text(tmp_path):
+    scene, out = tmp_path / "boom.toml", tmp_path / "boom.rrd"
+    scene.write_text(LINKS.replace("dt = 0.001", "dt = 1.5").replace("frames = 20", "frames = 400"))
+    assert main(["run", str(scene), "--out", str(out), "--record-every", "1"]) == 3
+    log = entity_columns(out, "/log")
+    texts = [row[0] for row in log.column("TextLog:text").to_pylist()]
+    assert texts[0].startswith("warning: ") and "exceeds the predicted stability limit" in texts[0]
+    assert "blew up at frame" in texts[-1]
+
+
+def test_progress_shows_on_a_terminal_only():
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen, pipe = Terminal(), io.StringIO()
+    for stream in (screen, pipe):
+        progress = Progress(100, stream)
+        progress.last -= 1.0  # as if the last report were a second ago
+        progress.update(50)
+        progress.finish()
+    assert "frame 50/100" in screen.getvalue() and "frames/s" in screen.getvalue()
+    assert "s left" in screen.getvalue()
+    assert pipe.getvalue() == ""

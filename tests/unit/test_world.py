@@ -1,0 +1,198 @@
+"""The ECS facade: columns as views, rebuilds, the schedule's fixed order, composing in code."""
+
+from __future__ import annotations
+
+import itertools
+import random
+
+import esper
+import numpy as np
+import pytest
+
+from motes.components import Anchor, Gravitating, Mass, Position, Spring, Velocity
+from motes.ecs import Stage, World, registry
+from motes.ecs.schedule import Schedule
+
+
+def chain_world(n: int = 6) -> World:
+    world = World(integrator="velocity-verlet")
+    ids = [world.spawn_particle((i * 0.5, 0.0, 0.0), mass=1.0 + 0.1 * i) for i in range(n)]
+    world.add_component(ids[0], Anchor((0, 0, 0), 100.0, 0.0))
+    for a, b in itertools.pairwise(ids):
+        world.connect(a, b, stiffness=80.0, rest_length=0.4)
+    return world
+
+
+def test_components_are_views_of_the_columns():
+    world = World()
+    e = world.spawn_particle((1.0, 2.0, 3.0))
+    world.step(0.01)
+    position = world.component(e, Position)
+    assert np.shares_memory(position.value, world.positions)
+    position.value[2] = 100.0  # writing the component writes the column
+    assert world.positions[0, 2] == 100.0
+    world.step(0.01)
+    assert position.value[2] == world.positions[0, 2] < 100.0
+
+
+def test_rows_follow_entity_ids_and_rebuild_on_structure_change():
+    world = World(gravity=(0, 0, 0))
+    a = world.spawn_particle((0, 0, 0))
+    b = world.spawn_particle((1, 0, 0), velocity=(1, 0, 0))
+    world.step(0.1)
+    columns = world.columns
+    c = world.spawn_particle((2, 0, 0))
+    assert world.columns is not columns  # rebuilt
+    assert world.particles.tolist() == [a, b, c]
+    assert world.positions[1].tolist() == pytest.approx([1.1, 0, 0])  # state carried over
+    world.despawn(b)
+    assert world.particles.tolist() == [a, c]
+
+
+def test_unchanged_world_is_not_rebuilt():
+    world = chain_world()
+    world.step(0.001)
+    columns = world.columns
+    world.run(5, 0.001)
+    assert world.columns is columns
+
+
+def test_structure_change_through_esper_directly_is_detected():
+    world = chain_world()
+    world.step(0.001)
+    with world._esper():
+        esper.create_entity(Position(9, 9, 9), Mass(1.0), Velocity())
+    world.step(0.001)
+    assert world.particle_count() == 7
+
+
+def test_parameter_edit_reaches_the_model():
+    world = World(gravity=(0, 0, 0))
+    a = world.spawn_particle((0, 0, 0))
+    b = world.spawn_particle((2, 0, 0))
+    spring = world.component(world.connect(a, b, stiffness=1.0, rest_length=1.0), Spring)
+    out = np.zeros((2, 3))
+    world.evaluate_forces(world.state, out)
+    assert out[0, 0] == 1.0
+    spring.stiffness = 3.0
+    world.step(0.0)
+    world.evaluate_forces(world.state, out)
+    assert out[0, 0] == 3.0
+
+
+def test_only_models_with_components_are_scheduled():
+    world = World(gravity=(0, 0, 0))
+    world.spawn_particle((0, 0, 0))
+    names = [s.name for s in world.schedule]
+    assert "springs" not in names and "pairwise-gravity" not in names
+    assert "uniform-gravity" not in names  # zero gravity: nothing to do
+    world.add_component(world.particles[0], Gravitating())
+    assert "pairwise-gravity" in [s.name for s in world.schedule]
+
+
+def test_stages_run_in_named_order():
+    world = chain_world()
+    stages = [s.stage for s in world.schedule]
+    assert stages == sorted(stages)
+    assert [s.label for s in Stage] == ["clear", "force", "integrate", "record"]
+
+
+class Wind:
+    """A user force system: a constant push along x."""
+
+    stage = Stage.FORCE
+    order = 0
+
+    def __init__(self, name: str, push: float) -> None:
+        self.name = name
+        self.push = push
+
+    def accumulate(self, position, velocity, force):
+        force[:, 0] += self.push
+
+
+class Probe:
+    stage = Stage.RECORD
+    order = 0
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.seen: list[int] = []
+
+    def observe(self, world):
+        self.seen.append(world.frame)
+
+
+def test_shuffled_registration_gives_identical_results(monkeypatch):
+    def run(seed: int) -> np.ndarray:
+        rng = random.Random(seed)
+        systems = [Wind("wind-a", 0.1), Wind("wind-b", 1e-7), Wind("wind-c", 3.3), Probe("probe")]
+        rng.shuffle(systems)
+        builtin = list(registry.systems().items())
+        rng.shuffle(builtin)
+        monkeypatch.setattr(registry, "_SYSTEMS", dict(builtin))
+        world = chain_world()
+        for system in systems:
+            world.add_system(system)
+        world.run(200, 0.002)
+        return world.positions.copy()
+
+    reference = run(0)
+    for seed in range(1, 6):
+        assert np.array_equal(run(seed), reference)
+
+
+def test_schedule_orders_by_stage_order_and_name_not_insertion():
+    systems = [Probe("z"), Wind("b", 0), Wind("a", 0)]
+    assert [s.name for s in Schedule(systems)] == ["a", "b", "z"]
+    with pytest.raises(ValueError, match="already scheduled"):
+        Schedule([Wind("a", 0), Wind("a", 1)])
+
+
+def test_record_systems_see_every_frame():
+    world = chain_world()
+    probe = Probe("probe")
+    world.add_system(probe)
+    world.run(3, 0.001)
+    assert probe.seen == [1, 2, 3]
+
+
+def test_invalid_mass_is_rejected_at_build():
+    world = World()
+    world.spawn(Position(0, 0, 0), Mass(-1.0))
+    with pytest.raises(ValueError, match="mass must be > 0"):
+        world.step(0.01)
+
+
+def test_unknown_integrator_is_rejected():
+    with pytest.raises(ValueError, match="unknown integrator 'leapfrog'"):
+        World(integrator="leapfrog")
+
+
+def test_worlds_are_independent_esper_worlds():
+    one, two = World(), World()
+    one.spawn_particle((0, 0, 0))
+    assert one.particle_count() == 1 and two.particle_count() == 0
+
+
+def test_gravity_is_replaced_not_mutated_so_the_model_follows():
+    world = World(gravity=(0, 0, -9.807))
+    world.spawn_particle((0, 0, 0), mass=2.0)
+    with pytest.raises(ValueError, match="read-only"):
+        world.gravity[2] = -15.0
+    world.gravity = (0, 0, -15.0)
+    out = np.zeros((1, 3))
+    world.evaluate_forces(world.state, out)
+    assert out[0].tolist() == [0.0, 0.0, -30.0]
+
+
+def test_connect_grid_joins_right_then_down_neighbours_in_order():
+    world = World(gravity=(0, 0, 0))
+    ids = [world.spawn_particle((j, -i, 0)) for i in range(2) for j in range(3)]
+    springs = [world.component(s, Spring) for s in world.connect_grid(ids, 3, 10.0)]
+    pairs = [(s.a, s.b) for s in springs]
+    assert len(pairs) == 2 * 2 * 3 - 2 - 3
+    assert pairs[:3] == [(ids[0], ids[1]), (ids[0], ids[3]), (ids[1], ids[2])]
+    assert all(s.rest_length == 1.0 for s in springs)  # each at its current length
+    with pytest.raises(ValueError, match="do not fill rows"):
+        world.connect_grid(ids[:5], 3, 10.0)
