@@ -34,18 +34,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import esper_baseline
+import motes_runner
+import numpy as np
+import numpy_baseline
+import peers
+from scenes import SCENES, Runner, Scene, UnsupportedError, cloth
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
-for _path in (str(REPO), str(HERE)):  # measure the working tree, import the sibling modules
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
-
-import esper_baseline  # noqa: E402
-import motes_runner  # noqa: E402
-import numpy as np  # noqa: E402
-import numpy_baseline  # noqa: E402
-import peers  # noqa: E402
-from scenes import SCENES, Runner, Scene, UnsupportedError, cloth  # noqa: E402
 
 REPEATS = 3
 """Timed runs per backend and scene; the median is reported."""

@@ -11,21 +11,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
-from pathlib import Path
 
-# Measure the working tree this script sits in, not an installed motes.
-for _path in (str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent)):
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
+import numpy as np
+import scenes
+from motes_runner import MotesRunner
 
-import numpy as np  # noqa: E402
-import scenes  # noqa: E402
-from motes_runner import MotesRunner  # noqa: E402
-
-from motes.components import Buoyancy, Gravitating, Mass, Position, Velocity  # noqa: E402
-from motes.ecs import World  # noqa: E402
+from motes.components import Buoyancy, Gravitating, Mass, Position, Velocity
+from motes.ecs import World
 
 
 def cloth(grid: int, with_unused: bool) -> World:

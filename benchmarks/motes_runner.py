@@ -1,7 +1,7 @@
 """motes itself, driven through its public World API, as a benchmark runner.
 
-Imports ``ecs`` and ``components`` when a runner is made, so :mod:`bench` can put the repository
-(the working tree being measured) first on ``sys.path`` before that. Units: m, m/s, kg, N/m, s.
+It measures the installed ``motes`` (``pip install -e .`` measures the working tree). Units: m,
+m/s, kg, N/m, s.
 """
 
 from __future__ import annotations

@@ -14,22 +14,15 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-for _path in (str(HERE.parent), str(HERE)):
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
+import scenes
+from motes_runner import MotesRunner
 
-import scenes  # noqa: E402
-from motes_runner import MotesRunner  # noqa: E402
-
-from motes.components import Mass, Position, Velocity  # noqa: E402
-from motes.ecs import World  # noqa: E402
-from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves  # noqa: E402
+from motes.components import Mass, Position, Velocity
+from motes.ecs import World
+from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves
 
 DT = 1.0 / 600.0
 

@@ -17,13 +17,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-for _path in (str(HERE.parent), str(HERE)):
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
-
-import motes_runner  # noqa: E402
-from scenes import cloth  # noqa: E402
+import motes_runner
+from scenes import cloth
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -9,23 +9,17 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-# Measure the working tree this script sits in, not an installed motes.
-for _path in (str(Path(__file__).resolve().parent.parent), str(Path(__file__).resolve().parent)):
-    if _path not in sys.path:
-        sys.path.insert(0, _path)
+import rerun as rr
+import scenes
+from motes_runner import MotesRunner
 
-import rerun as rr  # noqa: E402
-import scenes  # noqa: E402
-from motes_runner import MotesRunner  # noqa: E402
-
-from motes.ecs import World  # noqa: E402
-from motes.systems.record.layers import default_blueprint  # noqa: E402
-from motes.systems.record.recorder import RerunRecorder  # noqa: E402
+from motes.ecs import World
+from motes.systems.record.layers import default_blueprint
+from motes.systems.record.recorder import RerunRecorder
 
 
 def cloth(grid: int) -> World:

@@ -61,9 +61,8 @@ class Parameters:
             return NotImplemented
         mine = {k: v for k, v in vars(self).items() if not k.startswith("_")}
         theirs = {k: v for k, v in vars(other).items() if not k.startswith("_")}
-        return (
-            all(np.array_equal(mine[k], theirs.get(k)) for k in mine)
-            and mine.keys() == theirs.keys()
+        return mine.keys() == theirs.keys() and all(
+            np.array_equal(mine[k], theirs[k]) for k in mine
         )
 
     __hash__ = object.__hash__

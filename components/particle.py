@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from motes.components.base import Parameters, StateVector
 
 
@@ -27,11 +25,6 @@ class Mass(Parameters):
 
     def __init__(self, kg: float) -> None:
         self.kg = float(kg)
-
-    @property
-    def inverse(self) -> float:
-        """Inverse mass in 1/kg (0 for an infinite mass)."""
-        return 0.0 if math.isinf(self.kg) else 1.0 / self.kg
 
 
 class Damping(Parameters):

@@ -52,7 +52,7 @@ class Evaluator:
         self.governor = (governor or ThreadGovernor()) if self.row_halves else None
         for model in models:
             if getattr(model, "row_halves", False):
-                model.governor = self.governor  # type: ignore[attr-defined]
+                model.governor = self.governor
         self.only_zeroing = only_zeroing
         self.evaluations = 0
 

@@ -9,15 +9,16 @@ from __future__ import annotations
 class ThreadGovernor:
     """Chooses, window by window, between the halves on two threads and in turn on one.
 
-    Two threads win on an idle machine (G = 100 cloth: about 70 against 110 us a step here) but
-    lose tenfold when another process keeps a core busy: a thread waiting at a parallel region's
-    end for one the kernel has descheduled waits for its whole time slice (14 against 88 M
-    particle-steps/s with a busy loop on the second core). Both ways give the same bits, so the
+    Two threads win on an idle machine but lose several times over when another process keeps
+    a core busy: a thread waiting at a parallel region's end for one the kernel has descheduled
+    waits for its whole time slice (the figures are in docs/speed.md). Both ways give the same
+    bits, so the
     choice is free to follow the clock: the world times each step's force and integrate stages,
     the governor takes the median over ``WINDOW`` steps per way, keeps the cheaper way, and now
     and then tries the other again: every ``PROBE_FIRST`` windows, twice as long after each try
     that clearly lost (up to ``PROBE_MOST``), at once when the way in use surges; a try is given
-    up after a hopeless step. A way that costs 10x costs well under a percent in tries.
+    up after a hopeless step. The tries of a way that costs ten times more stay well under a
+    percent of the steps.
     """
 
     WINDOW = 8
@@ -68,18 +69,18 @@ class ThreadGovernor:
             return
         current = self.threads
         window.sort()
-        self.cost[current] = window[len(window) // 2]  # the median: deaf to one hiccup
+        cost = window[len(window) // 2]  # the median: deaf to one hiccup
+        self.cost[current] = cost
         window.clear()
         if self._probing:  # a try just ended: keep the way that won
             self._probing = False
-            cost = self.cost[current]
             won = other is None or cost < other * self.MARGIN
             clearly_lost = other is not None and cost > other * self.LOST
             longer = min(2 * self._probe_every, self.PROBE_MOST)
             self._probe_every = longer if clearly_lost else self.PROBE_FIRST
             self._probe_in = self._probe_every
             self.threads = current if won else not current
-        elif other is None or self._probe_in <= 0 or other < self.cost[current] * self.SURGE:
+        elif other is None or self._probe_in <= 0 or other < cost * self.SURGE:
             # Never tried, due, or the way in use got much dearer than the other was: try it.
             self._probing = True
             self.threads = not current

@@ -5,9 +5,9 @@ the update of semi-implicit Euler, explicit Euler and velocity Verlet) cut the r
 same two halves, [0, N // 2) and [N // 2, N), and run each half on a thread of its own; RK4's
 and implicit Euler's stages and the other force models stay serial. Keeping the cut the same
 in every pass keeps a row's data in the cache of the core that last wrote it; a serial pass
-between two parallel ones moves half the columns between the cores twice a step (G = 100
-cloth: 91 -> 69 us a step once the clear and the update were split like the spring sum). Rows
-are independent in these passes, so the results do not depend on the number of threads.
+between two parallel ones moves half the columns between the cores twice a step (the figures
+are in docs/speed.md). Rows are independent in these passes, so the results do not depend on
+the number of threads.
 
 A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
 sums by halves (``row_halves = True``, the spring model from its own threshold on), and only if
@@ -23,8 +23,8 @@ import numpy as np
 from numba import njit, prange
 
 PARALLEL_MIN_PARTICLES = 20_000
-"""From this many particles the split pays for free particles (measured, clear and update of a
-step: 20,000 particles 60 -> 54 us; at 10,000, 20 -> 28 us, the threads' start-up dominates)."""
+"""From this many particles the split pays for free particles: below it, starting the threads
+costs more than the clear and the update save (measured: docs/speed.md)."""
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -58,14 +58,15 @@ def threads_pay() -> bool:
     threads (``numba.config.NUMBA_NUM_THREADS``, the most it will start) and its threading layer
     is OpenMP or TBB, not its fallback, the workqueue.
 
-    The workqueue starts each parallel region so slowly that the halves would cost 6x (G = 100
-    cloth: 22-25 M particle-steps/s against 126-143 M with OpenMP). numba picks it when neither
+    The workqueue starts each parallel region so slowly that the halves would cost several
+    times what they save (docs/speed.md). numba picks it when neither
     TBB nor the system's OpenMP runtime (libgomp, Debian package ``libgomp1``) is installed.
     The answer is found once per process, by starting the threading layer.
     """
     global _threads_pay
     if _threads_pay is None:
-        _threads_pay = numba.config.NUMBA_NUM_THREADS >= 2  # e.g. NUMBA_NUM_THREADS=1, one core
+        most = int(getattr(numba.config, "NUMBA_NUM_THREADS", 1))  # e.g. NUMBA_NUM_THREADS=1
+        _threads_pay = most >= 2
         if _threads_pay:
             _start_threads(np.zeros(2))
             _threads_pay = numba.threading_layer() != "workqueue"

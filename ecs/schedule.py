@@ -36,9 +36,14 @@ class Stage(IntEnum):
 class System(Protocol):
     """Anything the schedule can order: a name, a stage and an order within the stage."""
 
-    name: str
-    stage: Stage
-    order: int
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def stage(self) -> Stage: ...
+
+    @property
+    def order(self) -> int: ...
 
 
 class Schedule:

@@ -82,7 +82,7 @@ def estimate(world: WorldView, dt: float) -> Estimate:
         return Estimate(name, dt, math.inf, 0.0, what, parts)
     row = int(np.argmax(total))
     omega_max = float(np.sqrt(total[row]))
-    model = max(contributions, key=lambda name: contributions[name][row])
-    limiting = f"{model} at {world.label(int(world.particles[row]))}"
+    strongest = max(contributions, key=lambda name: contributions[name][row])
+    limiting = f"{strongest} at {world.label(int(world.particles[row]))}"
     dt_max = integrator.stable_omega_dt / omega_max
     return Estimate(name, dt, dt_max, omega_max, limiting, parts)

@@ -73,7 +73,7 @@ class World:
         self._model_dirty = True
         self._building = False
         self._governor: ThreadGovernor | None = None  # kept across rebuilds (motes.ecs.governor)
-        self.gravity = gravity  # type: ignore[assignment]  (the setter takes any 3 numbers)
+        self.gravity = gravity
         self.integrator = integrator
         self.gravitational_constant = gravitational_constant
         self.softening = softening
@@ -485,9 +485,11 @@ class World:
 
     def _rebuild_model(self) -> None:
         columns = self._columns
+        assert columns is not None
         notify = _notifier(self)
         with self._esper():
             for entity in esper.get_entities():
+                component: Any
                 for component in esper.components_for_entity(entity):
                     if isinstance(component, Parameters):
                         component._bind(notify)

@@ -18,8 +18,8 @@ from motes.systems.integrators.kernels import STATE_LIMIT, first_bad
 
 def stiffest_part(world: World) -> tuple[float, str] | None:
     """The highest angular frequency (rad/s) among the active force models, and its source."""
-    candidates = [model.stiffest() for model in world.force_models()]
-    candidates = [c for c in candidates if c is not None and np.isfinite(c[0])]
+    found = [model.stiffest() for model in world.force_models()]
+    candidates = [c for c in found if c is not None and np.isfinite(c[0])]
     return max(candidates, key=lambda c: c[0]) if candidates else None
 
 

@@ -1,7 +1,7 @@
 """The ``motes`` command line: ``run``, ``scenes``, ``check``, ``study``, ``replay``, ``view``.
 
-The only place that parses arguments. Exit statuses are those of :class:`~motes.ecs.cli.status.Exit`;
-errors are one line on stderr, never a traceback.
+The only place that parses arguments. Exit statuses are those of
+:class:`~motes.ecs.cli.status.Exit`; errors are one line on stderr, never a traceback.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ def replay_command(args: argparse.Namespace) -> int:
         print(f"{args.file}: identical: {summary}")
         return Exit.OK
     m = result.mismatch
+    assert m is not None
     print(
         f"{args.file}: differs: first at frame {m.frame}, particle {m.name!r} (row {m.row}): "
         f"{m.quantity} off by {m.deviation:.3g}; {summary}"

@@ -22,11 +22,11 @@ from typing import Any
 
 import rerun as rr
 
-from motes.ecs.scene import builtin
 from motes.ecs.cli.explain import report as explain_report
 from motes.ecs.cli.progress import Progress
 from motes.ecs.cli.status import Exit
 from motes.ecs.errors import BlowUpError, SceneError
+from motes.ecs.scene import builtin
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import Scene, load_scene
 from motes.ecs.stability import estimate
@@ -125,18 +125,17 @@ def simulate(
                 recorder.close()
                 recording.commit()
     elapsed = time.perf_counter() - started
+    logged = recorder.frames_logged if recorder is not None else 0
     if message is not None:
         print(message, file=sys.stderr)
         if recording is not None:
-            print(
-                f"kept {recorder.frames_logged} recorded frames in {recording.out}", file=sys.stderr
-            )
+            print(f"kept {logged} recorded frames in {recording.out}", file=sys.stderr)
         return status
     rate = frames / elapsed if elapsed > 0 else float("inf")
     print(
         f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s "
         f"({rate:.0f} frames/s)"
-        + (f"; recorded {recorder.frames_logged} frames to {recording.out}" if recording else "")
+        + (f"; recorded {logged} frames to {recording.out}" if recording else "")
     )
     return Exit.OK
 

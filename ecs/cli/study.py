@@ -1,4 +1,4 @@
-"""``motes study``: measure speed against accuracy of every integrator (see :mod:`motes.ecs.study`)."""
+"""``motes study``: measure speed against accuracy of every integrator (:mod:`motes.ecs.study`)."""
 
 from __future__ import annotations
 

@@ -54,6 +54,13 @@ class Recording:
     static_text: dict[str, str] = field(default_factory=dict)
     state_time: np.ndarray | None = None
 
+    def exact_state(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (m) and velocities (m/s), float64 (N, 3), of the ``index``-th recorded
+        frame; :class:`RecordingError` if the recording holds no exact state."""
+        if self.position is None or self.velocity is None:
+            raise RecordingError(f"{self.path}: holds no exact state ({STATE} is missing)")
+        return self.position[index], self.velocity[index]
+
     def frame_index(self, frame: int) -> int:
         """Index into the arrays of recorded frame number ``frame``; ``KeyError`` if absent."""
         hits = np.flatnonzero(self.frames == frame)

@@ -16,6 +16,7 @@ import numpy as np
 from motes.ecs.replay.reader import Recording, RecordingError, read_recording
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import Scene, parse_scene
+from motes.ecs.world import World
 
 
 @dataclass(frozen=True)
@@ -66,8 +67,7 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     start = 0 if from_frame is None else from_frame
     index = recording.frame_index(start)
     if from_frame is not None:
-        world.positions[:] = recording.position[index]
-        world.velocities[:] = recording.velocity[index]
+        world.positions[:], world.velocities[:] = recording.exact_state(index)
         world.frame = start
         if recording.state_time is not None:
             world.time = float(recording.state_time[index])
@@ -83,13 +83,14 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
 
 
 def compare_frame(
-    world, recording: Recording, index: int, names: list[str]
+    world: World, recording: Recording, index: int, names: list[str]
 ) -> tuple[float, Mismatch | None]:
     """Largest deviation at recorded frame ``index`` and the first differing particle, if any."""
     deviation = 0.0
+    position, velocity = recording.exact_state(index)
     for quantity, live, recorded in (
-        ("position", world.positions, recording.position[index]),
-        ("velocity", world.velocities, recording.velocity[index]),
+        ("position", world.positions, position),
+        ("velocity", world.velocities, velocity),
     ):
         difference = np.abs(live - recorded)
         differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))

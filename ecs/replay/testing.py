@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from motes.ecs.scene import builtin
 from motes.ecs.replay.reader import Recording, read_recording
 from motes.ecs.replay.replay import ReplayResult, recorded_scene, replay
+from motes.ecs.scene import builtin
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import load_scene
 from motes.ecs.world import World
@@ -45,7 +45,8 @@ __all__ = [
 ]
 
 load_recording = read_recording
-"""Load a motes ``.rrd`` into numpy arrays per frame (see :class:`motes.ecs.replay.reader.Recording`)."""
+"""Load a motes ``.rrd`` into numpy arrays per frame (a
+:class:`~motes.ecs.replay.reader.Recording`)."""
 
 
 @dataclass
@@ -103,8 +104,7 @@ def trace_recording(recording: Recording | str | Path) -> Trace:
     world, _ = build_world(scene)
     snapshots = []
     for i, frame in enumerate(recording.frames):
-        world.positions[:] = recording.position[i]
-        world.velocities[:] = recording.velocity[i]
+        world.positions[:], world.velocities[:] = recording.exact_state(i)
         snapshots.append((int(frame), float(recording.sim_time[i]), *_energies(world)))
     return _trace_of(world, snapshots, scene.particle_names())
 
@@ -112,8 +112,8 @@ def trace_recording(recording: Recording | str | Path) -> Trace:
 def assert_reproduces(recording: str | Path, from_frame: int | None = None) -> ReplayResult:
     """Fail unless re-simulating ``recording`` gives every recorded frame bit for bit."""
     result = replay(recording, from_frame)
-    if not result.identical:
-        m = result.mismatch
+    m = result.mismatch
+    if m is not None:
         raise AssertionError(
             f"{recording}: the engine no longer reproduces it: first diverging frame {m.frame}, "
             f"particle {m.name!r}, {m.quantity} off by {m.deviation:.3g} "

@@ -1,9 +1,10 @@
 """Reference problems of the speed/accuracy study, each with a known answer.
 
-A problem builds a fresh :class:`~motes.ecs.World` for an integrator, runs it for ``duration`` seconds and
-reads an observable (float64 (R, 3), m); the study compares it with ``exact(duration)``, the
-analytic answer, or, when there is none, with a converged fine-step reference. Every problem is set
-at unit scale (lengths of order 1 m), so the absolute position error in m is also a relative one.
+A problem builds a fresh :class:`~motes.ecs.World` for an integrator, runs it for ``duration``
+seconds and reads an observable (float64 (R, 3), m); the study compares it with ``exact(duration)``,
+the analytic answer, or, when there is none, with a converged fine-step reference. Every problem is
+set at unit scale (lengths of order 1 m), so the absolute position error in m is also a relative
+one.
 """
 
 from __future__ import annotations

@@ -17,7 +17,7 @@ from motes.ecs.contracts import ForceModel, WorldView
 def gather(world: WorldView, component: type) -> tuple[np.ndarray, np.ndarray, list[Any]]:
     """The entities (int64 (K,)) carrying ``component``, their rows (int64 (K,)) and the
     components themselves, in entity-id order."""
-    items = world.query(component)
+    items: list[tuple[int, Any]] = world.query(component)
     entities = np.array([e for e, _ in items], dtype=np.int64)
     return entities, world.columns.rows(entities), [item for _, item in items]
 

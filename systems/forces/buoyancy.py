@@ -2,7 +2,8 @@
 
 For a particle of half-height s whose centre is at height z below a surface at h, the submerged
 fraction is q = 1 for z <= h - s, 0 for z >= h + s, and (h + s - z) / (2 s) between: continuous at
-both boundaries. The force points up (+z) and includes g, unlike the lecture's formula (and Cyclone's ``ParticleBuoyancy``).
+both boundaries. The force points up (+z) and includes g, unlike Cyclone's ``ParticleBuoyancy``
+(whose partial branch has the wrong sign and leaves g out; the lecture repeats it).
 
 The differential is df_z/dz = -rho V g / (2 s) strictly inside the partial zone and 0 outside
 (at the two kinks the one-sided derivatives differ; the outside value, 0, is taken there).

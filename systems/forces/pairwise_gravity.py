@@ -24,7 +24,7 @@ def accumulate_pairs(position, rows, mass, G, softening2, force, scratch):  # no
     fixed order. The pair term is computed without a branch and zeroed for r2 = 0 (IEEE
     arithmetic: the numpy error model). Body a's own sum is a sequential reduction, which would
     keep the loop scalar; its pair terms are therefore stored in one vectorized loop and summed in
-    a second, in the same order (bit-identical, 4,000 bodies: 28 -> 18 ms a step).
+    a second, in the same order (bit-identical, and faster: docs/speed.md).
     """
     n = rows.shape[0]
     x, y, z, fx, fy, fz = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]

@@ -1,9 +1,9 @@
 """Hooke springs between two particles: f_a = -k (L - l) u, f_b = -f_a.
 
-d = p_a - p_b, L = |d|, u = d / L. A stretched spring (L > l) pulls its ends together, a
-compressed one (L < l) pushes them apart: the magnitude keeps its sign (the seed's
-``abs(L - l)`` would make a compressed spring pull). A bungee only pulls. At L = 0 the direction
-is undefined; the force is taken as zero there rather than NaN.
+d = p_a - p_b, L = |d|, u = d / L. A stretched spring (L > l) pulls its ends together, a compressed
+one (L < l) pushes them apart: the magnitude keeps its sign (Cyclone's ``ParticleSpring``, whose
+``abs(L - l)`` the lecture repeats, makes a compressed spring pull). A bungee only pulls. At L = 0
+the direction is undefined; the force is taken as zero there rather than NaN.
 
 The differential (for implicit integrators) is df_a/dp_a = -k [u u^T + c (I - u u^T)] with
 c = max(0, 1 - l / L), df_a/dp_b = -df_a/dp_a, and f_b mirrors f_a. The exact c = 1 - l / L is
@@ -34,14 +34,14 @@ from motes.ecs.registry import register_system
 from motes.systems.forces.base import require_non_negative
 
 PARALLEL_MIN_SPRINGS = 8192
-"""From here the two-halves parallel sum pays (measured, G = 100 cloth: 98 -> 66 us a sum)."""
+"""From here the two-halves parallel sum pays for its threads (measured: docs/speed.md)."""
 
 
 @njit(cache=True, nogil=True)
 def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, stop, force):
     """Add the force of springs [start, stop) into ``force`` (float64 (N, 3), N), in order."""
     # Unsigned indices spare numba's negative-index wraparound on every access; with it, the
-    # loop spilled registers to the stack and took 1.5x as long (G = 100 cloth: 116 -> 78 us).
+    # loop spilled registers to the stack and ran markedly slower (docs/speed.md).
     for s in range(np.uint64(start), np.uint64(stop)):
         i = np.uint64(end_a[s])
         j = np.uint64(end_b[s])
@@ -174,8 +174,8 @@ def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee,
 def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
     """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
 
-    ``rows`` (A,) and ``point`` (A, 3) m as in :mod:`motes.systems.forces.anchors`. It lives here, not
-    there, because numba's disk cache does not notice a change to a jitted callee in another
+    ``rows`` (A,) and ``point`` (A, 3) m as in :mod:`motes.systems.forces.anchors`. It lives here,
+    not there, because numba's disk cache does not notice a change to a jitted callee in another
     module: beside :func:`spring_jacobian_apply`, editing this file recompiles both.
     """
     for s in range(rows.shape[0]):

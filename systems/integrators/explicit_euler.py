@@ -1,7 +1,8 @@
-"""Explicit Euler, exactly the seed's ``Update``: p += v dt, then v += a dt (a from the old state).
+"""Explicit Euler, exactly Millington's ``Particle::integrate`` (Cyclone): p += v dt, then
+v += a dt (a from the old state).
 
 First order; on an undamped oscillator its energy grows by (1 + (omega dt)^2) every step, so it is
-never stable there: it is here as the seed's method and as the baseline of the study.
+never stable there: it is here as Cyclone's method and as the baseline of the study.
 """
 
 from __future__ import annotations
@@ -17,7 +18,10 @@ class ExplicitEuler(Integrator):
     name = "explicit-euler"
     convergence_order = 1
     stable_omega_dt = 0.0
-    summary = "order 1, 1 force evaluation, not symplectic: energy grows (the seed's Update)"
+    summary = (
+        "order 1, 1 force evaluation, not symplectic: energy grows (Millington's "
+        "Particle::integrate)"
+    )
 
     def prime(self) -> None:
         prime(drift_kick, drift_kick_halves)

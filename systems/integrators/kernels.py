@@ -6,11 +6,11 @@ The loops that write the final state also check it: they return (row, 0) for the
 so the recording can hold it), or (-1, -1). That saves the blow-up guard a pass over the state.
 
 The loops run over the 3N flat components with the inverse mass repeated per component
-(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`motes.ecs.storage.Columns.inverse_mass_xyz`) and fold the
-check into one and-reduction; only when it fails is the state scanned again for the first bad
-row. That way LLVM vectorizes them: a row loop with a branchy first-bad-row check ran 3x slower
-(10,000 particles: 44 -> 13 us an update). Each component sees the same operations in the same
-order as in the row loop, so the results are bit-identical to it.
+(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`motes.ecs.storage.Columns.inverse_mass_xyz`) and
+fold the check into one and-reduction; only when it fails is the state scanned again for the
+first bad row. That way LLVM vectorizes them, which a row loop with a branchy first-bad-row
+check prevents (docs/speed.md). Each component sees the same operations in the same order as
+in the row loop, so the results are bit-identical to it.
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT, apply_increment
 
 # Flat loops over the 3N components with a per-component inverse mass vectorize (see
-# motes.systems.integrators.kernels); each component sees the operations of the row loop, in its order.
+# motes.systems.integrators.kernels); each component sees the row loop's operations, in order.
 
 
 @njit(cache=True, nogil=True)

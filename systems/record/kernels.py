@@ -1,6 +1,7 @@
 """Compiled helpers of the recorder: spring segments and strain colours in one pass.
 
-numpy's fancy indexing and ``linalg.norm`` cost ~1 ms for 20,000 springs; this loop costs ~50 us.
+numpy's fancy indexing and ``linalg.norm`` would make several temporary (S, 3) arrays a frame;
+one compiled pass makes none.
 """
 
 from __future__ import annotations

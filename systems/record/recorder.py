@@ -87,6 +87,7 @@ class RerunRecorder:
         frame, time = world.frame, world.time
         position, velocity = state.position.copy(), state.velocity.copy()
         layers, models, mass = self._layers, self._models, self._mass
+        assert layers is not None  # begin() or the world's rebuild drew them
         self._submit(lambda: self._write(frame, time, position, velocity, layers, models, mass))
         self.frames_logged += 1
 
@@ -144,4 +145,5 @@ class RerunRecorder:
         stream.log(layout.POTENTIAL, rr.Scalars(potential))
         stream.log(layout.TOTAL, rr.Scalars(kinetic + potential))
         packed = layout.pack_state(position, velocity, time)
-        stream.log(layout.STATE, rr.AnyValues(**{layout.STATE_FIELD: packed}))
+        values: dict[str, Any] = {layout.STATE_FIELD: packed}
+        stream.log(layout.STATE, rr.AnyValues(**values))

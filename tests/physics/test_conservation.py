@@ -66,6 +66,7 @@ def test_same_world_twice_is_bit_identical():
     assert np.array_equal(runs[0], runs[1])
 
 
+@pytest.mark.slow
 def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_serial(big_cloth):
     import numba
 
@@ -120,6 +121,7 @@ def test_parallel_update_is_bit_identical_for_any_thread_count():
     assert np.abs(runs[0][:, 2] - expected_z).max() < 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ["explicit-euler", "velocity-verlet", "rk4"])
 def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(integrator, big_cloth):
     """The halves (motes.ecs.halves) change where rows are computed, never what: one thread, two

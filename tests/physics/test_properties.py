@@ -205,6 +205,7 @@ def energy_error_bound(integrator: str, z: float) -> float:
     return (z * z / 4.0) / (1.0 - z * z / 4.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", SYMPLECTIC)
 @SETTINGS
 @given(network=resting_networks())
@@ -259,6 +260,7 @@ def anchored_networks(draw):
     return network
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("integrator", ALL)
 @SETTINGS
 @given(network=anchored_networks())

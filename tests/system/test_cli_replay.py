@@ -93,6 +93,7 @@ def test_running_a_builtin_scene_never_touches_its_golden_file(tmp_path, monkeyp
     assert (tmp_path / "replays" / "cloth.rrd").is_file()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_interrupted_run_keeps_a_valid_recording(tmp_path, sig, status):
     out = tmp_path / "long.rrd"

@@ -223,6 +223,7 @@ def test_blow_up_stops_with_one_line_and_keeps_a_valid_recording(tmp_path, capsy
     assert recording.frames[-1] == blown - 1
 
 
+@pytest.mark.slow
 def test_console_script_and_module_agree(tmp_path):
     scene = write(tmp_path)
     for command in (["motes"], [sys.executable, "-m", "motes"]):

@@ -24,6 +24,8 @@ from motes.ecs.study.problems import (
 from motes.ecs.study.report import measured_order
 from motes.ecs.study.sweep import StudyRow
 
+pytestmark = pytest.mark.slow  # the quick study takes seconds; most tests here share it
+
 THEORY = {name: cls.convergence_order for name, cls in integrators().items()}
 PROBLEMS = {"oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain"}
 ORDER_CHECKED = ("oscillator", "kepler-circular", "chain")
