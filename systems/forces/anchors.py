@@ -3,38 +3,24 @@
 As for free springs, a compressed anchor pushes, a bungee only pulls, and a particle exactly on
 its anchor (L = 0) feels no force rather than NaN.
 
-The differential is the spring's (see :mod:`motes.systems.forces.springs`), particle block only:
+The differential is the spring's (see :mod:`motes.systems.forces.links`), particle block only:
 df/dp = -k [u u^T + max(0, 1 - l / L) (I - u u^T)], clamped so it is negative semi-definite.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from motes.components import Anchor
 from motes.ecs.contracts import Links, WorldView
 from motes.ecs.registry import register_system
 from motes.systems.forces.base import PerParticleModel, require_non_negative
-from motes.systems.forces.springs import differential_anchors, link_arrays, link_energy
-
-
-@njit(cache=True, nogil=True)
-def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
-    """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
-    for s in range(rows.shape[0]):
-        i = np.uint64(rows[s])  # unsigned: no wraparound check (see springs.add_springs)
-        dx = position[i, 0] - point[s, 0]
-        dy = position[i, 1] - point[s, 1]
-        dz = position[i, 2] - point[s, 2]
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        stretch = length - rest_length[s]
-        if length == 0.0 or (bungee[s] and stretch <= 0.0):
-            continue
-        scale = -stiffness[s] * stretch / length
-        force[i, 0] += scale * dx
-        force[i, 1] += scale * dy
-        force[i, 2] += scale * dz
+from motes.systems.forces.links import (
+    accumulate_anchors,
+    differential_anchors,
+    link_arrays,
+    link_energy,
+)
 
 
 @register_system

@@ -19,7 +19,7 @@ import pytest
 from motes.components import Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
-from motes.systems.forces.springs import accumulate_springs_halves, accumulate_springs_in_turn
+from motes.systems.forces.links import accumulate_springs_halves, accumulate_springs_in_turn
 from motes.systems.integrators import kernels
 from motes.systems.integrators.kernels import STATE_LIMIT
 

@@ -1,0 +1,228 @@
+"""The kernels of Hooke links: springs between two particles, anchored springs to a point.
+
+Springs: f_a = -k (L - l) u, f_b = -f_a; anchors: the same law with d = p - point.
+
+d = p_a - p_b, L = |d|, u = d / L. A stretched spring (L > l) pulls its ends together, a compressed
+one (L < l) pushes them apart: the magnitude keeps its sign (Cyclone's ``ParticleSpring``, whose
+``abs(L - l)`` the lecture repeats, makes a compressed spring pull). A bungee only pulls. At L = 0
+the direction is undefined; the force is taken as zero there rather than NaN.
+
+The differential (for implicit integrators) is df_a/dp_a = -k [u u^T + c (I - u u^T)] with
+c = max(0, 1 - l / L), df_a/dp_b = -df_a/dp_a, and f_b mirrors f_a. The exact c = 1 - l / L is
+negative for a compressed spring, which makes the stiffness matrix indefinite; clamping it at 0
+(Baraff and Witkin's definiteness fix) keeps M - h^2 df/dx positive definite, at the price of
+ignoring the transverse (buckling) stiffness of compressed springs. Slack bungees contribute
+nothing. At L = 0 a spring of rest length 0 contributes -k I (its force -k d is smooth there);
+one of rest length l > 0 contributes nothing (its direction, like its force, is undefined).
+
+Springs are summed in the order of their arrays; :mod:`motes.systems.forces.springs` chooses it
+(entity-id order, or the row halves that two threads can share without changing a bit).
+
+All the link kernels live in this one module because numba's disk cache does not notice a change
+to a jitted callee in another module: kept together, editing this file recompiles every kernel
+that calls :func:`hooke_scale` or :func:`spring_jacobian_apply`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, nogil=True, inline="always")
+def hooke_scale(dx, dy, dz, stiffness, rest_length, bungee):
+    """(-k (L - l) / L, True) for a link of separation d = (dx, dy, dz) m: the force on its first
+    end is that scale times d (N). (0, False) when it exerts nothing: L = 0 (the direction is
+    undefined) or a slack bungee."""
+    length = np.sqrt(dx * dx + dy * dy + dz * dz)
+    stretch = length - rest_length
+    if length == 0.0 or (bungee and stretch <= 0.0):
+        return 0.0, False
+    return -stiffness * stretch / length, True
+
+
+@njit(cache=True, nogil=True)
+def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, stop, force):
+    """Add the force of springs [start, stop) into ``force`` (float64 (N, 3), N), in order."""
+    # Unsigned indices spare numba's negative-index wraparound on every access; with it, the
+    # loop spilled registers to the stack and ran markedly slower (docs/speed.md).
+    for s in range(np.uint64(start), np.uint64(stop)):
+        i = np.uint64(end_a[s])
+        j = np.uint64(end_b[s])
+        dx = position[i, 0] - position[j, 0]
+        dy = position[i, 1] - position[j, 1]
+        dz = position[i, 2] - position[j, 2]
+        scale, pulls = hooke_scale(dx, dy, dz, stiffness[s], rest_length[s], bungee[s])
+        if not pulls:
+            continue
+        force[i, 0] += scale * dx
+        force[i, 1] += scale * dy
+        force[i, 2] += scale * dz
+        force[j, 0] -= scale * dx
+        force[j, 1] -= scale * dy
+        force[j, 2] -= scale * dz
+
+
+@njit(cache=True, nogil=True)
+def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, force):
+    """Add every spring's force into ``force`` (float64 (N, 3)), serially, in array order."""
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, 0, end_a.shape[0], force)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def accumulate_springs_halves(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
+    """As :func:`accumulate_springs` for springs ordered [half 0 | half 1 | crossing].
+
+    ``cuts`` = (0, end of half 0, end of half 1, end of crossing). The crossing springs go
+    first, serially; then the two halves, which touch disjoint particles, in parallel.
+    """
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
+    for half in prange(2):
+        add_springs(
+            position,
+            end_a,
+            end_b,
+            stiffness,
+            rest_length,
+            bungee,
+            cuts[half],
+            cuts[half + 1],
+            force,
+        )
+
+
+@njit(cache=True, nogil=True)
+def accumulate_springs_in_turn(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
+    """:func:`accumulate_springs_halves` on one thread: the crossing springs, then each half.
+
+    Every particle sees the same additions in the same order, so the bits are the same; for
+    steps and machines where threads do not pay (see :mod:`motes.ecs.halves`).
+    """
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
+    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[0], cuts[2], force)
+
+
+@njit(cache=True, nogil=True)
+def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
+    """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
+    for s in range(rows.shape[0]):
+        i = np.uint64(rows[s])  # unsigned: no wraparound check (see add_springs)
+        dx = position[i, 0] - point[s, 0]
+        dy = position[i, 1] - point[s, 1]
+        dz = position[i, 2] - point[s, 2]
+        scale, pulls = hooke_scale(dx, dy, dz, stiffness[s], rest_length[s], bungee[s])
+        if not pulls:
+            continue
+        force[i, 0] += scale * dx
+        force[i, 1] += scale * dy
+        force[i, 2] += scale * dz
+
+
+@njit(cache=True, nogil=True)
+def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez):
+    """(df/dd) e for a spring of separation d = (dx, dy, dz) m and separation change e, N.
+
+    Returns a 3-tuple; zero for a slack bungee. The transverse factor c = 1 - l / L is clamped
+    at 0 (see the module docstring) so the result is negative semi-definite in e.
+    """
+    length = np.sqrt(dx * dx + dy * dy + dz * dz)
+    if length == 0.0:
+        # With l = 0 the force -k d is smooth through d = 0 and its derivative is -k I (an
+        # oscillator can land exactly on its anchor); with l > 0 the direction is undefined.
+        if rest_length == 0.0:
+            return -stiffness * ex, -stiffness * ey, -stiffness * ez
+        return 0.0, 0.0, 0.0
+    stretch = length - rest_length
+    if bungee and stretch <= 0.0:
+        return 0.0, 0.0, 0.0
+    inverse = 1.0 / length  # one division, not four
+    ux = dx * inverse
+    uy = dy * inverse
+    uz = dz * inverse
+    along = ux * ex + uy * ey + uz * ez
+    c = max(0.0, stretch * inverse)
+    # -k [c e + (1 - c)(u . e) u]: the axial part k (u . e) u plus the clamped transverse part.
+    axial = (1.0 - c) * along
+    return (
+        -stiffness * (c * ex + axial * ux),
+        -stiffness * (c * ey + axial * uy),
+        -stiffness * (c * ez + axial * uz),
+    )
+
+
+@njit(cache=True, nogil=True)
+def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, dx, out):
+    """Add (df/dx) dx of every spring into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
+
+    Serial, springs in entity-id order, for a reproducible sum.
+    """
+    for s in range(end_a.shape[0]):
+        i = np.uint64(end_a[s])  # unsigned: no wraparound check (see add_springs)
+        j = np.uint64(end_b[s])
+        fx, fy, fz = spring_jacobian_apply(
+            position[i, 0] - position[j, 0],
+            position[i, 1] - position[j, 1],
+            position[i, 2] - position[j, 2],
+            stiffness[s],
+            rest_length[s],
+            bungee[s],
+            dx[i, 0] - dx[j, 0],
+            dx[i, 1] - dx[j, 1],
+            dx[i, 2] - dx[j, 2],
+        )
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[i, 2] += fz
+        out[j, 0] -= fx
+        out[j, 1] -= fy
+        out[j, 2] -= fz
+
+
+@njit(cache=True, nogil=True)
+def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
+    """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
+
+    ``rows`` (A,) and ``point`` (A, 3) m as in :func:`accumulate_anchors`.
+    """
+    for s in range(rows.shape[0]):
+        i = np.uint64(rows[s])
+        fx, fy, fz = spring_jacobian_apply(
+            position[i, 0] - point[s, 0],
+            position[i, 1] - point[s, 1],
+            position[i, 2] - point[s, 2],
+            stiffness[s],
+            rest_length[s],
+            bungee[s],
+            dx[i, 0],
+            dx[i, 1],
+            dx[i, 2],
+        )
+        out[i, 0] += fx
+        out[i, 1] += fy
+        out[i, 2] += fz
+
+
+@njit(cache=True, nogil=True)
+def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
+    """Elastic energy sum k (L - l)^2 / 2, J, of links from ``end_a`` rows to ``end_b`` rows,
+    or to the fixed ``point`` rows (A, 3) where ``end_b`` is negative (anchors)."""
+    energy = 0.0
+    for s in range(end_a.shape[0]):
+        i = end_a[s]
+        j = end_b[s]
+        dx = position[i, 0] - (position[j, 0] if j >= 0 else point[s, 0])
+        dy = position[i, 1] - (position[j, 1] if j >= 0 else point[s, 1])
+        dz = position[i, 2] - (position[j, 2] if j >= 0 else point[s, 2])
+        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
+        if bungee[s] and stretch < 0.0:
+            continue
+        energy += 0.5 * stiffness[s] * stretch * stretch
+    return energy
+
+
+def link_arrays(links: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stiffness (N/m, float64), rest length (m, float64) and bungee flags (bool), each (S,), of
+    a list of :class:`~motes.components.Spring` or :class:`~motes.components.Anchor` components."""
+    stiffness = np.array([link.stiffness for link in links], dtype=np.float64)
+    rest_length = np.array([link.rest_length for link in links], dtype=np.float64)
+    return stiffness, rest_length, np.array([link.bungee for link in links], dtype=np.bool_)
