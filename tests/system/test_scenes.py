@@ -123,3 +123,9 @@ def test_testing_api_failures_name_the_frame():
         testing.assert_within_region(run, lower=(-1, -1, -1), upper=(5, 5, 5))
     with pytest.raises(AssertionError, match="momentum changed by"):
         testing.assert_momentum_conserved(run, tolerance=1e-3)  # gravity is external
+
+
+def test_the_cloth_scene_file_is_what_its_generator_writes():
+    from motes.ecs.scene.cloth import SCENE_FILE, scene_text
+
+    assert scene_text() == SCENE_FILE.read_text(encoding="utf-8")
