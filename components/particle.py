@@ -57,7 +57,9 @@ class Force(StateVector):
 
     The world gives every particle one. The clear stage zeroes it and the force stage sums every
     active force model into it, at the state the step starts from; integrators that need forces at
-    other states (Verlet, RK4) evaluate them into scratch arrays, not into this one.
+    other states (Verlet, RK4) evaluate them into scratch arrays, not into this one. An integrator
+    that never uses the start forces (``pefrl``) skips the force stage and leaves here the forces
+    of its last stage.
     """
 
     __slots__ = ()

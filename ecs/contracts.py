@@ -191,6 +191,12 @@ class Integrator:
     """The global error is O(dt ** convergence_order) on smooth problems."""
     stable_omega_dt: ClassVar[float] = 2.0
     """Largest omega * dt for which the method is stable on an undamped oscillator."""
+    adaptive: ClassVar[bool] = False
+    """True if a step divides itself into substeps sized to a tolerance: then no frame dt is
+    unstable, and ``stable_omega_dt`` (one substep's limit) is for information only."""
+    needs_start_forces: ClassVar[bool] = True
+    """False if ``step`` never reads the forces at the step's start: the world then skips the
+    force stage, and the ``Force`` accumulators hold whatever the method's stages leave there."""
     summary: ClassVar[str] = ""
 
     def __init__(self, count: int) -> None:

@@ -6,7 +6,9 @@ while omega_max dt stays below its limit (2 for symplectic Euler and Verlet, 2 s
 largest row sum of |A|, which every stiff force model reports per particle. So the predicted
 ``dt_max = limit / omega_max`` is conservative: never above the true limit for springs near their
 rest length; for one anchored spring it is exact, for lattices (cloth) about 0.7 of it. Models an
-implicit integrator treats implicitly (those with a differential) do not limit its dt.
+implicit integrator treats implicitly (those with a differential) do not limit its dt. An adaptive
+integrator (dopri5) is stable at any dt: it sizes its substeps to a tolerance; the estimate
+says how many a step stability alone would ask for, up to omega_max dt / limit.
 Not modelled: explicit damping (which shifts the limit slightly), compressed springs far from
 their rest length, and close encounters under unsoftened gravity (no finite bound exists).
 """
@@ -84,5 +86,9 @@ def estimate(world: WorldView, dt: float) -> Estimate:
     omega_max = float(np.sqrt(total[row]))
     strongest = max(contributions, key=lambda name: contributions[name][row])
     limiting = f"{strongest} at {world.label(int(world.particles[row]))}"
+    if integrator.adaptive:
+        most = math.ceil(omega_max * abs(dt) / integrator.stable_omega_dt)
+        limiting = f"adaptive substeps; for stability {limiting} asks for up to {most} a step"
+        return Estimate(name, dt, math.inf, omega_max, limiting, parts)
     dt_max = integrator.stable_omega_dt / omega_max
     return Estimate(name, dt, dt_max, omega_max, limiting, parts)

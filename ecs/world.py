@@ -347,7 +347,7 @@ class World:
             forces.governor
         )  # times the stages that may run on two threads (motes.ecs.halves)
         started = perf_counter() if governor is not None else 0.0
-        if not integrator.forces_at_start(columns, forces):
+        if integrator.needs_start_forces and not integrator.forces_at_start(columns, forces):
             forces(columns.state, columns.force)  # the clear and force stages
         check = integrator.step(columns, dt, forces)
         if governor is not None:

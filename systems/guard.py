@@ -31,6 +31,12 @@ def likely_cause(world: World, dt: float) -> str:
         return f"dt = {dt:g} s; no spring or other oscillating model explains it"
     omega, what = stiffest
     limit = integrator.stable_omega_dt
+    if integrator.adaptive:
+        return (
+            f"dt = {dt:g} s; {integrator.name} sizes its substeps to its tolerance, so dt is not "
+            f"the likely cause unless its smallest substep ran out (stiffest: {what}, "
+            f"omega dt = {omega * dt:.3g})"
+        )
     if not np.isfinite(limit):
         return (
             f"dt = {dt:g} s; {integrator.name} is stable on springs at any dt, so look at the "

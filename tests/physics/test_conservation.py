@@ -122,7 +122,9 @@ def test_parallel_update_is_bit_identical_for_any_thread_count():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("integrator", ["explicit-euler", "velocity-verlet", "rk4"])
+@pytest.mark.parametrize(
+    "integrator", ["explicit-euler", "velocity-verlet", "rk4", "forest-ruth", "pefrl", "dopri5"]
+)
 def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(integrator, big_cloth):
     """The halves (motes.ecs.halves) change where rows are computed, never what: one thread, two
     threads and the serial loops give the same bits."""

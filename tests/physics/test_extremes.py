@@ -21,8 +21,12 @@ NO_GRAVITY = (0.0, 0.0, 0.0)
 G_VEC = np.array([0.0, 0.0, -9.807])
 ALL = sorted(integrators())
 # Integrators with a finite, positive stability limit omega dt < stable_omega_dt.
+# Not the adaptive ones: their substeps keep any frame dt stable (their limit, one substep's, is
+# for information).
 CONDITIONAL = sorted(
-    name for name, cls in integrators().items() if 0.0 < cls.stable_omega_dt < math.inf
+    name
+    for name, cls in integrators().items()
+    if 0.0 < cls.stable_omega_dt < math.inf and not cls.adaptive
 )
 HAS_IMPLICIT = "implicit-euler" in integrators()
 
@@ -104,16 +108,17 @@ def test_just_inside_the_limit_stays_bounded(integrator):
 
 @pytest.mark.parametrize("integrator", CONDITIONAL)
 def test_just_outside_the_limit_grows_without_bound(integrator):
-    # At 1.05 of the limit the spectral radius is 1.88 (symplectic methods, z = 2.1) or 1.41
-    # (RK4, z = 2.97): the amplitude passes 1e6 within ~25 or ~40 steps; 2000 is ample.
+    # At 1.05 of the limit the spectral radius is 1.88 (symplectic Euler and Verlet, z = 2.1),
+    # 1.41 (RK4, z = 2.97), 2.03 (Forest-Ruth, z = 1.65) or 1.23 (PEFRL, z = 3.14): the
+    # amplitude passes 1e6 within ~25 to ~70 steps; 2000 is ample.
     omega, k, m = math.sqrt(7.0 / 3.0), 7.0, 3.0
     dt = 1.05 * integrator_class(integrator).stable_omega_dt / omega
     world = anchored(integrator, k=k, m=m, x0=1.0)
     amp, blew_up = amplitudes(world, omega, dt, 2000, stop=1e6)
     assert blew_up or amp[-1] > 1e6
     # Steady growth, not a transient: over the last 10 steps before stopping the amplitude grew
-    # by more than 1.3 ** 10, as only a spectral radius > 1.3 explains.
-    assert amp[-1] / amp[-11] > 1.3**10
+    # by more than 1.2 ** 10, as only a spectral radius > 1.2 explains.
+    assert amp[-1] / amp[-11] > 1.2**10
 
 
 def test_blow_up_past_the_limit_is_reported_by_the_guard():
@@ -536,8 +541,10 @@ def test_immovable_particle_stays_exactly_put_in_every_force_model(integrator):
     assert world.positions[2, :2].tolist() == [1.0, 2.0]
     # The bob's error by order (amplitude m g / k = 0.098 m): first-order methods err by ~z/2
     # of it (their energy drifts by (1 + z^2)^n at most 7 % in amplitude), Verlet by ~z^2,
-    # RK4 by ~z^4. A bob pulled by an inf * 0 = NaN force, or one that moved the fixed end, fails.
-    tolerance = {"velocity-verlet": 1e-5, "rk4": 1e-9}.get(integrator, 0.05 * m * 9.807 / k)
+    # the fourth- and fifth-order ones by ~z^4 (Forest-Ruth 3e-10, the others far less). A bob
+    # pulled by an inf * 0 = NaN force, or one that moved the fixed end, fails.
+    high_order = dict.fromkeys(["rk4", "forest-ruth", "pefrl", "dopri5"], 1e-9)
+    tolerance = {"velocity-verlet": 1e-5, **high_order}.get(integrator, 0.05 * m * 9.807 / k)
     assert worst < tolerance
 
 

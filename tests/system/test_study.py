@@ -27,6 +27,9 @@ from motes.ecs.study.sweep import StudyRow
 pytestmark = pytest.mark.slow  # the quick study takes seconds; most tests here share it
 
 THEORY = {name: cls.convergence_order for name, cls in integrators().items()}
+# An adaptive integrator's error follows its tolerance, not the frame dt the sweep halves: the
+# slope of error against dt is no order of the method, so it is not checked against one.
+FIXED_STEP = [name for name, cls in integrators().items() if not cls.adaptive]
 PROBLEMS = {"oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain"}
 ORDER_CHECKED = ("oscillator", "kepler-circular", "chain")
 COLUMNS = ["problem", "integrator", "dt", "error", "seconds", "force_evaluations"]
@@ -57,7 +60,7 @@ def test_default_out_dir_is_study():
 
 
 def test_every_registered_integrator_has_a_theoretical_order():
-    assert set(integrators()) <= set(THEORY)
+    assert all(isinstance(order, int) and order >= 1 for order in THEORY.values()), THEORY
 
 
 def test_csv_has_the_columns_and_every_problem_and_integrator(quick_study):
@@ -87,7 +90,7 @@ def test_costs_are_counted_force_evaluations(quick_study):
 @pytest.mark.parametrize("problem", ORDER_CHECKED)
 def test_measured_orders_match_theory(quick_study, problem):
     _, _, _, rows = quick_study
-    for integrator in integrators():
+    for integrator in FIXED_STEP:
         fit = measured_order(runs(rows, problem, integrator))
         assert fit.convergence_order is not None, (integrator, fit.note)
         assert abs(fit.convergence_order - THEORY[integrator]) < 0.2, (integrator, fit)
