@@ -6,19 +6,17 @@ m/s, kg, N/m, s.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from scenes import Scene
 
 
 class MotesRunner:
-    """A :class:`~scenes.Scene` composed with ``World.spawn`` and ``World.connect``."""
+    """A :class:`~scenes.Scene` composed with ``World.spawn_particles`` and
+    ``World.connect_many`` (bit-identical to one call per particle and spring)."""
 
     name = "motes"
 
     def __init__(self, scene: Scene, integrator: str = "semi-implicit-euler") -> None:
-        from motes.components import Gravitating, Mass, Position, Velocity
         from motes.ecs import World
 
         self.scene = scene
@@ -28,13 +26,13 @@ class MotesRunner:
             gravitational_constant=scene.gravitational_constant,
             softening=scene.softening,
         )
-        extra: tuple[Any, ...] = (Gravitating(),) if scene.gravitating else ()
-        ids = [
-            world.spawn(Position(p), Velocity(v), Mass(m), *extra)
-            for p, v, m in zip(scene.position, scene.velocity, scene.mass.tolist(), strict=True)
-        ]
-        for a, b, k, rest in scene.spring_rows():
-            world.connect(ids[a], ids[b], stiffness=k, rest_length=rest)
+        ids = world.spawn_particles(
+            scene.position, scene.velocity, scene.mass, gravitating=scene.gravitating
+        )
+        if scene.spring_count:
+            world.connect_many(
+                ids[scene.spring_a], ids[scene.spring_b], scene.stiffness, scene.rest_length
+            )
         world.schedule  # noqa: B018  (builds the columns and the model now, not in a timed step)
         # Rows are in entity-id order, and the ids were handed out in scene order.
         if not np.array_equal(world.particles, np.asarray(ids)):

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from motes.components.base import Parameters
+from typing import ClassVar
+
+import numpy as np
+
+from motes.components.base import Field, Parameters
 
 
 class Buoyancy(Parameters):
@@ -14,6 +18,14 @@ class Buoyancy(Parameters):
     without gravity has none.
     """
 
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "volume": Field(np.float64, unit="m^3", minimum=0.0),
+        "max_depth": Field(np.float64, unit="m", positive=True),
+        "liquid_height": Field(np.float64, unit="m", default=0.0),
+        "liquid_density": Field(np.float64, unit="kg/m^3", default=1000.0, minimum=0.0),
+    }
+    __slots__ = ()
+
     def __init__(
         self,
         volume: float,
@@ -21,7 +33,9 @@ class Buoyancy(Parameters):
         liquid_height: float = 0.0,
         liquid_density: float = 1000.0,
     ) -> None:
-        self.volume = float(volume)
-        self.max_depth = float(max_depth)
-        self.liquid_height = float(liquid_height)
-        self.liquid_density = float(liquid_density)
+        self._init(
+            volume=volume,
+            max_depth=max_depth,
+            liquid_height=liquid_height,
+            liquid_density=liquid_density,
+        )

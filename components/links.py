@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
-from motes.components.base import Parameters, vector3
+import numpy as np
+
+from motes.components.base import Field, Parameters
 
 
 class Spring(Parameters):
@@ -13,17 +15,22 @@ class Spring(Parameters):
     ``stiffness`` k in N/m (>= 0), ``rest_length`` l in m (>= 0). The force on ``a`` is
     f_a = -k (L - l) u with L = |p_a - p_b| and u = (p_a - p_b) / L; ``b`` gets -f_a, so a
     stretched spring pulls its ends together and a compressed one pushes them apart. A ``bungee``
-    spring only pulls: it exerts nothing while L <= l.
+    spring only pulls: it exerts nothing while L <= l. Its ends cannot be changed once it exists.
     """
+
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "a": Field(np.int64),
+        "b": Field(np.int64),
+        "stiffness": Field(np.float64, unit="N/m", minimum=0.0),
+        "rest_length": Field(np.float64, unit="m", minimum=0.0),
+        "bungee": Field(np.bool_, default=False),
+    }
+    __slots__ = ()
 
     def __init__(
         self, a: int, b: int, stiffness: float, rest_length: float, bungee: bool = False
     ) -> None:
-        self.a = int(a)
-        self.b = int(b)
-        self.stiffness = float(stiffness)
-        self.rest_length = float(rest_length)
-        self.bungee = bool(bungee)
+        self._init(a=a, b=b, stiffness=stiffness, rest_length=rest_length, bungee=bungee)
 
 
 class Anchor(Parameters):
@@ -32,10 +39,15 @@ class Anchor(Parameters):
     Same law and units as :class:`Spring`, with d = p - point; ``bungee`` pulls only when stretched.
     """
 
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "point": Field(np.float64, shape=(3,), unit="m"),
+        "stiffness": Field(np.float64, unit="N/m", minimum=0.0),
+        "rest_length": Field(np.float64, unit="m", default=0.0, minimum=0.0),
+        "bungee": Field(np.bool_, default=False),
+    }
+    __slots__ = ()
+
     def __init__(
-        self, point: Any, stiffness: float, rest_length: float, bungee: bool = False
+        self, point: Any, stiffness: float, rest_length: float = 0.0, bungee: bool = False
     ) -> None:
-        self.point = vector3(point, "Anchor.point")
-        self.stiffness = float(stiffness)
-        self.rest_length = float(rest_length)
-        self.bungee = bool(bungee)
+        self._init(point=point, stiffness=stiffness, rest_length=rest_length, bungee=bungee)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from motes.components.base import Parameters, StateVector
+from typing import ClassVar
+
+import numpy as np
+
+from motes.components.base import Field, Parameters, StateVector
 
 
 class Position(StateVector):
@@ -17,41 +21,6 @@ class Velocity(StateVector):
     __slots__ = ()
 
 
-class Mass(Parameters):
-    """Mass in kg: finite and > 0, or ``math.inf`` for an immovable particle.
-
-    The model stores inverse mass (1/kg); an infinite mass has inverse mass 0, so no force moves it.
-    """
-
-    def __init__(self, kg: float) -> None:
-        self.kg = float(kg)
-
-
-class Damping(Parameters):
-    """Cyclone-style damping: the fraction of velocity kept per second, in (0, 1].
-
-    After each step the velocity is scaled by ``keep_per_second ** dt`` (1 means no damping).
-    """
-
-    def __init__(self, keep_per_second: float) -> None:
-        self.keep_per_second = float(keep_per_second)
-
-
-class Drag(Parameters):
-    """Aerodynamic drag f = -(k1 |v| + k2 |v|^2) v/|v|.
-
-    ``k1`` in N s/m (linear, Stokes), ``k2`` in N s^2/m^2 (quadratic, Newton).
-    """
-
-    def __init__(self, k1: float = 0.0, k2: float = 0.0) -> None:
-        self.k1 = float(k1)
-        self.k2 = float(k2)
-
-
-class Gravitating(Parameters):
-    """Marker: the particle takes part in pairwise (Newtonian) gravity with other marked ones."""
-
-
 class Force(StateVector):
     """The force accumulator of a particle: ``value`` is float64, shape (3,), newtons.
 
@@ -63,6 +32,74 @@ class Force(StateVector):
     """
 
     __slots__ = ()
+
+
+class Mass(Parameters):
+    """Mass in kg: finite and > 0, or ``math.inf`` for an immovable particle.
+
+    The world stores inverse mass (1/kg); an infinite mass has inverse mass 0, so no force moves
+    it. Every particle has one.
+    """
+
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "kg": Field(np.float64, unit="kg", positive=True, allow_inf=True)
+    }
+    __slots__ = ()
+
+    def __init__(self, kg: float) -> None:
+        self._init(kg=kg)
+
+
+class Damping(Parameters):
+    """Cyclone-style damping: the fraction of velocity kept per second, in (0, 1].
+
+    After each step the velocity is scaled by ``keep_per_second ** dt`` (1 means no damping).
+    """
+
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "keep_per_second": Field(np.float64, unit="1/s", positive=True, maximum=1.0)
+    }
+    __slots__ = ()
+
+    def __init__(self, keep_per_second: float) -> None:
+        self._init(keep_per_second=keep_per_second)
+
+
+class Drag(Parameters):
+    """Aerodynamic drag f = -(k1 |v| + k2 |v|^2) v/|v|.
+
+    ``k1`` in N s/m (linear, Stokes), ``k2`` in N s^2/m^2 (quadratic, Newton).
+    """
+
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "k1": Field(np.float64, unit="N s/m", default=0.0, minimum=0.0),
+        "k2": Field(np.float64, unit="N s^2/m^2", default=0.0, minimum=0.0),
+    }
+    __slots__ = ()
+
+    def __init__(self, k1: float = 0.0, k2: float = 0.0) -> None:
+        self._init(k1=k1, k2=k2)
+
+
+class Gravitating(Parameters):
+    """Marker: the particle takes part in pairwise (Newtonian) gravity with other marked ones."""
+
+    FIELDS: ClassVar[dict[str, Field]] = {}
+    __slots__ = ()
+
+    def __init__(self) -> None:
+        self._init()
+
+
+class Lifetime(Parameters):
+    """The particle is despawned at the end of the first step after which its age is at least
+    ``seconds`` (s, > 0); its age counts from 0 at the end of the step that spawned it."""
+
+    FIELDS: ClassVar[dict[str, Field]] = {"seconds": Field(np.float64, unit="s", positive=True)}
+    __slots__ = ()
+
+    def __init__(self, seconds: float) -> None:
+        self._init(seconds=seconds)
 
 
 class Name:

@@ -9,12 +9,14 @@ whole core import no system and no front-end, not even for type annotations.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar, Protocol, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 
+from motes.components.base import Parameters
 from motes.ecs.schedule import Stage
 from motes.ecs.storage import Columns, State
+from motes.ecs.tables import LinkTable, RowTable
 
 C = TypeVar("C")
 
@@ -43,8 +45,26 @@ class WorldView(Protocol):
         ...
 
     @property
-    def particles(self) -> np.ndarray:
-        """Entity ids of the particles, int64 (N,), in row order."""
+    def built_columns(self) -> Columns:
+        """The columns as the step under way began with them (no pending change applied)."""
+        ...
+
+    @property
+    def mass_version(self) -> int:
+        """A count that moves whenever any particle's mass is written."""
+        ...
+
+    @property
+    def links(self) -> LinkTable:
+        """The springs' table."""
+        ...
+
+    def table(self, component_type: type[Parameters]) -> RowTable:
+        """The table of a per-particle parameter component type."""
+        ...
+
+    def rows(self, ids: Any) -> np.ndarray:
+        """The rows of particles ``ids`` in :attr:`columns`."""
         ...
 
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
@@ -94,9 +114,10 @@ class ForceModel:
     """The model's slot within the force stage (run order; ties go by name)."""
     velocity_dependent: ClassVar[bool] = False
     has_differential: ClassVar[bool] = False
-    constant_force: np.ndarray | None = None
-    """A force (N, float64 (N, 3)) that never changes until the model is rebuilt, or None; the
-    force evaluator sums such models once and starts every evaluation from them."""
+    constant: ClassVar[bool] = False
+    """True for a force that depends on no state (uniform gravity): the world sums such models'
+    :meth:`constant_force` into the evaluator's starting forces, row by row as rows change, and
+    never calls ``accumulate``."""
 
     @classmethod
     def wanted(cls, world: WorldView) -> bool:
@@ -116,6 +137,14 @@ class ForceModel:
     def potential_energy(self, position: np.ndarray) -> float:
         """Potential energy (J) at ``position``; 0 for non-conservative models."""
         return 0.0
+
+    def constant_force(self, rows: np.ndarray) -> np.ndarray:
+        """A constant model's force (N, float64 (K, 3)) on ``rows`` (int64 (K,))."""
+        raise NotImplementedError
+
+    def sync(self, world: WorldView) -> None:
+        """Called when the world wires its systems again (rows moved or grew, components came or
+        went): refresh whatever the model derived from the world. Default: nothing."""
 
     def describe(self) -> str:
         """A short phrase for ``--explain``: what the model acts on."""

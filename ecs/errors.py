@@ -31,3 +31,18 @@ class BlowUpError(MotesError, FloatingPointError):
         who = particle if particle is not None else f"entity {self.entity}"
         text = f"blew up at frame {self.frame}: {who} has a non-finite or huge {self.quantity}"
         return f"{text}; {self.cause}" if self.cause else text
+
+
+class UnknownEntityError(MotesError, KeyError):
+    """An entity id that is not (or no longer) in the world: never made, or despawned.
+
+    A ``KeyError`` whose message names the id; the world is left unchanged.
+    """
+
+    def __init__(self, entity: int, what: str = "") -> None:
+        self.entity = int(entity)
+        text = f"entity {self.entity} is not in this world"
+        super().__init__(f"{text} ({what})" if what else text)
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])

@@ -27,18 +27,17 @@ class Evaluator:
         models: list[Any],
         count: int,
         governor: ThreadGovernor | None = None,
+        base: np.ndarray | None = None,
     ) -> None:
         self.clear_systems = clear_systems
         self.all_models = models
-        # Models whose force never changes (uniform gravity) are summed once, at build, into
-        # ``base``; the clear stage then starts from it instead of zero: one pass over the
-        # accumulator instead of two, the whole cost of a step for free particles.
-        # User systems of the force stage need only ``accumulate``: the rest is optional.
-        constant = [m.constant_force for m in models if _constant(m) is not None]
-        self.models = [m for m in models if _constant(m) is None]
-        self.base: np.ndarray | None = None
-        for force in constant:
-            self.base = force.copy() if self.base is None else self.base + force
+        # Models whose force never changes (uniform gravity: ``constant = True``) are summed by
+        # the world into ``base`` (float64 (N, 3), N), row by row as rows change; the clear stage
+        # then starts from it instead of zero: one pass over the accumulator instead of two, the
+        # whole cost of a step for free particles. User systems of the force stage need only
+        # ``accumulate``: the rest is optional.
+        self.models = [m for m in models if not getattr(m, "constant", False)]
+        self.base = base
         only_zeroing = all(getattr(s, "zeroes_forces", False) for s in clear_systems)
         self.start_from_base = self.base is not None and only_zeroing
         split = count >= PARALLEL_MIN_PARTICLES or any(
@@ -96,8 +95,3 @@ class Evaluator:
     def velocity_dependent(self) -> bool:
         """Whether some active model's force depends on velocity."""
         return any(getattr(m, "velocity_dependent", False) for m in self.all_models)
-
-
-def _constant(model: Any) -> np.ndarray | None:
-    """A model's constant force, or None (user systems need not say)."""
-    return getattr(model, "constant_force", None)

@@ -85,7 +85,7 @@ def estimate(world: WorldView, dt: float) -> Estimate:
     row = int(np.argmax(total))
     omega_max = float(np.sqrt(total[row]))
     strongest = max(contributions, key=lambda name: contributions[name][row])
-    limiting = f"{strongest} at {world.label(int(world.particles[row]))}"
+    limiting = f"{strongest} at {world.label(int(world.built_columns.entity_ids[row]))}"
     if integrator.adaptive:
         most = math.ceil(omega_max * abs(dt) / integrator.stable_omega_dt)
         limiting = f"adaptive substeps; for stability {limiting} asks for up to {most} a step"

@@ -1,18 +1,18 @@
-"""The world: a facade over an esper world that steps its particles on numpy columns.
+"""The world: a particle store, its model tables and the systems that step it.
 
-Entities and components live in esper, where users compose worlds. The per-frame work runs on the
-columns of :mod:`motes.ecs.storage`, rebuilt only when the structure changes, through the stages
-of :mod:`motes.ecs.schedule`. Which force models run is decided by the components present; the
-systems come from :mod:`motes.ecs.registry`, which the core fills from entry points, never by
-importing them.
+motes owns its particles' rows (:mod:`motes.ecs.store`) and their parameters' tables
+(:mod:`motes.ecs.tables`); other components live in an esper world. A structural change costs
+what changed: it is queued (:mod:`motes.ecs.changes`), applied in one batch at the frame
+boundary, and only the rows and entries it names are written. The per-frame work runs on the
+store's columns through the stages of :mod:`motes.ecs.schedule`; which systems run is decided by
+the components present, and the systems come from :mod:`motes.ecs.registry`, which the core fills
+from entry points, never by importing them.
 """
 
 from __future__ import annotations
 
-import itertools
 import weakref
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Iterable
 from time import perf_counter
 from typing import Any, TypeVar
 
@@ -21,14 +21,20 @@ import numpy as np
 
 from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters, vector3
+from motes.ecs.changes import Changes, ParticleSpawn, Single, gather_singles, merged_links
+from motes.ecs.compose import Composing
 from motes.ecs.contracts import ForceModel, Integrator
-from motes.ecs.esper_access import UNKNOWN, cached_query
+from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
+from motes.ecs.handles import link_slot, particle_row
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
-from motes.ecs.storage import Columns, State, build_columns
+from motes.ecs.storage import Columns, State
+from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, PENDING
+from motes.ecs.structure import STATE_COLUMNS, Structure, Touched
+from motes.ecs.tables import LinkTable, RowTable
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.807)
 """m/s^2, z up."""
@@ -37,17 +43,17 @@ GRAVITATIONAL_CONSTANT = 6.674e-11
 DEFAULT_INTEGRATOR = "semi-implicit-euler"
 
 C = TypeVar("C")
-_world_ids = itertools.count(1)
 
 
-class World:
+class World(Composing):
     """A particle world.
 
     ``gravity``: uniform acceleration, m/s^2, shape (3,). ``integrator``: a registered name.
     ``gravitational_constant`` (m^3 kg^-1 s^-2) and ``softening`` (m, Plummer) set pairwise gravity
     among particles marked :class:`~motes.components.Gravitating`.
 
-    Compose with :meth:`spawn` and :meth:`connect`, advance with :meth:`step` or :meth:`run`, read
+    Compose with :meth:`spawn`, :meth:`spawn_particles`, :meth:`connect` and their kin (see
+    :mod:`motes.ecs.compose`), advance with :meth:`step`, :meth:`run` or :meth:`advance`, read
     state through :attr:`positions` / :attr:`velocities` or the components' views.
     """
 
@@ -59,20 +65,25 @@ class World:
         gravitational_constant: float = GRAVITATIONAL_CONSTANT,
         softening: float = 0.0,
     ) -> None:
-        self._esper_name = f"motes-world-{next(_world_ids)}"
+        self._structure = Structure()
+        self._changes = Changes()
+        self._stepping = False
         self._user_systems: list[Any] = []
+        self._models: dict[str, Any] = {}  # the automatic systems in use, by name
         self._schedule = Schedule()
-        self._columns: Columns | None = None
         self._integrator: Integrator | None = None
+        self._integrator_rows = -1  # the rows the integrator's scratch was made for
         self._forces: Evaluator | TimedEvaluator | None = None
         self._post_step: list[Any] = []
         self._record_systems: list[Any] = []
         self._post_step_keeps_finite = True
-        self._probe: object = None
-        self._structure_dirty = True
-        self._model_dirty = True
-        self._building = False
-        self._governor: ThreadGovernor | None = None  # kept across rebuilds (motes.ecs.governor)
+        self._base = np.zeros((0, 3))  # the constant forces of every row, N
+        self._constant: list[Any] = []
+        self._model_dirty = True  # settings or systems changed: make every model anew
+        self._layout_dirty = True  # rows or the set of wanted systems changed: wire again
+        self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.governor)
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None  # for interpolation
+        self._accumulated = 0.0  # s of real time not yet simulated (advance)
         self.gravity = gravity
         self.integrator = integrator
         self.gravitational_constant = gravitational_constant
@@ -85,9 +96,7 @@ class World:
         """The dt of the latest step, s."""
         self.state_check: tuple[int, int] | None = None
         """(row, 0 position / 1 velocity) of the first bad value the integrator saw, (-1, -1)."""
-        with self._esper():
-            pass
-        weakref.finalize(self, _forget_esper_world, self._esper_name)
+        weakref.finalize(self, _forget_esper_world, self._structure.esper_name)
 
     # --- settings that change the model --------------------------------------------------------
 
@@ -135,124 +144,7 @@ class World:
         self._softening = float(value)
         self._model_dirty = True
 
-    # --- composing ------------------------------------------------------------------------------
-
-    def spawn(self, *components: Any) -> int:
-        """Create an entity with ``components`` and return its id.
-
-        An entity with a :class:`Position` and a :class:`Mass` is a particle; it gets a zero
-        :class:`Velocity` and a :class:`Force` accumulator if it has none.
-        """
-        types = {type(c) for c in components}
-        if Position in types and Mass in types:
-            if Velocity not in types:
-                components = (*components, Velocity())
-            if Force not in types:
-                components = (*components, Force())
-        with self._esper():
-            entity = esper.create_entity(*components)
-        self._structure_dirty = True
-        return entity
-
-    def spawn_particle(
-        self,
-        position: Iterable[float],
-        velocity: Iterable[float] = (0.0, 0.0, 0.0),
-        mass: float = 1.0,
-        *components: Any,
-    ) -> int:
-        """Spawn a particle at ``position`` (m) with ``velocity`` (m/s) and ``mass`` (kg)."""
-        return self.spawn(
-            Position(np.asarray(position, float)),
-            Velocity(np.asarray(velocity, float)),
-            Mass(mass),
-            *components,
-        )
-
-    def connect(
-        self,
-        a: int,
-        b: int,
-        stiffness: float,
-        rest_length: float | None = None,
-        bungee: bool = False,
-    ) -> int:
-        """Join particles ``a`` and ``b`` by a spring entity (stiffness N/m, rest length m).
-
-        Without ``rest_length`` the spring rests at the particles' current distance.
-        """
-        if rest_length is None:
-            pa = self.component(a, Position).value
-            pb = self.component(b, Position).value
-            rest_length = float(np.linalg.norm(pa - pb))
-        return self.spawn(Spring(a, b, stiffness, rest_length, bungee))
-
-    def connect_grid(
-        self, ids: Sequence[int], columns: int, stiffness: float, rest_length: float | None = None
-    ) -> list[int]:
-        """Join a grid of particles to their right and lower neighbours: a cloth's springs.
-
-        ``ids`` lists the particles row by row, ``columns`` to a row. For each particle in turn
-        the spring to its right comes before the one below it, so the springs (2 R C - R - C of
-        them, returned) have a fixed, documented order. Stiffness N/m, rest length m (default:
-        each spring's current length).
-        """
-        rows = len(ids) // columns
-        if rows * columns != len(ids):
-            raise ValueError(f"{len(ids)} particles do not fill rows of {columns}")
-        springs = []
-        for i in range(rows):
-            for j in range(columns):
-                here = ids[i * columns + j]
-                if j + 1 < columns:
-                    springs.append(
-                        self.connect(here, ids[i * columns + j + 1], stiffness, rest_length)
-                    )
-                if i + 1 < rows:
-                    springs.append(
-                        self.connect(here, ids[(i + 1) * columns + j], stiffness, rest_length)
-                    )
-        return springs
-
-    def add_component(self, entity: int, component: Any) -> None:
-        """Give ``entity`` a component (replacing one of the same type)."""
-        with self._esper():
-            esper.add_component(entity, component)
-        self._structure_dirty = True
-
-    def remove_component(self, entity: int, component_type: type[C]) -> C:
-        """Take a component off ``entity`` and return it."""
-        with self._esper():
-            component = esper.remove_component(entity, component_type)
-        self._structure_dirty = True
-        return component
-
-    def despawn(self, entity: int) -> None:
-        """Delete ``entity`` now (not deferred, unlike esper's default)."""
-        with self._esper():
-            esper.delete_entity(entity, immediate=True)
-        self._structure_dirty = True
-
-    def component(self, entity: int, component_type: type[C]) -> C:
-        """The ``component_type`` component of ``entity`` (``KeyError`` if it has none)."""
-        with self._esper():
-            return esper.component_for_entity(entity, component_type)
-
-    def has(self, entity: int, component_type: type) -> bool:
-        """Whether ``entity`` has a component of ``component_type``."""
-        with self._esper():
-            return esper.has_component(entity, component_type)
-
-    def label(self, entity: int) -> str:
-        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
-        with self._esper():
-            name = esper.try_component(entity, Name)
-        return repr(name.text) if name is not None else f"entity {entity}"
-
-    def query(self, component_type: type[C]) -> list[tuple[int, C]]:
-        """(entity, component) pairs for ``component_type``, sorted by entity id."""
-        with self._esper():
-            return sorted(esper.get_component(component_type), key=lambda pair: pair[0])
+    # --- systems -------------------------------------------------------------------------------
 
     def add_system(self, system: Any) -> None:
         """Schedule a user system (needs ``name``, ``stage``, ``order`` and its stage's method).
@@ -261,8 +153,8 @@ class World:
         integrate ``advance(columns, dt, forces)``, record ``observe(world)``. A system with a
         ``rebuild(world)`` method gets it called after each rebuild of the model.
         """
+        Schedule([*self._user_systems, system])  # a taken name fails here
         self._user_systems.append(system)
-        self._schedule.add(system)
         self._model_dirty = True
 
     def remove_system(self, name: str) -> Any:
@@ -271,37 +163,173 @@ class World:
             if system.name == name:
                 del self._user_systems[index]
                 self._model_dirty = True
-                return self._schedule.remove(name)
+                return system
         raise KeyError(name)
 
-    # --- reading --------------------------------------------------------------------------------
+    # --- reading -------------------------------------------------------------------------------
 
     @property
     def columns(self) -> Columns:
-        """The current columns (rebuilt first if the structure changed)."""
+        """Views of the rows in use (holes included) after the pending changes are applied."""
         self._ensure_built()
-        assert self._columns is not None
-        return self._columns
+        return self._structure.store.columns
 
     @property
     def state(self) -> State:
-        """Positions and velocities: the live columns, not a copy."""
+        """Positions and velocities of the rows in use: the store's columns, not a copy."""
         return self.columns.state
 
     @property
+    def entity_ids(self) -> np.ndarray:
+        """The live particles' ids, int64 (N,), ascending (a copy)."""
+        self._flush()
+        store = self._structure.store
+        return store.row_entity[store.live_rows()].copy()
+
+    particles = entity_ids
+
+    @property
     def positions(self) -> np.ndarray:
-        """float64, shape (N, 3), m; rows in entity-id order; a live view."""
-        return self.columns.state.position
+        """The live particles' positions, float64 (N, 3), m, rows in :attr:`entity_ids` order:
+        a writable view of the store when its rows are exactly those particles in that order
+        (a world that never despawned), else a read-only compacted copy."""
+        return self._in_id_order("position")
 
     @property
     def velocities(self) -> np.ndarray:
-        """float64, shape (N, 3), m/s; rows in entity-id order; a live view."""
-        return self.columns.state.velocity
+        """The live particles' velocities, float64 (N, 3), m/s, as :attr:`positions`."""
+        return self._in_id_order("velocity")
+
+    def _in_id_order(self, column: str) -> np.ndarray:
+        self._flush()
+        store = self._structure.store
+        array = getattr(store, column)
+        if store.in_id_order():
+            return array[: store.rows]
+        copy = array[store.live_rows()]
+        copy.flags.writeable = False
+        return copy
+
+    def rows(self, ids: Any) -> np.ndarray:
+        """The store rows of particles ``ids`` (int64, same shape), for indexing
+        :attr:`columns`; :class:`UnknownEntityError` names an id that is no particle."""
+        self._flush()
+        ids = np.asarray(ids, dtype=np.int64)
+        store = self._structure.store
+        bad = store.ids.kinds(ids.reshape(-1)) != PARTICLE
+        if bad.any():
+            raise UnknownEntityError(int(ids.reshape(-1)[np.flatnonzero(bad)[0]]), "not a particle")
+        return store.ids.index[ids]
+
+    def positions_of(self, ids: Any) -> np.ndarray:
+        """Positions (m) of particles ``ids``, float64 (K, 3), a copy."""
+        return self._structure.store.position[self.rows(ids)]
+
+    def particle_count(self) -> int:
+        """Number of live particles N."""
+        self._flush()
+        return self._structure.store.live
+
+    def component(self, entity: int, component_type: type[C]) -> C:
+        """The ``component_type`` component of ``entity``: a live view of the world's data.
+
+        :class:`UnknownEntityError` if ``entity`` is not in the world, ``KeyError`` if it has no
+        such component.
+        """
+        self._flush()
+        kind = self._structure.kind(int(entity))
+        if kind in (GONE, PENDING):
+            raise UnknownEntityError(int(entity), "component")
+        if not self.has(entity, component_type):
+            raise KeyError(f"entity {entity} has no {component_type.__name__} component")
+        structure = self._structure
+        if kind == PARTICLE and component_type is Name:
+            return Name(structure.names[int(entity)])  # type: ignore[return-value,unused-ignore]
+        if (
+            kind == PARTICLE
+            and (
+                component_type in STATE_COLUMNS
+                or component_type is Mass
+                or component_type in structure.tables
+            )
+        ) or kind == LINK:
+            return structure.handle(int(entity), component_type)  # type: ignore[no-any-return,unused-ignore]
+        esper_id = structure.esper_id(int(entity))
+        assert esper_id is not None  # has() said so
+        with structure.in_esper():
+            found = esper.component_for_entity(esper_id, component_type)
+        return found  # type: ignore[no-any-return,unused-ignore]
+
+    def has(self, entity: int, component_type: type) -> bool:
+        """Whether ``entity`` has a component of ``component_type``."""
+        self._flush()
+        structure = self._structure
+        kind = structure.kind(int(entity))
+        if kind == PARTICLE:
+            if component_type in STATE_COLUMNS or component_type is Mass:
+                return True
+            if component_type is Name:
+                return int(entity) in structure.names
+            table = structure.tables.get(component_type)
+            if table is not None:
+                return table.has(structure.row(int(entity)))
+        if kind == LINK:
+            return component_type is Spring
+        esper_id = structure.esper_id(int(entity))
+        if esper_id is None:
+            return False
+        with structure.in_esper():
+            return esper.has_component(esper_id, component_type)
+
+    def label(self, entity: int) -> str:
+        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
+        name = self._structure.names.get(int(entity))
+        if name is None and self._structure.kind(int(entity)) == OTHER:
+            esper_id = self._structure.esper_id(int(entity))
+            with self._structure.in_esper():
+                found = esper.try_component(esper_id, Name) if esper_id is not None else None
+            name = found.text if found is not None else None
+        return repr(name) if name is not None else f"entity {entity}"
+
+    def query(self, component_type: type[C]) -> list[tuple[int, C]]:
+        """(entity, component) pairs for ``component_type``, sorted by entity id."""
+        self._flush()
+        structure = self._structure
+        if component_type in STATE_COLUMNS or component_type is Mass:
+            ids = self.entity_ids.tolist()
+        elif component_type is Spring:
+            links = structure.links
+            ids = links.entities[links.alive].tolist()
+        elif component_type is Name:
+            ids = sorted(structure.names)
+        elif component_type in structure.tables:
+            ids = sorted(structure.tables[component_type].entities.tolist())
+        else:
+            with structure.in_esper():
+                found = esper.get_component(component_type)
+            pairs = [(structure.motes_id(e), c) for e, c in found]
+            return sorted(pairs, key=lambda pair: pair[0])
+        return [(entity, self.component(entity, component_type)) for entity in ids]
+
+    def table(self, component_type: type[Parameters]) -> RowTable:
+        """The table of a per-particle parameter component type (for systems)."""
+        return self._structure.table(component_type)
 
     @property
-    def particles(self) -> np.ndarray:
-        """Entity ids of the particles, int64, shape (N,), in row order."""
-        return self.columns.entity_ids
+    def links(self) -> LinkTable:
+        """The springs' table (for systems)."""
+        return self._structure.links
+
+    @property
+    def mass_version(self) -> int:
+        """A count that moves whenever any particle's mass is written (for models)."""
+        return self._structure.store.mass_version
+
+    @property
+    def born(self) -> np.ndarray:
+        """Per row in use, the simulated time (s) at which its particle was spawned."""
+        store = self._structure.store
+        return store.born[: store.rows]
 
     @property
     def schedule(self) -> Schedule:
@@ -326,7 +354,13 @@ class World:
         assert isinstance(self._forces, Evaluator)
         return self._forces
 
-    # --- stepping -------------------------------------------------------------------------------
+    @property
+    def built_columns(self) -> Columns:
+        """The columns of the structure the step under way began with: for systems that run
+        inside a step; elsewhere use :attr:`columns`."""
+        return self._structure.store.columns
+
+    # --- stepping ------------------------------------------------------------------------------
 
     def evaluate_forces(self, state: State, out: np.ndarray) -> None:
         """Run the clear and force stages on ``state``, writing the total force (N) into ``out``."""
@@ -338,30 +372,87 @@ class World:
         return self.evaluator.evaluations
 
     def step(self, dt: float) -> None:
-        """Advance by ``dt`` seconds: clear, force, integrate, record."""
-        if self._structure_dirty or self._model_dirty or self._structure_changed():
+        """Advance by ``dt`` seconds: clear, force, integrate, then apply the structural changes
+        the step made (lifetimes, emitters, systems), then record."""
+        self._ensure_built()
+        columns, forces, integrator = self._structure.store.columns, self._forces, self._integrator
+        assert forces is not None and integrator is not None
+        self._stepping = True
+        try:
+            governor = forces.governor  # times the stages that may run on two threads (halves)
+            started = perf_counter() if governor is not None else 0.0
+            if integrator.needs_start_forces and not integrator.forces_at_start(columns, forces):
+                forces(columns.state, columns.force)  # the clear and force stages
+            check = integrator.step(columns, dt, forces)
+            if governor is not None:
+                governor.observe(perf_counter() - started)
+            for system in self._post_step:
+                system.advance(columns, dt, forces)
+            # What the integrator found scanning the new state (see Integrator.step), trusted
+            # only if no later system could have changed it; None makes the guard scan itself.
+            self.state_check = check if self._post_step_keeps_finite else None
+            self.frame += 1
+            self.time += dt
+            self.last_dt = dt
+        finally:
+            self._stepping = False
+        if self._changes:
+            self.state_check = None  # rows may have moved: the guard scans the new state
             self._ensure_built()
-        columns, forces, integrator = self._columns, self._forces, self._integrator
-        assert columns is not None and forces is not None and integrator is not None
-        governor = (
-            forces.governor
-        )  # times the stages that may run on two threads (motes.ecs.halves)
-        started = perf_counter() if governor is not None else 0.0
-        if integrator.needs_start_forces and not integrator.forces_at_start(columns, forces):
-            forces(columns.state, columns.force)  # the clear and force stages
-        check = integrator.step(columns, dt, forces)
-        if governor is not None:
-            governor.observe(perf_counter() - started)
-        for system in self._post_step:
-            system.advance(columns, dt, forces)
-        # What the integrator found scanning the new state (see Integrator.step), trusted only if
-        # no later system could have changed it; None makes the blow-up guard scan it itself.
-        self.state_check = check if self._post_step_keeps_finite else None
-        self.frame += 1
-        self.time += dt
-        self.last_dt = dt
-        for system in self._record_systems:
-            system.observe(self)
+        self._stepping = True
+        try:
+            for system in self._record_systems:
+                system.observe(self)
+        finally:
+            self._stepping = False
+        self._flush()
+
+    def run(self, frames: int, dt: float) -> None:
+        """Take ``frames`` steps of ``dt`` seconds."""
+        for _ in range(frames):
+            self.step(dt)
+
+    def advance(self, elapsed: float, dt: float | None = None, max_steps: int = 8) -> float:
+        """A game loop's fixed steps: add ``elapsed`` s of real time and take as many steps of
+        ``dt`` (default :attr:`last_dt`) as it covers, never more than ``max_steps`` (time a
+        slow frame could not catch up is dropped, so it cannot spiral). Returns the fraction
+        of a step left over, in [0, 1), for :meth:`interpolated_positions`."""
+        step = self.last_dt if dt is None else float(dt)
+        if not step > 0.0:
+            raise ValueError(f"advance: dt must be > 0 s, got {step} (give dt on the first call)")
+        self._accumulated += max(float(elapsed), 0.0)
+        steps = min(int(self._accumulated // step), max_steps)
+        for done in range(steps):
+            if done == steps - 1:
+                self._keep_previous()
+            self.step(step)
+        self._accumulated -= steps * step
+        if self._accumulated >= step:  # more than max_steps were due: drop what is left
+            self._accumulated %= step
+        return self._accumulated / step
+
+    def _keep_previous(self) -> None:
+        store = self._structure.store
+        self._flush()
+        self._previous = (
+            store.position[: store.rows].copy(),
+            store.row_entity[: store.rows].copy(),
+        )
+
+    def interpolated_positions(self, alpha: float) -> np.ndarray:
+        """Positions to draw between the last two steps, float64 (N, 3), rows in
+        :attr:`entity_ids` order: (1 - alpha) of the previous step's plus alpha of the last
+        one's, for the particles that existed at both (new ones are drawn where they are)."""
+        store = self._structure.store
+        rows = store.live_rows()
+        now = store.position[rows]
+        if self._previous is None:
+            return now
+        before, owners = self._previous
+        same = rows < owners.shape[0]
+        same[same] = owners[rows[same]] == store.row_entity[rows[same]]
+        now[same] = (1.0 - alpha) * before[rows[same]] + alpha * now[same]
+        return now
 
     def profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
         """Step ``frames`` times (after one untimed step) timing every system: the cost per step
@@ -382,7 +473,7 @@ class World:
             describe = getattr(system, "describe", None)
             cost = SystemCost(system.stage.label, system.name, describe() if describe else "")
             costs.append(cost)
-            if getattr(system, "constant_force", None) is not None:
+            if getattr(system, "constant", False):
                 cost.description += " (constant: folded into clear)"
                 continue
             method = _STAGE_METHOD[system.stage]
@@ -405,19 +496,7 @@ class World:
             cost.seconds /= frames
         return costs, total
 
-    @property
-    def built_columns(self) -> Columns:
-        """The columns as of the last rebuild, without checking for changes: for systems that run
-        inside a step (after its check); elsewhere use :attr:`columns`."""
-        assert self._columns is not None
-        return self._columns
-
-    def run(self, frames: int, dt: float) -> None:
-        """Take ``frames`` steps of ``dt`` seconds."""
-        for _ in range(frames):
-            self.step(dt)
-
-    # --- energy ---------------------------------------------------------------------------------
+    # --- energy --------------------------------------------------------------------------------
 
     def kinetic_energy(self, state: State | None = None) -> float:
         """Sum of m |v|^2 / 2 over movable particles, J."""
@@ -432,121 +511,215 @@ class World:
         position = (state or self.columns.state).position
         return float(sum(model.potential_energy(position) for model in self.force_models()))
 
-    # --- rebuilding -----------------------------------------------------------------------------
+    # --- applying changes ----------------------------------------------------------------------
 
-    def _structure_changed(self) -> bool:
-        """Whether esper's entities or components changed since the last rebuild.
+    def _flush(self) -> None:
+        """Apply the queued changes (not during a step: then at its end)."""
+        edits = self._structure.mass_changed
+        if self._stepping or not (self._changes or edits):
+            return
+        touched = Touched()
+        if edits:
+            touched.mass_rows.append(np.array(edits, dtype=np.int64))
+            edits.clear()
+        changes, structure = self._changes, self._structure
+        despawned = changes.despawned_ids()
+        kinds = structure.store.ids.kinds(despawned)
+        self._cancel(despawned[kinds == PENDING])
+        structure.despawn(despawned[kinds != PENDING], touched)
+        self._drop_links_to(despawned)
+        for batch in _batches(changes.spawns):
+            if isinstance(batch, ParticleSpawn):
+                structure.spawn(batch, self.time, touched)
+            else:
+                structure.spawn_other(*batch)
+        for action, entity, component in changes.edits:
+            if structure.kind(entity) == GONE:
+                continue  # despawned in this batch
+            if action == "add":
+                structure.add_component(entity, component, touched)
+            else:
+                structure.remove_component(entity, component, touched)
+        links = merged_links(changes.links)
+        if links is not None:
+            structure.connect(links)
+        changes.clear()
+        if structure.store.wants_compaction():
+            structure.compact(touched)
+        if structure.links.wants_compaction():
+            structure.compact_links()
+        self._touched(touched)
 
-        esper hands back the same cached list from ``get_component`` until any structural
-        change, so an identity test catches changes made through esper directly too.
-        """
-        if esper.current_world != self._esper_name:
-            cached = cached_query(self._esper_name, Position)  # spares two world switches
-            if cached is not UNKNOWN:
-                return cached is not self._probe
-        with self._esper():
-            return esper.get_component(Position) is not self._probe
+    def _cancel(self, ids: np.ndarray) -> None:
+        """Drop queued spawns of ``ids``, despawned before they were applied."""
+        if not ids.size:
+            return
+        gone = set(ids.tolist())
+        kept: list[Any] = []
+        for item in self._changes.spawns:
+            if isinstance(item, Single):
+                if item.entity not in gone:
+                    kept.append(item)
+            elif isinstance(item, ParticleSpawn):
+                keep = ~np.isin(item.ids, ids)
+                kept.append(_subset(item, np.flatnonzero(keep)))
+            elif item[0] not in gone:
+                kept.append(item)
+        self._changes.spawns[:] = kept
+        for links in self._changes.links:
+            keep = ~np.isin(links.ids, ids)
+            links.ids, links.a, links.b = links.ids[keep], links.a[keep], links.b[keep]
+            links.values = {k: v[keep] for k, v in links.values.items()}
+        self._structure.store.ids.kind[ids] = GONE
+
+    def _drop_links_to(self, ids: np.ndarray) -> None:
+        """Drop queued springs with an end in ``ids``: a despawned particle takes its springs
+        along, those asked for before its despawn in the same batch too."""
+        if not ids.size:
+            return
+        for links in self._changes.links:
+            keep = ~(np.isin(links.a, ids) | np.isin(links.b, ids))
+            if keep.all():
+                continue
+            dropped = links.ids[~keep]
+            self._structure.store.ids.kind[dropped] = GONE
+            links.ids, links.a, links.b = links.ids[keep], links.a[keep], links.b[keep]
+            links.values = {k: v[keep] for k, v in links.values.items()}
+
+    def _compact_now(self) -> None:
+        touched = Touched()
+        self._structure.compact(touched)
+        self._touched(touched)
+
+    def _touched(self, touched: Touched) -> None:
+        """Tell the model what a batch changed: wire again, or just refresh the rows."""
+        if touched.kinds or touched.grew or touched.moved is not None:
+            self._layout_dirty = True
+        elif not self._layout_dirty:
+            rows = touched.rows()
+            if rows.size and self._constant:
+                self._set_base(rows)
+
+    # --- building the model --------------------------------------------------------------------
 
     def _ensure_built(self) -> None:
-        if self._building:  # systems read the world while it is being rebuilt
-            return
-        if not self._structure_dirty:
-            changed = self._structure_changed()
-            if not changed and not self._model_dirty:
-                return
-            self._structure_dirty = changed
-        self._building = True
-        try:
-            if self._structure_dirty:
-                self._rebuild_columns()
-            self._rebuild_model()
-        finally:
-            self._building = False
+        self._flush()
+        if self._model_dirty:
+            self._models = {}
+            self._integrator = None
+            self._model_dirty = False
+            self._wire()
+        elif self._layout_dirty:
+            self._wire()
 
-    def _rebuild_columns(self) -> None:
-        with self._esper():
-            for entity, _ in esper.get_components(Position, Mass):
-                for kind in (Velocity, Force):  # particles composed through esper directly
-                    if not esper.has_component(entity, kind):
-                        esper.add_component(entity, kind())
-            particles = [
-                (entity, pos, esper.component_for_entity(entity, Velocity),
-                 esper.component_for_entity(entity, Force), mass)
-                for entity, (pos, mass) in esper.get_components(Position, Mass)
-            ]  # fmt: skip
-        bad = [(e, m.kg) for e, _, _, _, m in particles if not (m.kg > 0)]
-        if bad:
-            raise ValueError(f"entity {bad[0][0]}: mass must be > 0 kg or inf, got {bad[0][1]}")
-        self._columns = build_columns(particles)
-        with self._esper():
-            self._probe = esper.get_component(Position)
-        self._structure_dirty = False
-        self._model_dirty = True
-
-    def _rebuild_model(self) -> None:
-        columns = self._columns
-        assert columns is not None
-        notify = _notifier(self)
-        with self._esper():
-            for entity in esper.get_entities():
-                component: Any
-                for component in esper.components_for_entity(entity):
-                    if isinstance(component, Parameters):
-                        component._bind(notify)
-            masses = [esper.component_for_entity(int(e), Mass).kg for e in columns.entity_ids]
-        columns.set_masses(masses)
-        self._integrator = integrator_class(self.integrator)(columns.count)
-        builtin = [cls(self) for cls in systems().values() if cls.wanted(self)]
-        self._schedule = Schedule([*builtin, self._integrator])
+    def _wire(self) -> None:
+        """Make the systems the components want (keeping those already made), the integrator
+        for the rows in use, the schedule and the force evaluator."""
+        self._layout_dirty = False
+        store = self._structure.store
+        columns = store.columns
+        if self._integrator is None or self._integrator_rows != columns.count:
+            self._integrator = integrator_class(self.integrator)(columns.count)
+            self._integrator_rows = columns.count
+        wanted: dict[str, Any] = {}
+        for name, cls in systems().items():
+            if cls.wanted(self):
+                wanted[name] = self._models.get(name) or cls(self)
+        self._models = wanted
+        for model in wanted.values():
+            if hasattr(model, "sync"):
+                model.sync(self)
+        schedule = Schedule([*wanted.values(), self._integrator])
         for system in self._user_systems:
-            self._schedule.add(system)
+            schedule.add(system)
+        self._schedule = schedule
+        for system in self._user_systems:
             if hasattr(system, "rebuild"):
                 system.rebuild(self)
-        clear = self._schedule.stage(Stage.CLEAR)
-        models = [s for s in self._schedule.stage(Stage.FORCE)]
-        self._forces = Evaluator(clear, models, columns.count, self._governor)
+        models = schedule.stage(Stage.FORCE)
+        self._constant = [m for m in models if getattr(m, "constant", False)]
+        if self._base.shape[0] < store.capacity:
+            self._base = np.zeros((store.capacity, 3))
+        base = None
+        if self._constant:
+            base = self._base[: columns.count]
+            self._set_base(np.arange(columns.count))
+        self._forces = Evaluator(
+            schedule.stage(Stage.CLEAR), models, columns.count, self._governor, base
+        )
         if self._forces.governor is not None:
             self._governor = self._forces.governor
             for system in (*self._forces.models, self._integrator):
                 if hasattr(system, "prime"):
                     system.prime()
-        integrate = self._schedule.stage(Stage.INTEGRATE)
+        integrate = schedule.stage(Stage.INTEGRATE)
         self._post_step = [s for s in integrate if s is not self._integrator]
         self._post_step_keeps_finite = all(
             getattr(s, "keeps_finite", False) for s in self._post_step
         )
-        self._record_systems = self._schedule.stage(Stage.RECORD)
-        self._model_dirty = False
+        self._record_systems = schedule.stage(Stage.RECORD)
 
-    @contextmanager
-    def _esper(self) -> Iterator[None]:
-        previous = esper.current_world
-        if previous == self._esper_name:
-            yield
-            return
-        esper.switch_world(self._esper_name)
-        try:
-            yield
-        finally:
-            esper.switch_world(previous)
+    def _set_base(self, rows: np.ndarray) -> None:
+        """The constant forces of ``rows``: the first constant model's, plus any others'."""
+        first, *others = self._constant
+        self._base[rows] = first.constant_force(rows)
+        for model in others:
+            self._base[rows] += model.constant_force(rows)
 
-    def _mark_model_dirty(self) -> None:
-        self._model_dirty = True
+    # --- esper, for tests and tools ------------------------------------------------------------
 
-    def particle_count(self) -> int:
-        """Number of particles N."""
-        return self.columns.count
+    def _esper(self) -> Any:
+        """A context in which esper's current world is this world's (for its other entities)."""
+        return self._structure.in_esper()
+
+    def spring_slot(self, entity: int) -> int:
+        """The slot of spring ``entity`` in :attr:`links`."""
+        self._flush()
+        return link_slot(self._structure.store, int(entity))
+
+    def particle_row(self, entity: int) -> int:
+        """The row of particle ``entity`` in :attr:`columns`."""
+        self._flush()
+        return particle_row(self._structure.store, int(entity))
 
 
-def _notifier(world: World) -> Callable[[], None]:
-    ref = weakref.ref(world)
+def _batches(items: list[Any]) -> list[Any]:
+    """Queued spawns as batches: runs of single spawns with the same parameter types become one
+    :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
+    out: list[Any] = []
+    run: list[Single] = []
+    for item in items:
+        if isinstance(item, Single):
+            if run and {type(p) for p in run[0].parameters} != {type(p) for p in item.parameters}:
+                out.append(gather_singles(run))
+                run = []
+            run.append(item)
+            continue
+        if run:
+            out.append(gather_singles(run))
+            run = []
+        out.append(item)
+    if run:
+        out.append(gather_singles(run))
+    return out
 
-    def notify() -> None:
-        alive = ref()
-        if alive is not None:
-            alive._mark_model_dirty()
 
-    return notify
+def _subset(batch: ParticleSpawn, keep: np.ndarray) -> ParticleSpawn:
+    """The particles ``keep`` (indices) of a queued bulk spawn."""
+    position = np.full(batch.ids.shape[0], -1, dtype=np.int64)
+    position[keep] = np.arange(keep.shape[0])
+    tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
+    for kind, (subset, values) in batch.tables.items():
+        if subset is None:
+            tables[kind] = (None, {k: v[keep] for k, v in values.items()})
+        else:
+            inside = position[subset] >= 0
+            tables[kind] = (position[subset[inside]], {k: v[inside] for k, v in values.items()})
+    names = None if batch.names is None else [batch.names[i] for i in keep.tolist()]
+    return ParticleSpawn(
+        batch.ids[keep], batch.position[keep], batch.velocity[keep], batch.mass[keep], tables,
+        names, batch.others, batch.bind,
+    )  # fmt: skip
 
 
 def _forget_esper_world(name: str) -> None:
@@ -558,4 +731,4 @@ def _forget_esper_world(name: str) -> None:
 
 _STAGE_METHOD = {Stage.FORCE: "accumulate", Stage.INTEGRATE: "step", Stage.RECORD: "observe"}
 
-__all__ = ["DEFAULT_GRAVITY", "GRAVITATIONAL_CONSTANT", "World"]
+__all__ = ["DEFAULT_GRAVITY", "GRAVITATIONAL_CONSTANT", "Force", "Position", "Velocity", "World"]

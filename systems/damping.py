@@ -13,7 +13,6 @@ from motes.components import Damping
 from motes.ecs.contracts import ForceEvaluator, PostStep, WorldView
 from motes.ecs.registry import register_system
 from motes.ecs.storage import Columns
-from motes.systems.forces.base import gather
 
 
 @njit(cache=True, nogil=True)
@@ -27,31 +26,32 @@ def scale_velocity_rows(velocity, rows, factor):
 
 @register_system
 class DampingStep(PostStep):
-    """Scale the velocity of every particle with a :class:`~motes.components.Damping` by d ** dt."""
+    """Scale the velocity of every particle with a :class:`~motes.components.Damping` by d ** dt.
+
+    The factors d ** dt are worked out again when dt changes or the table of damped particles
+    does (a spawn, a despawn, an edit): one power per entry then, none in the steps between.
+    """
 
     name = "damping"
     keeps_finite = True  # it only scales velocities by d ** dt in (0, 1]
 
     @classmethod
     def wanted(cls, world: WorldView) -> bool:
-        return any(d.keep_per_second != 1.0 for _, d in world.query(Damping))
+        table = world.table(Damping)
+        return bool(np.any(table.field("keep_per_second") != 1.0))
 
     def __init__(self, world: WorldView) -> None:
-        self.entities, self.rows, items = gather(world, Damping)
-        for entity, item in zip(self.entities.tolist(), items, strict=True):
-            if not (0.0 < item.keep_per_second <= 1.0):
-                raise ValueError(
-                    f"entity {entity}: damping must be in (0, 1], got {item.keep_per_second}"
-                )
-        self.keep_per_second = np.array([d.keep_per_second for d in items], dtype=np.float64)
-        self._dt = np.nan
-        self._factor = np.ones_like(self.keep_per_second)
+        self.table = world.table(Damping)
+        self._seen: tuple[float, int, int] | None = None
+        self._factor = np.ones(0)
 
     def advance(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
-        if dt != self._dt:
-            self._factor = self.keep_per_second**dt
-            self._dt = dt
-        scale_velocity_rows(columns.state.velocity, self.rows, self._factor)
+        table = self.table
+        seen = (dt, table.version, table.edits)
+        if seen != self._seen:
+            self._factor = table.field("keep_per_second") ** dt
+            self._seen = seen
+        scale_velocity_rows(columns.state.velocity, table.rows, self._factor)
 
     def describe(self) -> str:
-        return f"{len(self.entities)} damped particles"
+        return f"{self.table.count} damped particles"

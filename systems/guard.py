@@ -79,7 +79,7 @@ class BlowUpGuard:
         if row < 0:
             return
         dt = world.last_dt
-        entity = int(world.columns.entity_ids[row])
+        entity = int(world.built_columns.entity_ids[row])
         quantity = "position" if which == 0 else "velocity"
         error = BlowUpError(world.frame, entity, int(row), quantity, likely_cause(world, dt))
         error.args = (error.message(world.label(entity)),)

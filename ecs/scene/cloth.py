@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from motes.components import Damping, Mass, Position
 from motes.ecs.world import World
 
 SCENE_FILE = Path(__file__).parent / "scenes" / "cloth.toml"
@@ -89,17 +88,15 @@ class Cloth:
         return np.array(a, np.int64), np.array(b, np.int64), np.array(rest)
 
     def world(self, integrator: str = "semi-implicit-euler") -> World:
-        """A world holding this cloth under default gravity."""
+        """A world holding this cloth under default gravity (built with the bulk calls)."""
         world = World(integrator=integrator)
-        keep = self.damping
-        ids = [
-            world.spawn(
-                Position(p), Mass(m), *([Damping(keep)] if keep != 1.0 and m < math.inf else [])
-            )
-            for p, m in zip(self.positions(), self.masses().tolist(), strict=True)
-        ]
-        for i, j, rest in zip(*(array.tolist() for array in self.springs()), strict=True):
-            world.connect(ids[i], ids[j], self.stiffness, rest)
+        masses = self.masses()
+        damping = None
+        if self.damping != 1.0:  # on the movable particles (1: the pins keep their velocity)
+            damping = np.where(np.isfinite(masses), self.damping, 1.0)
+        ids = world.spawn_particles(self.positions(), masses=masses, damping=damping)
+        a, b, rest = self.springs()
+        world.connect_many(ids[a], ids[b], self.stiffness, rest)
         return world
 
 

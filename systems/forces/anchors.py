@@ -12,13 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from motes.components import Anchor
-from motes.ecs.contracts import Links, WorldView
+from motes.ecs.contracts import Links
 from motes.ecs.registry import register_system
-from motes.systems.forces.base import PerParticleModel, require_non_negative
+from motes.systems.forces.base import PerParticleModel
 from motes.systems.forces.links import (
     accumulate_anchors,
     differential_anchors,
-    link_arrays,
     link_energy,
 )
 
@@ -31,57 +30,44 @@ class Anchors(PerParticleModel):
     component = Anchor
     has_differential = True
 
-    def check(self, entity: int, item: Anchor) -> None:
-        if not np.all(np.isfinite(item.point)):
-            raise ValueError(
-                f"entity {entity}: anchor point must be finite, got {item.point.tolist()}"
-            )
-        require_non_negative(entity, "anchor", item, ("stiffness", "rest_length"))
-
-    def build(self, world: WorldView, items: list[Anchor]) -> None:
-        self.point = np.array([a.point for a in items], dtype=np.float64).reshape(-1, 3)
-        self.stiffness, self.rest_length, self.bungee = link_arrays(items)
-        self.inverse_mass = world.columns.inverse_mass[self.rows]
-        self.labels = [world.label(int(e)) for e in self.entities]
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        """rows, point (K, 3) m, stiffness N/m, rest length m, bungee: the table's views."""
+        t = self.table
+        return (
+            t.rows,
+            t.field("point"),
+            t.field("stiffness"),
+            t.field("rest_length"),
+            t.field("bungee"),
+        )
 
     def links(self) -> Links:
-        return Links(self.rows, None, self.point, self.rest_length)
+        t = self.table
+        return Links(t.rows, None, t.field("point"), t.field("rest_length"))
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        accumulate_anchors(
-            position, self.rows, self.point, self.stiffness, self.rest_length, self.bungee, force
-        )
+        accumulate_anchors(position, *self._arrays(), force)
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
-        differential_anchors(
-            position,
-            self.rows,
-            self.point,
-            self.stiffness,
-            self.rest_length,
-            self.bungee,
-            dx,
-            out,
-        )
+        differential_anchors(position, *self._arrays(), dx, out)
 
     def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
         # An anchor adds only a diagonal block of norm k: omega^2 = k w for a lone anchor.
-        n = inverse_mass.shape[0]
-        return np.bincount(self.rows, self.stiffness * inverse_mass[self.rows], minlength=n)
+        rows, stiffness = self.table.rows, self.table.field("stiffness")
+        return np.bincount(rows, stiffness * inverse_mass[rows], minlength=inverse_mass.shape[0])
 
     def potential_energy(self, position: np.ndarray) -> float:
-        fixed = np.full(self.rows.shape[0], -1, dtype=np.int64)
-        return float(
-            link_energy(
-                position, self.rows, fixed, self.point, self.stiffness, self.rest_length,
-                self.bungee,
-            )
-        )  # fmt: skip
+        rows, point, stiffness, rest, bungee = self._arrays()
+        fixed = np.full(rows.shape[0], -1, dtype=np.int64)
+        alive = np.ones(rows.shape[0], dtype=np.bool_)
+        return float(link_energy(position, rows, fixed, point, stiffness, rest, bungee, alive))
 
     def stiffest(self) -> tuple[float, str] | None:
-        omega = np.sqrt(self.stiffness * self.inverse_mass)
+        rows, stiffness = self.table.rows, self.table.field("stiffness")
+        omega = np.sqrt(stiffness * self.world.built_columns.inverse_mass[rows])
         s = int(np.argmax(omega))
-        return float(omega[s]), f"the anchor of {self.labels[s]} (k = {self.stiffness[s]:g} N/m)"
+        label = self.world.label(int(self.table.entities[s]))
+        return float(omega[s]), f"the anchor of {label} (k = {stiffness[s]:g} N/m)"
 
     def describe(self) -> str:
-        return f"{len(self.entities)} anchored springs"
+        return f"{self.table.count} anchored springs"

@@ -3,11 +3,24 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from motes.components import Drag
-from motes.ecs.contracts import WorldView
 from motes.ecs.registry import register_system
-from motes.systems.forces.base import PerParticleModel, require_non_negative
+from motes.systems.forces.base import PerParticleModel
+
+
+@njit(cache=True, nogil=True)
+def accumulate_drag(velocity, rows, k1, k2, force):
+    """force[rows[i]] -= (k1[i] + k2[i] |v|) v for each drag entry; ``velocity`` and ``force``
+    float64 (N, 3), ``rows`` int64 (K,), ``k1`` N s/m and ``k2`` N s^2/m^2 (K,)."""
+    for i in range(rows.shape[0]):
+        r = np.uint64(rows[i])  # unsigned: no wraparound check (see links.add_springs)
+        vx, vy, vz = velocity[r, 0], velocity[r, 1], velocity[r, 2]
+        scale = k1[i] + k2[i] * np.sqrt(vx * vx + vy * vy + vz * vz)
+        force[r, 0] -= scale * vx
+        force[r, 1] -= scale * vy
+        force[r, 2] -= scale * vz
 
 
 @register_system
@@ -18,17 +31,9 @@ class DragForce(PerParticleModel):
     component = Drag
     velocity_dependent = True
 
-    def check(self, entity: int, item: Drag) -> None:
-        require_non_negative(entity, "drag", item, ("k1", "k2"))
-
-    def build(self, world: WorldView, items: list[Drag]) -> None:
-        self.k1 = np.array([d.k1 for d in items], dtype=np.float64)
-        self.k2 = np.array([d.k2 for d in items], dtype=np.float64)
-
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        v = velocity[self.rows]
-        speed = np.sqrt(np.einsum("ij,ij->i", v, v))
-        force[self.rows] -= (self.k1 + self.k2 * speed)[:, None] * v
+        table = self.table
+        accumulate_drag(velocity, table.rows, table.field("k1"), table.field("k2"), force)
 
     def describe(self) -> str:
-        return f"{len(self.entities)} particles with drag"
+        return f"{self.table.count} particles with drag"

@@ -42,11 +42,17 @@ def hooke_scale(dx, dy, dz, stiffness, rest_length, bungee):
 
 
 @njit(cache=True, nogil=True)
-def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, stop, force):
-    """Add the force of springs [start, stop) into ``force`` (float64 (N, 3), N), in order."""
+def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, alive, force):
+    """Add every live spring's force into ``force`` (float64 (N, 3), N), in slot order.
+
+    ``end_a``/``end_b``: int64 (S,) particle rows; ``stiffness`` N/m, ``rest_length`` m,
+    ``bungee`` and ``alive`` (S,). Each particle gets its springs' terms in slot (= id) order.
+    """
     # Unsigned indices spare numba's negative-index wraparound on every access; with it, the
     # loop spilled registers to the stack and ran markedly slower (docs/speed.md).
-    for s in range(np.uint64(start), np.uint64(stop)):
+    for s in range(np.uint64(0), np.uint64(end_a.shape[0])):
+        if not alive[s]:
+            continue
         i = np.uint64(end_a[s])
         j = np.uint64(end_b[s])
         dx = position[i, 0] - position[j, 0]
@@ -63,43 +69,61 @@ def add_springs(position, end_a, end_b, stiffness, rest_length, bungee, start, s
         force[j, 2] -= scale * dz
 
 
-@njit(cache=True, nogil=True)
-def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, force):
-    """Add every spring's force into ``force`` (float64 (N, 3)), serially, in array order."""
-    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, 0, end_a.shape[0], force)
+@njit(cache=True, nogil=True, inline="always")
+def spring_term(position, end_a, end_b, stiffness, rest_length, bungee, alive, s, terms, pulls):
+    """Spring ``s``'s force on its end a, N, into ``terms[s]``; ``pulls[s]``: whether it acts."""
+    pulls[s] = False
+    if not alive[s]:
+        return
+    i = np.uint64(end_a[s])
+    j = np.uint64(end_b[s])
+    dx = position[i, 0] - position[j, 0]
+    dy = position[i, 1] - position[j, 1]
+    dz = position[i, 2] - position[j, 2]
+    scale, acts = hooke_scale(dx, dy, dz, stiffness[s], rest_length[s], bungee[s])
+    if acts:
+        terms[s, 0] = scale * dx
+        terms[s, 1] = scale * dy
+        terms[s, 2] = scale * dz
+        pulls[s] = True
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def accumulate_springs_halves(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
-    """As :func:`accumulate_springs` for springs ordered [half 0 | half 1 | crossing].
+def spring_terms(position, end_a, end_b, stiffness, rest_length, bungee, alive, terms, pulls):
+    """Every spring's term (see :func:`spring_term`), the springs shared among the threads."""
+    for s in prange(end_a.shape[0]):
+        spring_term(position, end_a, end_b, stiffness, rest_length, bungee, alive, s, terms, pulls)
 
-    ``cuts`` = (0, end of half 0, end of half 1, end of crossing). The crossing springs go
-    first, serially; then the two halves, which touch disjoint particles, in parallel.
+
+@njit(cache=True, nogil=True, parallel=True)
+def gather_spring_terms(head, nxt, terms, pulls, force):
+    """Each row's springs' terms added into ``force`` (float64 (N, 3)) in list (= id) order: + on
+    end a, - on end b; each half of the rows on a thread of its own.
+
+    ``head`` (N,) and ``nxt`` (2 S,) are the table's per-row lists (node 2 s: end a of spring s,
+    2 s + 1: end b). A row gets the same terms in the same order as from
+    :func:`accumulate_springs`, so the bits are the same, whatever the threads.
     """
-    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
+    n = force.shape[0]
     for half in prange(2):
-        add_springs(
-            position,
-            end_a,
-            end_b,
-            stiffness,
-            rest_length,
-            bungee,
-            cuts[half],
-            cuts[half + 1],
-            force,
-        )
-
-
-@njit(cache=True, nogil=True)
-def accumulate_springs_in_turn(position, end_a, end_b, stiffness, rest_length, bungee, cuts, force):
-    """:func:`accumulate_springs_halves` on one thread: the crossing springs, then each half.
-
-    Every particle sees the same additions in the same order, so the bits are the same; for
-    steps and machines where threads do not pay (see :mod:`motes.ecs.halves`).
-    """
-    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[2], cuts[3], force)
-    add_springs(position, end_a, end_b, stiffness, rest_length, bungee, cuts[0], cuts[2], force)
+        for r in range(half * n // 2, (half + 1) * n // 2):
+            node = head[r]
+            if node < 0:
+                continue
+            fx, fy, fz = force[r, 0], force[r, 1], force[r, 2]
+            while node >= 0:
+                s = node >> 1
+                if pulls[s]:
+                    if node & 1:
+                        fx -= terms[s, 0]
+                        fy -= terms[s, 1]
+                        fz -= terms[s, 2]
+                    else:
+                        fx += terms[s, 0]
+                        fy += terms[s, 1]
+                        fz += terms[s, 2]
+                node = nxt[node]
+            force[r, 0], force[r, 1], force[r, 2] = fx, fy, fz
 
 
 @njit(cache=True, nogil=True)
@@ -151,12 +175,14 @@ def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez
 
 
 @njit(cache=True, nogil=True)
-def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, dx, out):
-    """Add (df/dx) dx of every spring into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
+def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, alive, dx, out):
+    """Add (df/dx) dx of every live spring into ``out`` (float64 (N, 3), N); ``dx`` (N, 3), m.
 
     Serial, springs in entity-id order, for a reproducible sum.
     """
     for s in range(end_a.shape[0]):
+        if not alive[s]:
+            continue
         i = np.uint64(end_a[s])  # unsigned: no wraparound check (see add_springs)
         j = np.uint64(end_b[s])
         fx, fy, fz = spring_jacobian_apply(
@@ -203,11 +229,13 @@ def differential_anchors(position, rows, point, stiffness, rest_length, bungee, 
 
 
 @njit(cache=True, nogil=True)
-def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
-    """Elastic energy sum k (L - l)^2 / 2, J, of links from ``end_a`` rows to ``end_b`` rows,
-    or to the fixed ``point`` rows (A, 3) where ``end_b`` is negative (anchors)."""
+def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee, alive):
+    """Elastic energy sum k (L - l)^2 / 2, J, of the live links from ``end_a`` rows to ``end_b``
+    rows, or to the fixed ``point`` rows (A, 3) where ``end_b`` is negative (anchors)."""
     energy = 0.0
     for s in range(end_a.shape[0]):
+        if not alive[s]:
+            continue
         i = end_a[s]
         j = end_b[s]
         dx = position[i, 0] - (position[j, 0] if j >= 0 else point[s, 0])
@@ -218,11 +246,3 @@ def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee):
             continue
         energy += 0.5 * stiffness[s] * stretch * stretch
     return energy
-
-
-def link_arrays(links: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stiffness (N/m, float64), rest length (m, float64) and bungee flags (bool), each (S,), of
-    a list of :class:`~motes.components.Spring` or :class:`~motes.components.Anchor` components."""
-    stiffness = np.array([link.stiffness for link in links], dtype=np.float64)
-    rest_length = np.array([link.rest_length for link in links], dtype=np.float64)
-    return stiffness, rest_length, np.array([link.bungee for link in links], dtype=np.bool_)

@@ -90,26 +90,22 @@ def pair_energy(position, rows, mass, G, softening2):  # noqa: N803
 
 @register_system
 class PairwiseGravity(ForceModel):
-    """Gravity among the world's :class:`~motes.components.Gravitating` particles only."""
+    """Gravity among the world's :class:`~motes.components.Gravitating` particles only.
+
+    The pairs are visited in the bodies' entity-id order, so the sum does not depend on where
+    their rows lie; the order (and the masses) are gathered again whenever the table of
+    gravitating particles or any mass changed.
+    """
 
     name = "pairwise-gravity"
 
     @classmethod
     def wanted(cls, world: WorldView) -> bool:
-        return bool(world.query(Gravitating))
+        return world.table(Gravitating).count > 0
 
     def __init__(self, world: WorldView) -> None:
-        self.entities = np.array([e for e, _ in world.query(Gravitating)], dtype=np.int64)
-        columns = world.columns
-        self.rows = columns.rows(self.entities)
-        self.mass = columns.mass[self.rows].copy()
-        self.scratch = np.zeros((9, self.rows.size))
-        immovable = self.entities[np.isinf(self.mass)]
-        if immovable.size:
-            raise ValueError(
-                f"entity {int(immovable[0])}: an immovable (infinite-mass) particle cannot be "
-                "gravitating: its pull would be infinite"
-            )
+        self.world = world
+        self.table = world.table(Gravitating)
         self.G = float(world.gravitational_constant)
         self.softening = float(world.softening)
         if not (np.isfinite(self.G) and self.G >= 0.0):
@@ -118,13 +114,41 @@ class PairwiseGravity(ForceModel):
             raise ValueError(
                 f"pairwise gravity: softening must be finite and >= 0, got {self.softening}"
             )
+        self._seen: tuple[int, int, int] | None = None
+        self.sync(world)
+
+    def sync(self, world: WorldView) -> None:
+        """Gather the bodies' rows in entity-id order and their masses, if anything changed."""
+        columns = world.built_columns
+        seen = (self.table.version, world.mass_version, columns.count)
+        if seen == self._seen:
+            return
+        order = np.argsort(self.table.entities, kind="stable")
+        self.entities = self.table.entities[order]
+        self.rows = self.table.rows[order]
+        self.mass = columns.mass[self.rows].copy()
+        immovable = self.entities[np.isinf(self.mass)]
+        if immovable.size:
+            raise ValueError(
+                f"entity {int(immovable[0])}: an immovable (infinite-mass) particle cannot be "
+                "gravitating: its pull would be infinite"
+            )
+        if self.scratch_size() != self.rows.size:
+            self.scratch = np.zeros((9, self.rows.size))
+        self._seen = seen
+
+    def scratch_size(self) -> int:
+        scratch = getattr(self, "scratch", None)
+        return -1 if scratch is None else scratch.shape[1]
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
+        self.sync(self.world)
         accumulate_pairs(
             position, self.rows, self.mass, self.G, self.softening**2, force, self.scratch
         )
 
     def potential_energy(self, position: np.ndarray) -> float:
+        self.sync(self.world)
         return float(pair_energy(position, self.rows, self.mass, self.G, self.softening**2))
 
     def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
@@ -132,6 +156,7 @@ class PairwiseGravity(ForceModel):
         # most 2 and (r^2 + eps^2)^(3/2) >= eps^3). Mass-scaled, the diagonal gives
         # 2 G (M - m_i) / eps^3 and the off-diagonal 2 G sqrt(m_i) (sum_j sqrt(m_j)) / eps^3.
         # Without softening close encounters have no bound, so this model gives none.
+        self.sync(self.world)
         if self.softening == 0.0 or self.rows.size < 2:
             return None
         root = np.sqrt(self.mass)
@@ -144,12 +169,13 @@ class PairwiseGravity(ForceModel):
     def stiffest(self) -> tuple[float, str] | None:
         # Inside a softened core the pull is harmonic, omega^2 = G M / eps^3; without softening
         # close encounters have no bound, so no finite frequency describes them.
+        self.sync(self.world)
         if self.softening == 0.0 or self.rows.size < 2:
             return None
         omega = float(np.sqrt(self.G * self.mass.sum() / self.softening**3))
         return omega, f"softened gravity core (eps = {self.softening:g} m)"
 
     def describe(self) -> str:
-        n = len(self.entities)
+        n = self.rows.size
         pairs = n * (n - 1) // 2
         return f"{n} gravitating bodies, {pairs} pairs, G = {self.G:g}, eps = {self.softening:g} m"

@@ -10,30 +10,40 @@ from motes.ecs.registry import register_system
 
 @register_system
 class UniformGravity(ForceModel):
-    """f = m g. Immovable particles (infinite mass) get no force rather than ``inf * g``."""
+    """f = m g. Immovable particles (infinite mass) get no force rather than ``inf * g``.
+
+    The force depends on no state, so it is ``constant``: the world adds each row's weight into
+    the force evaluator's starting forces when the row is made or its mass changes (see
+    :mod:`motes.ecs.evaluator`), and the force stage never runs this model.
+    """
 
     name = "uniform-gravity"
+    constant = True
 
     @classmethod
     def wanted(cls, world: WorldView) -> bool:
-        return bool(np.any(world.gravity != 0.0)) and world.columns.count > 0
+        return bool(np.any(world.gravity != 0.0))
 
     def __init__(self, world: WorldView) -> None:
-        columns = world.columns
         self.gravity = world.gravity.copy()
-        movable = columns.inverse_mass > 0
-        self.movable_mass = np.where(movable, columns.mass, 0.0)
-        # The weight of each particle, float64 (N, 3), N: constant until the model is rebuilt, so
-        # the force evaluator folds it into the clear stage (see motes.ecs.evaluator).
-        self.weight = self.movable_mass[:, None] * self.gravity[None, :]
-        self.constant_force = self.weight
+        self.world = world
+
+    def constant_force(self, rows: np.ndarray) -> np.ndarray:
+        columns = self.world.columns
+        mass = np.where(columns.inverse_mass[rows] > 0, columns.mass[rows], 0.0)
+        return mass[:, None] * self.gravity[None, :]
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        force += self.weight
+        columns = self.world.columns
+        force += self._movable_mass(columns)[:, None] * self.gravity[None, :]
 
     def potential_energy(self, position: np.ndarray) -> float:
-        return float(-np.dot(self.movable_mass, position @ self.gravity))
+        return float(-np.dot(self._movable_mass(self.world.columns), position @ self.gravity))
+
+    @staticmethod
+    def _movable_mass(columns) -> np.ndarray:
+        return np.where(columns.inverse_mass > 0, columns.mass, 0.0)
 
     def describe(self) -> str:
-        movable = int(np.count_nonzero(self.movable_mass))
+        movable = int(np.count_nonzero(self.world.columns.inverse_mass > 0))
         return f"g = {self.gravity.tolist()} m/s^2 on {movable} particles"

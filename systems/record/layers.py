@@ -141,41 +141,43 @@ def link_strips(start: np.ndarray, end: np.ndarray, rest: np.ndarray) -> tuple[p
 
 
 def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
-    """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the particles.
+    """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the live particles, in
+    entity-id order.
 
     A buoyant particle is drawn as the sphere of its volume; others scale with the cube root of
     their mass relative to the median, from a base of 1% of the scene's extent. Immovable
     particles are dark grey, gravitating ones orange, the rest light blue.
     """
     columns = world.columns
-    position = columns.state.position
-    extent = float(np.ptp(position, axis=0).max()) if columns.count > 1 else 1.0
+    rows = world.rows(world.entity_ids)
+    order = np.full(columns.count, -1, dtype=np.int64)  # row -> index in id order
+    order[rows] = np.arange(rows.shape[0])
+    position = columns.state.position[rows]
+    extent = float(np.ptp(position, axis=0).max()) if rows.shape[0] > 1 else 1.0
     base = 0.01 * max(extent, 0.1)
-    mass = columns.mass
+    mass = columns.mass[rows]
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
     scale = np.cbrt(np.where(finite, mass, median) / median)
     radii = base * np.clip(scale, 0.5, 2.0)
-    for entity, buoyancy in world.query(Buoyancy):
-        row = columns.rows([entity])[0]
-        radii[row] = np.cbrt(3.0 * buoyancy.volume / (4.0 * np.pi))
-    colours = np.full(columns.count, 0x8CC8FFFF, dtype=np.uint32)
+    buoys = world.table(Buoyancy)
+    radii[order[buoys.rows]] = np.cbrt(3.0 * buoys.field("volume") / (4.0 * np.pi))
+    colours = np.full(rows.shape[0], 0x8CC8FFFF, dtype=np.uint32)
     colours[~finite] = 0x505050FF
-    gravitating = [entity for entity, _ in world.query(Gravitating)]
-    if gravitating:
-        colours[columns.rows(gravitating)] = 0xFFA030FF
+    colours[order[world.table(Gravitating).rows]] = 0xFFA030FF
     return radii.astype(np.float32), colours
 
 
 def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
     """One thin box per liquid height, spanning the buoyant particles' x-y extent plus margin."""
-    items = world.query(Buoyancy)
-    if not items:
+    buoys = world.table(Buoyancy)
+    if not buoys.count:
         return None
     position = world.columns.state.position
+    heights = buoys.field("liquid_height")
     centres, half_sizes = [], []
-    for height in sorted({b.liquid_height for _, b in items}):
-        rows = world.columns.rows([e for e, b in items if b.liquid_height == height])
+    for height in np.unique(heights).tolist():
+        rows = buoys.rows[heights == height]
         lo, hi = position[rows, :2].min(axis=0), position[rows, :2].max(axis=0)
         margin = 0.5 * max(float((hi - lo).max()), 1.0)
         centres.append([*(0.5 * (lo + hi)), height])

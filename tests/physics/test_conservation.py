@@ -67,7 +67,10 @@ def test_same_world_twice_is_bit_identical():
 
 
 @pytest.mark.slow
-def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_serial(big_cloth):
+def test_parallel_spring_sum_is_bit_identical_to_the_serial_one_for_any_thread_count(big_cloth):
+    """The two-pass sum (every spring's term, then each row gathers its own in id order) gives
+    each particle the serial loop's additions in the serial loop's order: the same bits on one
+    thread, on two, and serially."""
     import numba
 
     from motes.systems.forces import springs
@@ -78,21 +81,20 @@ def test_parallel_spring_sum_is_bit_identical_for_any_thread_count_and_matches_s
         for count in (1, threads):
             numba.set_num_threads(count)
             world = big_cloth()
-            assert world.force_models()[0].cuts is not None  # the parallel path is in use
+            world.schedule  # noqa: B018  (builds the model)
+            if world.evaluator.governor is not None:
+                world.evaluator.governor.pin(True)  # the two-pass path
             world.run(100, 1 / 600)
             runs.append(world.positions.copy())
+        serial = big_cloth()
+        serial.schedule  # noqa: B018
+        if serial.evaluator.governor is not None:
+            serial.evaluator.governor.pin(False)  # the serial loop
+        serial.run(100, 1 / 600)
     finally:
         numba.set_num_threads(threads)
     assert np.array_equal(runs[0], runs[1])
-    # The serial sum in entity order agrees to rounding (another summation order).
-    serial = big_cloth()
-    model = serial.force_models()[0]
-    order = model.in_entity_order()
-    for name in ("end_a", "end_b", "stiffness", "rest_length", "bungee"):
-        setattr(model, name, getattr(model, name)[order])
-    model.cuts = None
-    serial.run(100, 1 / 600)
-    assert np.abs(serial.positions - runs[0]).max() < 1e-12
+    assert np.array_equal(serial.positions, runs[0])
     assert springs.PARALLEL_MIN_SPRINGS <= 9660
 
 

@@ -228,9 +228,11 @@ def test_stiff_cloth_is_stable_at_fifty_times_the_explicit_limit():
     assert np.all(np.isfinite(world.positions)) and moved.max() < 3.0
     assert moved.max() > 0.5  # it fell and swung: not frozen
     lengths = np.linalg.norm(
-        world.positions[springs.end_a] - world.positions[springs.end_b], axis=1
+        world.positions[springs.table.a] - world.positions[springs.table.b], axis=1
     )
-    assert np.all(np.abs(lengths / springs.rest_length - 1.0) < 0.02)  # no tearing or crumpling
+    assert np.all(
+        np.abs(lengths / springs.table.field("rest_length") - 1.0) < 0.02
+    )  # no tearing or crumpling
 
     explicit = cloth("semi-implicit-euler")
     with pytest.raises(BlowUpError):
@@ -269,7 +271,7 @@ def test_immovable_particles_stay_exactly_put():
         world.connect(a, b, stiffness=20.0, rest_length=0.2)
     world.add_component(left, Anchor((0.0, 0.0, 1.0), stiffness=100.0, rest_length=0.0))
     world.add_component(right, Buoyancy(volume=1.0, max_depth=0.5))
-    fixed = world.columns.rows([left, right])
+    fixed = world.rows([left, right])
     start = world.positions.copy()
     world.run(50, 0.05)
     assert np.array_equal(world.positions[fixed], start[fixed])

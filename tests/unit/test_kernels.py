@@ -19,7 +19,7 @@ import pytest
 from motes.components import Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
-from motes.systems.forces.links import accumulate_springs_halves, accumulate_springs_in_turn
+from motes.systems.forces.links import accumulate_springs, gather_spring_terms, spring_terms
 from motes.systems.integrators import kernels
 from motes.systems.integrators.kernels import STATE_LIMIT
 
@@ -165,7 +165,7 @@ def free_world(count: int) -> World:
     return world
 
 
-def test_rows_split_from_the_threshold_or_when_springs_split(big_cloth):
+def test_rows_split_from_the_threshold_or_when_springs_split():
     assert not free_world(100).evaluator.row_halves
     assert free_world(PARALLEL_MIN_PARTICLES).evaluator.row_halves == threads_pay()
     cloth = World(gravity=(0.0, 0.0, -9.807))
@@ -175,13 +175,31 @@ def test_rows_split_from_the_threshold_or_when_springs_split(big_cloth):
     springs = cloth.force_models()[0]
     assert springs.row_halves  # the order is the scene's, whatever the machine
     assert cloth.evaluator.row_halves == threads_pay()  # the threads are the machine's
-    # Summed in turn on one thread, the halves give the same bits as on two.
-    p = cloth.positions + np.random.default_rng(15).normal(0.0, 0.01, cloth.positions.shape)
-    arrays = (springs.end_a, springs.end_b, springs.stiffness, springs.rest_length, springs.bungee)
-    one, two = np.ones_like(p), np.ones_like(p)
-    accumulate_springs_in_turn(p, *arrays, springs.cuts, one)
-    accumulate_springs_halves(p, *arrays, springs.cuts, two)
-    assert np.array_equal(one, two) and not np.array_equal(one, np.ones_like(p))
+
+
+def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
+    """Despawns leave holes and tombstones, spawns reuse rows out of id order: each row still
+    gathers its springs' terms in id order, as the serial loop adds them."""
+    world = World(gravity=(0.0, 0.0, 0.0))
+    ids = world.spawn_particles(np.random.default_rng(3).normal(0.0, 1.0, (900, 3)))
+    world.connect_grid(ids, columns=30, stiffness=10.0, rest_length=0.5)
+    world.despawn_many(ids[::7])
+    world.connect_many(ids[1:300:7], ids[2:301:7], 5.0)  # new springs, ids above the others
+    fresh = world.spawn_particles(np.zeros((50, 3)))  # into the holes, out of id order
+    world.connect_many(fresh, np.setdiff1d(ids[3:80], ids[::7])[:50], 7.0, rest_length=0.1)
+    links = world.links
+    columns = world.columns
+    p = columns.state.position + np.random.default_rng(4).normal(
+        0.0, 0.05, columns.state.position.shape
+    )
+    arrays = (links.a, links.b, links.field("stiffness"), links.field("rest_length"),
+              links.field("bungee"), links.alive)  # fmt: skip
+    serial, gathered = np.ones_like(p), np.ones_like(p)
+    accumulate_springs(p, *arrays, serial)
+    terms, pulls = np.zeros((links.count, 3)), np.zeros(links.count, dtype=np.bool_)
+    spring_terms(p, *arrays, terms, pulls)
+    gather_spring_terms(links.head[: p.shape[0]], links.next, terms, pulls, gathered)
+    assert np.array_equal(serial, gathered) and not np.array_equal(serial, np.ones_like(p))
 
 
 WORKQUEUE_RUN = """

@@ -5,11 +5,10 @@ from __future__ import annotations
 import itertools
 import random
 
-import esper
 import numpy as np
 import pytest
 
-from motes.components import Anchor, Gravitating, Mass, Position, Spring, Velocity
+from motes.components import Anchor, Gravitating, Mass, Position, Spring
 from motes.ecs import Stage, World, registry
 from motes.ecs.schedule import Schedule
 
@@ -57,13 +56,17 @@ def test_unchanged_world_is_not_rebuilt():
     assert world.columns is columns
 
 
-def test_structure_change_through_esper_directly_is_detected():
+def test_user_components_live_in_esper_beside_the_particle_store():
+    class Tag:
+        pass
+
     world = chain_world()
-    world.step(0.001)
-    with world._esper():
-        esper.create_entity(Position(9, 9, 9), Mass(1.0), Velocity())
-    world.step(0.001)
-    assert world.particle_count() == 7
+    tag = Tag()
+    world.add_component(world.entity_ids[2], tag)
+    other = world.spawn(Tag())  # not a particle: an entity of esper's only
+    assert [e for e, _ in world.query(Tag)] == [int(world.entity_ids[2]), other]
+    assert world.component(world.entity_ids[2], Tag) is tag
+    assert world.particle_count() == 6
 
 
 def test_parameter_edit_reaches_the_model():
@@ -157,11 +160,14 @@ def test_record_systems_see_every_frame():
     assert probe.seen == [1, 2, 3]
 
 
-def test_invalid_mass_is_rejected_at_build():
+def test_invalid_mass_is_rejected_when_made_and_when_edited():
+    with pytest.raises(ValueError, match=r"mass kg must be finite or inf and > 0, got -1\.0"):
+        Mass(-1.0)
     world = World()
-    world.spawn(Position(0, 0, 0), Mass(-1.0))
-    with pytest.raises(ValueError, match="mass must be > 0"):
-        world.step(0.01)
+    mass = world.component(world.spawn(Position(0, 0, 0), Mass(2.0)), Mass)
+    with pytest.raises(ValueError, match=r"got 0\.0"):
+        mass.kg = 0.0
+    assert mass.kg == 2.0
 
 
 def test_unknown_integrator_is_rejected():

@@ -1,0 +1,140 @@
+"""Structural changes, queued: what a world applies at the frame boundary, in one batch.
+
+Calls that change a world's structure (spawn, despawn, add or remove a component, connect) are
+recorded here and applied together, in a fixed order: despawns (by id), spawns (by id),
+component additions and removals (in call order), springs (by id). Ids are handed out at once.
+Between steps a world applies the queue before anything reads it; during a step it applies it
+at the end of the step, so a system reads the structure the step began with.
+
+One-at-a-time spawns are kept as plain Python values and turned into columns when applied, so a
+spawn call costs a few appends; bulk spawns arrive as columns already.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class ParticleSpawn:
+    """Particles to spawn: ``ids`` int64 (n,), ``position`` and ``velocity`` float64 (n, 3),
+    ``mass`` float64 (n,); ``tables``: per component type, the particles that have it (indices
+    into the batch, or None for all) and its checked columns for them; ``names``: one per
+    particle or None; ``others``: (id, components) kept in esper; ``bind``: (id, object)
+    components given to ``spawn`` that become live handles."""
+
+    ids: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    mass: np.ndarray
+    tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = field(
+        default_factory=dict
+    )
+    names: list[str] | None = None
+    others: list[tuple[int, list[Any]]] = field(default_factory=list)
+    bind: list[tuple[int, Any]] = field(default_factory=list)
+
+
+@dataclass
+class Single:
+    """One particle from ``spawn``, as plain values until the queue is applied."""
+
+    entity: int
+    position: Any
+    velocity: Any
+    mass: float
+    parameters: list[Any]
+    name: str | None
+    others: list[Any]
+    bind: list[Any]
+
+
+@dataclass
+class LinkSpawn:
+    """Springs to make: ids int64 (s,), ends ``a``/``b`` (particle ids), checked columns."""
+
+    ids: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    values: dict[str, np.ndarray]
+    bind: list[tuple[int, Any]] = field(default_factory=list)
+
+
+@dataclass
+class Changes:
+    """The queue. ``spawns`` keeps particle batches, single spawns and other entities in id
+    order; ``edits`` keeps component additions and removals in call order."""
+
+    despawns: list[int] = field(default_factory=list)
+    despawn_arrays: list[np.ndarray] = field(default_factory=list)
+    spawns: list[ParticleSpawn | Single | tuple[int, list[Any]]] = field(default_factory=list)
+    edits: list[tuple[str, int, Any]] = field(default_factory=list)
+    links: list[LinkSpawn] = field(default_factory=list)
+    pending: set[int] = field(default_factory=set)
+    """Despawns queued (so a second despawn of the same id fails at once)."""
+    particles: set[int] = field(default_factory=set)
+    """Particles queued for spawning (springs may join them before they are applied)."""
+
+    def __bool__(self) -> bool:
+        return bool(self.despawns or self.despawn_arrays or self.spawns or self.edits or self.links)
+
+    def despawned_ids(self) -> np.ndarray:
+        """Every queued despawn, sorted by id, once each."""
+        arrays = [np.array(self.despawns, dtype=np.int64), *self.despawn_arrays]
+        return np.unique(np.concatenate(arrays))
+
+    def clear(self) -> None:
+        self.despawns.clear()
+        self.despawn_arrays.clear()
+        self.spawns.clear()
+        self.edits.clear()
+        self.links.clear()
+        self.pending.clear()
+        self.particles.clear()
+
+
+def merged_links(batches: list[LinkSpawn]) -> LinkSpawn | None:
+    """Queued springs as one batch (their ids ascend across the batches), or None."""
+    batches = [b for b in batches if b.ids.size]
+    if not batches:
+        return None
+    if len(batches) == 1:
+        return batches[0]
+    return LinkSpawn(
+        np.concatenate([b.ids for b in batches]),
+        np.concatenate([b.a for b in batches]),
+        np.concatenate([b.b for b in batches]),
+        {k: np.concatenate([b.values[k] for b in batches]) for k in batches[0].values},
+        [pair for b in batches for pair in b.bind],
+    )
+
+
+def gather_singles(singles: list[Single]) -> ParticleSpawn:
+    """Columns of consecutive single spawns that carry the same parameter component types."""
+    n = len(singles)
+    spawn = ParticleSpawn(
+        ids=np.fromiter((s.entity for s in singles), dtype=np.int64, count=n),
+        position=np.array([s.position for s in singles], dtype=np.float64).reshape(n, 3),
+        velocity=np.array([s.velocity for s in singles], dtype=np.float64).reshape(n, 3),
+        mass=np.fromiter((s.mass for s in singles), dtype=np.float64, count=n),
+    )
+    for kind in {type(p) for p in singles[0].parameters}:
+        spawn.tables[kind] = (
+            None,
+            {name: np.array([_field(s, kind, name) for s in singles]) for name in kind.FIELDS},
+        )
+    if any(s.name is not None for s in singles):
+        spawn.names = [s.name for s in singles]  # type: ignore[misc]
+    spawn.others = [(s.entity, s.others) for s in singles if s.others]
+    spawn.bind = [(s.entity, obj) for s in singles for obj in s.bind]
+    return spawn
+
+
+def _field(single: Single, kind: type, name: str) -> Any:
+    for parameter in single.parameters:
+        if type(parameter) is kind:
+            return getattr(parameter, name)
+    raise AssertionError(kind)

@@ -1,0 +1,357 @@
+"""Composing a world: spawning, despawning, components and springs, one at a time or in bulk.
+
+Every call is checked at once (an unknown or despawned id raises
+:class:`~motes.ecs.errors.UnknownEntityError`, a bad value ``ValueError``, and the world is left
+unchanged), hands out its ids at once, and queues the change (:mod:`motes.ecs.changes`); the
+world applies the queue before its next read, or at the end of the step that made it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
+
+import numpy as np
+
+from motes.components import (
+    Damping,
+    Drag,
+    Force,
+    Gravitating,
+    Lifetime,
+    Mass,
+    Name,
+    Position,
+    Spring,
+    Velocity,
+)
+from motes.components.base import Field, Parameters
+from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
+from motes.ecs.errors import UnknownEntityError
+from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING
+
+if TYPE_CHECKING:
+    from motes.ecs.structure import Structure
+
+C = TypeVar("C")
+
+STATE_TYPES = (Position, Velocity, Force)
+POSITION_FIELD = Field(np.float64, shape=(3,), unit="m")
+VELOCITY_FIELD = Field(np.float64, shape=(3,), unit="m/s", default=0.0)
+
+
+class Composing:
+    """The composing half of :class:`motes.ecs.World` (it needs ``_structure``, ``_changes``,
+    ``_flush`` and ``_stepping``)."""
+
+    _structure: Structure
+    _changes: Changes
+    _stepping: bool
+
+    def _flush(self) -> None:
+        raise NotImplementedError
+
+    # --- particles ----------------------------------------------------------------------------
+
+    def spawn(self, *components: Any) -> int:
+        """Create an entity with ``components`` and return its id.
+
+        An entity with a :class:`Position` and a :class:`Mass` is a particle (it gets a zero
+        :class:`Velocity` and a :class:`Force` accumulator if it has none); one with a
+        :class:`Spring` is a spring between the spring's ``a`` and ``b``; any other entity keeps
+        its components in the world's esper world. Components given here become live: after
+        the change is applied, reading a field reads the world, assigning one writes it.
+        """
+        kinds = [type(c) for c in components]
+        if Position in kinds and Mass in kinds:
+            return self._spawn_one(components)
+        if Spring in kinds:
+            spring = components[kinds.index(Spring)]
+            return int(self._connect([spring.a], [spring.b], spring.field_values(), [spring])[0])
+        entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
+        self._changes.spawns.append((entity, list(components)))
+        return entity
+
+    def _spawn_one(self, components: Sequence[Any]) -> int:
+        position = velocity = None
+        mass = 1.0
+        name = None
+        parameters, others, bind = [], [], []
+        for component in components:
+            kind = type(component)
+            if kind is Position:
+                position = component.value
+                bind.append(component)
+            elif kind is Velocity:
+                velocity = component.value
+                bind.append(component)
+            elif kind is Force:
+                bind.append(component)
+            elif kind is Mass:
+                mass = component.kg
+                bind.append(component)
+            elif kind is Name:
+                name = component.text
+            elif isinstance(component, Parameters):
+                parameters.append(component)
+                bind.append(component)
+            else:
+                others.append(component)
+        entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
+        single = Single(entity, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
+                        mass, parameters, name, others, bind)  # fmt: skip
+        self._changes.spawns.append(single)
+        self._changes.particles.add(entity)
+        return entity
+
+    def spawn_particle(
+        self,
+        position: Iterable[float],
+        velocity: Iterable[float] = (0.0, 0.0, 0.0),
+        mass: float = 1.0,
+        *components: Any,
+    ) -> int:
+        """Spawn a particle at ``position`` (m) with ``velocity`` (m/s) and ``mass`` (kg)."""
+        return self.spawn(Position(position), Velocity(velocity), Mass(mass), *components)
+
+    def spawn_particles(
+        self,
+        positions: Any,
+        velocities: Any = None,
+        masses: Any = 1.0,
+        *,
+        damping: Any = None,
+        drag: Any = None,
+        gravitating: Any = False,
+        names: Sequence[str] | None = None,
+        lifetimes: Any = None,
+        **components: Any,
+    ) -> np.ndarray:
+        """Spawn N particles at once and return their ids (int64 (N,), ascending).
+
+        ``positions`` (N, 3) m; ``velocities`` (N, 3) m/s or None (at rest); ``masses`` kg,
+        scalar or (N,) (``inf``: immovable). Optional, each a scalar (for all) or one per
+        particle: ``damping`` (fraction kept per second), ``drag`` ((2,) or (N, 2) as
+        (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s); ``names``: N strings. Further
+        keywords give other per-particle parameter components by class, as columns:
+        ``spawn_particles(p, Anchor={"point": points, "stiffness": 10.0})``. No Python object is
+        made per particle; the result is bit-identical to spawning them one at a time.
+        """
+        position = POSITION_FIELD.coerce(positions, np.shape(positions)[0], "positions")
+        n = position.shape[0]
+        batch = ParticleSpawn(
+            ids=np.zeros(0, dtype=np.int64),
+            position=position,
+            velocity=VELOCITY_FIELD.coerce(
+                0.0 if velocities is None else velocities, n, "velocities"
+            ),
+            mass=Mass.columns(n, {"kg": masses})["kg"],
+        )  # fmt: skip
+        optional = {Damping: damping, Lifetime: lifetimes}
+        for kind, value in optional.items():
+            if value is not None:
+                batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
+        if drag is not None:
+            pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
+            batch.tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
+        for key, values in components.items():
+            cls = _component_class(key)
+            batch.tables[cls] = (None, cls.columns(n, values))
+        flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
+        if np.any(flags & np.isinf(batch.mass)):
+            raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
+        if flags.any():
+            batch.tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+        if names is not None:
+            if len(names) != n:
+                raise ValueError(f"names: expected {n}, got {len(names)}")
+            batch.names = [str(name) for name in names]
+        batch.ids = self._structure.store.ids.allocate(n, PENDING)
+        self._changes.spawns.append(batch)
+        self._changes.particles.update(batch.ids.tolist())
+        return batch.ids
+
+    def despawn(self, entity: int) -> None:
+        """Despawn ``entity``; a particle takes the springs attached to it along."""
+        self._check_alive(entity, "despawn")
+        self._changes.pending.add(int(entity))
+        self._changes.despawns.append(int(entity))
+
+    def despawn_many(self, ids: Any) -> None:
+        """Despawn every entity of ``ids`` (int (K,), unique); as many :meth:`despawn` calls."""
+        ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+        kinds = self._structure.store.ids.kinds(ids)
+        pending = self._changes.pending
+        bad = (kinds == GONE) | np.isin(ids, np.fromiter(pending, np.int64, len(pending)))
+        if np.unique(ids).size != ids.size:
+            bad |= _repeated(ids)
+        if bad.any():
+            raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "despawn")
+        pending.update(ids.tolist())
+        self._changes.despawn_arrays.append(ids)
+
+    def compact(self) -> None:
+        """Move the live particles to the first rows, in id order (the world also does this by
+        itself once fewer than half its rows hold particles)."""
+        self._flush()
+        self._compact_now()
+
+    def _compact_now(self) -> None:
+        raise NotImplementedError
+
+    # --- components ---------------------------------------------------------------------------
+
+    def add_component(self, entity: int, component: Any) -> None:
+        """Give ``entity`` a component (replacing one of the same type)."""
+        kind = self._check_alive(entity, "add_component")
+        if kind != OTHER and type(component) is Spring:
+            raise ValueError("a Spring is an entity of its own: use connect()")
+        self._changes.edits.append(("add", int(entity), component))
+
+    def remove_component(self, entity: int, component_type: type[C]) -> C:
+        """Take the ``component_type`` component off ``entity`` and return it (a copy of its
+        values, no longer bound to the world)."""
+        self._check_alive(entity, "remove_component")
+        if component_type in (Position, Velocity, Mass, Force):
+            raise ValueError(f"a particle cannot lose its {component_type.__name__}")
+        self._flush()
+        found = self.component(entity, component_type)  # type: ignore[attr-defined]
+        copy = _detached(found)
+        self._changes.edits.append(("remove", int(entity), component_type))
+        return copy
+
+    # --- springs ------------------------------------------------------------------------------
+
+    def connect(
+        self,
+        a: int,
+        b: int,
+        stiffness: float,
+        rest_length: float | None = None,
+        bungee: bool = False,
+    ) -> int:
+        """Join particles ``a`` and ``b`` by a spring entity (stiffness N/m, rest length m).
+
+        Without ``rest_length`` the spring rests at the particles' current distance.
+        """
+        values = {"stiffness": stiffness, "rest_length": rest_length, "bungee": bungee}
+        return int(self._connect([a], [b], values, [])[0])
+
+    def connect_many(
+        self, a_ids: Any, b_ids: Any, stiffness: Any, rest_length: Any = None, bungee: Any = False
+    ) -> np.ndarray:
+        """Join ``a_ids[i]`` to ``b_ids[i]`` (int (S,)) by springs; return their ids (int64).
+
+        ``stiffness`` N/m, ``rest_length`` m (None: each pair's current distance) and
+        ``bungee``, each a scalar or one per spring. Bit-identical to :meth:`connect` calls.
+        """
+        values = {"stiffness": stiffness, "rest_length": rest_length, "bungee": bungee}
+        return self._connect(a_ids, b_ids, values, [])
+
+    def connect_grid(
+        self, ids: Sequence[int], columns: int, stiffness: float, rest_length: float | None = None
+    ) -> list[int]:
+        """Join a grid of particles to their right and lower neighbours: a cloth's springs.
+
+        ``ids`` lists the particles row by row, ``columns`` to a row. For each particle in turn
+        the spring to its right comes before the one below it, so the springs (2 R C - R - C of
+        them, returned) have a fixed, documented order. Stiffness N/m, rest length m (default:
+        each spring's current length).
+        """
+        grid = np.asarray(ids, dtype=np.int64)
+        rows = grid.shape[0] // columns
+        if rows * columns != grid.shape[0]:
+            raise ValueError(f"{grid.shape[0]} particles do not fill rows of {columns}")
+        index = np.arange(grid.shape[0]).reshape(rows, columns)
+        right = np.zeros((rows, columns), dtype=bool)
+        right[:, :-1] = True
+        down = np.zeros((rows, columns), dtype=bool)
+        down[:-1, :] = True
+        # Per particle, right then down: interleave the two candidates in that order.
+        a = np.stack([index, index], axis=-1).reshape(-1)
+        b = np.stack([index + 1, index + columns], axis=-1).reshape(-1)
+        keep = np.stack([right, down], axis=-1).reshape(-1)
+        return self.connect_many(grid[a[keep]], grid[b[keep]], stiffness, rest_length).tolist()
+
+    def _connect(
+        self, a_ids: Any, b_ids: Any, values: dict[str, Any], bind: list[Any]
+    ) -> np.ndarray:
+        a = np.asarray(a_ids, dtype=np.int64).reshape(-1)
+        b = np.asarray(b_ids, dtype=np.int64).reshape(-1)
+        if a.shape != b.shape:
+            raise ValueError(f"a and b: {a.shape[0]} and {b.shape[0]} ends")
+        for end in (a, b):
+            bad = ~self._particles_or_pending(end)
+            if bad.any():
+                raise UnknownEntityError(int(end[np.flatnonzero(bad)[0]]), "a spring's end")
+        same = np.flatnonzero(a == b)
+        if same.size:
+            raise ValueError(f"a spring cannot join particle {int(a[same[0]])} to itself")
+        if values.get("rest_length") is None:
+            self._flush()  # the current distance needs the ends' current positions
+            position = self.positions_of(a), self.positions_of(b)  # type: ignore[attr-defined]
+            values = {**values, "rest_length": _distances(*position)}
+        columns = Spring.columns(a.shape[0], {**values, "a": a, "b": b})
+        ids = self._structure.store.ids.allocate(a.shape[0], PENDING)
+        links = LinkSpawn(
+            ids, a, b, {k: columns[k] for k in ("stiffness", "rest_length", "bungee")}
+        )
+        links.bind = [(int(ids[0]), obj) for obj in bind]
+        self._changes.links.append(links)
+        return ids
+
+    # --- checks -------------------------------------------------------------------------------
+
+    def _check_alive(self, entity: int, what: str) -> int:
+        kind = self._structure.kind(int(entity))
+        if kind == GONE or int(entity) in self._changes.pending:
+            raise UnknownEntityError(int(entity), what)
+        return kind
+
+    def _particles_or_pending(self, ids: np.ndarray) -> np.ndarray:
+        """Whether each id is a particle or a particle queued for spawning, and not despawning."""
+        kinds = self._structure.store.ids.kinds(ids)
+        ok = (kinds == PARTICLE) | (kinds == PENDING)
+        if self._changes.pending:
+            ok &= ~np.isin(ids, np.fromiter(self._changes.pending, np.int64))
+        if (kinds == PENDING).any():
+            ok[kinds == PENDING] = self._pending_particles(ids[kinds == PENDING])
+        return ok
+
+    def _pending_particles(self, ids: np.ndarray) -> np.ndarray:
+        queued = self._changes.particles
+        return np.array([i in queued for i in ids.tolist()], dtype=bool)
+
+
+def _component_class(kind: Any) -> type[Parameters]:
+    if isinstance(kind, type) and issubclass(kind, Parameters):
+        return kind
+    raise TypeError(f"{kind!r}: spawn_particles takes parameter components by class")
+
+
+def _repeated(ids: np.ndarray) -> np.ndarray:
+    order = np.argsort(ids, kind="stable")
+    again = np.zeros(ids.shape[0], dtype=bool)
+    again[order[1:]] = ids[order[1:]] == ids[order[:-1]]
+    return again
+
+
+def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """|a - b| per row, computed as ``connect`` always has (so bulk and single agree)."""
+    d = a - b
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+def _detached(component: Any) -> Any:
+    """A copy of a bound parameter component holding its values, bound to nothing."""
+    if isinstance(component, Parameters):
+        copy = type(component).__new__(type(component))
+        object.__setattr__(copy, "_binding", None)
+        values = {k: np.array(v) for k, v in component.field_values().items()}
+        object.__setattr__(copy, "_values", values)
+        return copy
+    return component
+
+
+_ = math  # (math.inf appears in docstrings only)

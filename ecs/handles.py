@@ -1,0 +1,107 @@
+"""The per-entity faces of a world's columns and tables: what ``World.component`` hands out.
+
+A handle finds its entity's row or slot on each access, because rows move when the world
+compacts; an entity that has been despawned raises :class:`~motes.ecs.errors.UnknownEntityError`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from motes.ecs.errors import UnknownEntityError
+from motes.ecs.store import LINK, PARTICLE, ParticleStore
+from motes.ecs.tables import LinkTable, RowTable
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+
+def particle_row(store: ParticleStore, entity: int) -> int:
+    """The row of particle ``entity`` now; :class:`UnknownEntityError` if it is none."""
+    ids = store.ids
+    if not 0 < entity < ids.next_id or ids.kind[entity] != PARTICLE:
+        raise UnknownEntityError(entity, "not a particle")
+    return int(ids.index[entity])
+
+
+def link_slot(store: ParticleStore, entity: int) -> int:
+    """The slot of spring ``entity`` now; :class:`UnknownEntityError` if it is none."""
+    ids = store.ids
+    if not 0 < entity < ids.next_id or ids.kind[entity] != LINK:
+        raise UnknownEntityError(entity, "not a spring")
+    return int(ids.index[entity])
+
+
+class ColumnHandle:
+    """A particle's row of one state column (``position``, ``velocity`` or ``force``)."""
+
+    __slots__ = ("column", "entity", "store")
+
+    def __init__(self, store: ParticleStore, entity: int, column: str) -> None:
+        self.store, self.entity, self.column = store, entity, column
+
+    def view(self) -> np.ndarray:
+        store = self.store
+        return getattr(store, self.column)[particle_row(store, self.entity)]
+
+
+class MassBinding:
+    """A particle's mass in the store's columns; ``changed(row)`` tells the world of an edit."""
+
+    __slots__ = ("changed", "entity", "store")
+
+    def __init__(self, store: ParticleStore, entity: int, changed: Callable[[int], None]) -> None:
+        self.store, self.entity, self.changed = store, entity, changed
+
+    def get(self, field: str) -> Any:
+        return self.store.mass[particle_row(self.store, self.entity)]
+
+    def set(self, field: str, value: Any) -> None:
+        row = particle_row(self.store, self.entity)
+        self.store.set_mass(np.array([row]), np.array([value]))
+        self.changed(row)
+
+
+class TableBinding:
+    """A particle's entry of a :class:`RowTable`."""
+
+    __slots__ = ("entity", "store", "table")
+
+    def __init__(self, store: ParticleStore, table: RowTable, entity: int) -> None:
+        self.store, self.table, self.entity = store, table, entity
+
+    def _row(self) -> int:
+        row = particle_row(self.store, self.entity)
+        if not self.table.has(row):
+            name = self.table.component.__name__
+            raise UnknownEntityError(self.entity, f"its {name} component was removed")
+        return row
+
+    def get(self, field: str) -> Any:
+        return self.table.get(self._row(), field)
+
+    def set(self, field: str, value: Any) -> None:
+        self.table.set(self._row(), field, value)
+
+
+class LinkBinding:
+    """A spring's slot of the :class:`LinkTable`; its ends read as particle entities."""
+
+    __slots__ = ("entity", "links", "store")
+
+    def __init__(self, store: ParticleStore, links: LinkTable, entity: int) -> None:
+        self.store, self.links, self.entity = store, links, entity
+
+    def get(self, field: str) -> Any:
+        slot = link_slot(self.store, self.entity)
+        if field in ("a", "b"):
+            return self.store.row_entity[self.links.get(slot, field)]
+        return self.links.get(slot, field)
+
+    def set(self, field: str, value: Any) -> None:
+        slot = link_slot(self.store, self.entity)
+        if field in ("a", "b"):
+            raise ValueError("a spring's ends cannot change: despawn it and connect another")
+        self.links.set(slot, field, value)

@@ -1,0 +1,251 @@
+"""The particle store: motes owns the rows of its particles.
+
+One column per quantity (position, velocity, force, mass, inverse mass, birth time), with spare
+capacity, so spawning a particle writes a row and despawning one makes its row inert; nothing is
+rebuilt. Rows ``[0, rows)`` are in use; a despawned row inside them is a *hole*: inverse mass 0,
+velocity, force and position 0, no entry in any table, so the dense kernels run over it without
+a mask and without changing any live row's bits. Holes are reused, most recently freed first;
+when fewer than half the rows in use are live, a compaction moves the live rows to the front in
+entity-id order (one old-to-new row map, applied to every table by the world).
+
+Entity ids only grow and are never reused. :class:`Ids` says what each id is (a particle and its
+row, a spring and its slot, another entity, or gone).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from motes.ecs.storage import Columns, State
+
+GONE, PARTICLE, LINK, OTHER, PENDING = 0, 1, 2, 3, 4
+"""Kinds of entity id: despawned (or never made), particle, spring, another entity (esper), or
+spawned but not yet applied (see :mod:`motes.ecs.changes`)."""
+
+MIN_COMPACT_ROWS = 64
+"""Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
+
+
+class Ids:
+    """Entity id -> (kind, index): the row of a particle, the slot of a spring, -1 otherwise.
+
+    Dense arrays indexed by id, grown by doubling: 9 bytes an id ever made.
+    """
+
+    def __init__(self, capacity: int = 64) -> None:
+        self.kind = np.zeros(capacity, dtype=np.int8)
+        self.index = np.full(capacity, -1, dtype=np.int64)
+        self.next_id = 1  # esper's convention: entity ids start at 1
+
+    def allocate(self, count: int, kind: int) -> np.ndarray:
+        """``count`` new ids (int64, ascending), recorded as ``kind``."""
+        first = self.next_id
+        self.next_id += count
+        self._reserve(self.next_id)
+        ids = np.arange(first, first + count, dtype=np.int64)
+        self.kind[first : first + count] = kind
+        return ids
+
+    def _reserve(self, size: int) -> None:
+        if size <= self.kind.shape[0]:
+            return
+        capacity = max(size, 2 * self.kind.shape[0])
+        kind = np.zeros(capacity, dtype=np.int8)
+        index = np.full(capacity, -1, dtype=np.int64)
+        kind[: self.kind.shape[0]] = self.kind
+        index[: self.index.shape[0]] = self.index
+        self.kind, self.index = kind, index
+
+    def kinds(self, ids: np.ndarray) -> np.ndarray:
+        """The kind of each id (int8); ids out of range are GONE."""
+        out = np.full(ids.shape, GONE, dtype=np.int8)
+        known = (ids > 0) & (ids < self.next_id)
+        out[known] = self.kind[ids[known]]
+        return out
+
+
+class ParticleStore:
+    """The particle columns with spare capacity, the rows in use, holes and the id table.
+
+    Columns are float64: ``position`` (m), ``velocity`` (m/s), ``force`` (N), each (capacity, 3);
+    ``mass`` (kg, ``inf`` immovable), ``inverse_mass`` (1/kg), ``inverse_mass_xyz`` (the same
+    per component, (capacity, 3)), ``born`` (s, the world time at the end of the step that spawned
+    the particle: its age is the time since); ``row_entity`` (int64, -1 in a
+    hole). :attr:`columns` gives views of the rows in use, as integrators and models see them.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    force: np.ndarray
+    mass: np.ndarray
+    inverse_mass: np.ndarray
+    inverse_mass_xyz: np.ndarray
+    born: np.ndarray
+    row_entity: np.ndarray
+
+    def __init__(self, capacity: int = 16) -> None:
+        self.ids = Ids()
+        self.rows = 0
+        """Rows in use: live particles and holes."""
+        self.live = 0
+        self.mass_version = 0
+        """Counts mass writes: models that keep masses gather them again when it moved."""
+        self._free = np.zeros(0, dtype=np.int64)  # a stack of holes, most recently freed last
+        self._free_count = 0
+        self._allocate(capacity)
+        self._columns: Columns | None = None
+
+    # --- the columns ------------------------------------------------------------------------
+
+    def _allocate(self, capacity: int) -> None:
+        old = getattr(self, "position", None)
+        n = self.rows
+        arrays = {
+            "position": np.zeros((capacity, 3)),
+            "velocity": np.zeros((capacity, 3)),
+            "force": np.zeros((capacity, 3)),
+            "mass": np.full(capacity, math.inf),
+            "inverse_mass": np.zeros(capacity),
+            "inverse_mass_xyz": np.zeros((capacity, 3)),
+            "born": np.zeros(capacity),
+            "row_entity": np.full(capacity, -1, dtype=np.int64),
+        }
+        for name, array in arrays.items():
+            if old is not None:
+                array[:n] = getattr(self, name)[:n]
+            setattr(self, name, array)
+        self.capacity = capacity
+        self._columns = None
+
+    @property
+    def columns(self) -> Columns:
+        """Views of the rows in use (made again only when the rows or the capacity change)."""
+        columns = self._columns
+        if columns is None:
+            n = self.rows
+            state = State(self.position[:n], self.velocity[:n])
+            columns = Columns(
+                self.row_entity[:n], state, self.force[:n], self.mass[:n],
+                self.inverse_mass[:n], self.inverse_mass_xyz[:n],
+            )  # fmt: skip
+            self._columns = columns
+        return columns
+
+    # --- adding and removing rows -------------------------------------------------------------
+
+    def add(
+        self,
+        ids: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        mass: np.ndarray,
+        born: float | np.ndarray,
+    ) -> np.ndarray:
+        """Give the particles ``ids`` (int64 (n,)) rows, their state and birth time (s); return
+        the rows.
+
+        Holes are filled first, most recently freed first, then new rows at the end.
+        """
+        n = ids.shape[0]
+        reused = min(n, self._free_count)
+        top = self._free_count
+        rows = np.empty(n, dtype=np.int64)
+        rows[:reused] = self._free[top - reused : top][::-1]
+        self._free_count -= reused
+        fresh = n - reused
+        if self.rows + fresh > self.capacity:
+            self._allocate(max(self.rows + fresh, 2 * self.capacity))
+        rows[reused:] = np.arange(self.rows, self.rows + fresh)
+        if fresh:
+            self.rows += fresh
+            self._columns = None
+        self.position[rows] = position
+        self.velocity[rows] = velocity
+        self.force[rows] = 0.0
+        self.born[rows] = born
+        self.row_entity[rows] = ids
+        self.set_mass(rows, mass)
+        self.ids.kind[ids] = PARTICLE
+        self.ids.index[ids] = rows
+        self.live += n
+        return rows
+
+    def remove(self, rows: np.ndarray) -> None:
+        """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
+        entities = self.row_entity[rows]
+        self.ids.kind[entities] = GONE
+        self.ids.index[entities] = -1
+        self.row_entity[rows] = -1
+        for column in (self.position, self.velocity, self.force):
+            column[rows] = 0.0
+        self.born[rows] = 0.0
+        self.mass[rows] = math.inf
+        self.inverse_mass[rows] = 0.0
+        self.inverse_mass_xyz[rows] = 0.0
+        count = rows.shape[0]
+        if self._free_count + count > self._free.shape[0]:
+            grown = np.zeros(max(self._free_count + count, 2 * self._free.shape[0]), np.int64)
+            grown[: self._free_count] = self._free[: self._free_count]
+            self._free = grown
+        self._free[self._free_count : self._free_count + count] = np.sort(rows)
+        self._free_count += count
+        self.live -= count
+
+    def set_mass(self, rows: np.ndarray, mass: np.ndarray) -> None:
+        """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""
+        self.mass_version += 1
+        self.mass[rows] = mass
+        finite = ~np.isinf(mass)
+        inverse = np.zeros(rows.shape[0])
+        np.divide(1.0, mass, out=inverse, where=finite)
+        self.inverse_mass[rows] = inverse
+        self.inverse_mass_xyz[rows] = inverse[:, None]
+
+    # --- order and compaction -----------------------------------------------------------------
+
+    @property
+    def holes(self) -> int:
+        """Rows in use that hold no particle."""
+        return self.rows - self.live
+
+    def wants_compaction(self) -> bool:
+        """Whether fewer than half the rows in use are live (and there are enough to matter)."""
+        return self.rows >= MIN_COMPACT_ROWS and 2 * self.live < self.rows
+
+    def live_rows(self) -> np.ndarray:
+        """The rows of the live particles in entity-id order, int64 (live,)."""
+        entities = self.row_entity[: self.rows]
+        rows = np.flatnonzero(entities >= 0)
+        if self.holes == 0 and self.in_id_order():
+            return rows
+        return rows[np.argsort(entities[rows], kind="stable")]
+
+    def in_id_order(self) -> bool:
+        """Whether the rows in use are exactly the live particles, ascending by entity id."""
+        entities = self.row_entity[: self.rows]
+        return self.holes == 0 and bool(np.all(entities[1:] > entities[:-1]))
+
+    def compact(self) -> np.ndarray:
+        """Move the live particles to rows [0, live) in entity-id order; return the map from old
+        row to new row (int64 (old rows,), -1 for the holes)."""
+        order = self.live_rows()
+        moved = np.full(self.rows, -1, dtype=np.int64)
+        moved[order] = np.arange(order.shape[0])
+        for name in ("position", "velocity", "force", "inverse_mass_xyz"):
+            column = getattr(self, name)
+            column[: order.shape[0]] = column[order]
+            column[order.shape[0] : self.rows] = 0.0
+        for name, blank in (("mass", math.inf), ("inverse_mass", 0.0), ("born", 0.0)):
+            column = getattr(self, name)
+            column[: order.shape[0]] = column[order]
+            column[order.shape[0] : self.rows] = blank
+        entities = self.row_entity[order]
+        self.row_entity[: order.shape[0]] = entities
+        self.row_entity[order.shape[0] : self.rows] = -1
+        self.ids.index[entities] = np.arange(order.shape[0])
+        self.rows = order.shape[0]
+        self._free_count = 0
+        self._columns = None
+        return moved

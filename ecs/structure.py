@@ -1,0 +1,272 @@
+"""What a world is made of, and how a batch of changes is applied to it.
+
+:class:`Structure` holds the particle store, one :class:`~motes.ecs.tables.RowTable` per
+per-particle parameter component type, the springs' :class:`~motes.ecs.tables.LinkTable`, the
+particles' names, and an esper world for every other component (user components, entities that
+are not particles). Everything it applies was checked when the change was asked for, so a batch
+never fails halfway. Each method reports what it changed in a :class:`Touched`, from which the
+world updates its models.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+import esper
+import numpy as np
+
+from motes.components import Force, Mass, Name, Position, Spring, Velocity
+from motes.components.base import Parameters
+from motes.ecs.changes import LinkSpawn, ParticleSpawn
+from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
+from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
+from motes.ecs.tables import LinkTable, RowTable
+
+STATE_COLUMNS = {Position: "position", Velocity: "velocity", Force: "force"}
+_esper_names = itertools.count(1)
+
+
+@dataclass
+class Touched:
+    """What a batch changed: rows whose mass (and so weight) changed, whether the rows in use
+    moved (a compaction's old-to-new map) or grew, and which component types gained or lost
+    their first or last entry."""
+
+    mass_rows: list[np.ndarray] = field(default_factory=list)
+    moved: np.ndarray | None = None
+    grew: bool = False
+    kinds: bool = False
+
+    def rows(self) -> np.ndarray:
+        if not self.mass_rows:
+            return np.zeros(0, dtype=np.int64)
+        return np.unique(np.concatenate(self.mass_rows))
+
+
+class Structure:
+    """A world's entities and components (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.store = ParticleStore()
+        self.tables: dict[type, RowTable] = {}
+        self.links = LinkTable(self.store.capacity)
+        self.names: dict[int, str] = {}
+        self.esper_name = f"motes-world-{next(_esper_names)}"
+        self._esper_of: dict[int, int] = {}  # motes id -> esper id
+        self._motes_of: dict[int, int] = {}  # esper id -> motes id
+        self.mass_changed: list[int] = []  # rows of mass edits since the world last looked
+        with self.in_esper():
+            pass
+
+    # --- tables -------------------------------------------------------------------------------
+
+    def table(self, kind: type[Parameters]) -> RowTable:
+        """The table of a per-particle parameter component type (made empty on first use)."""
+        table = self.tables.get(kind)
+        if table is None:
+            table = self.tables[kind] = RowTable(kind, self.store.capacity)
+        return table
+
+    def _follow_capacity(self, before: int) -> bool:
+        capacity = self.store.capacity
+        if capacity == before:
+            return False
+        for table in self.tables.values():
+            table.grow_rows(capacity)
+        self.links.grow_rows(capacity)
+        return True
+
+    # --- applying a batch -----------------------------------------------------------------------
+
+    def despawn(self, ids: np.ndarray, touched: Touched) -> None:
+        """Despawn ``ids`` (sorted): particles with their springs, springs, other entities."""
+        kinds = self.store.ids.kinds(ids)
+        particles, springs = ids[kinds == PARTICLE], ids[kinds == LINK]
+        rows = self.store.ids.index[particles]
+        slots = np.union1d(self.store.ids.index[springs], self.links.slots_of_rows(rows))
+        if slots.size:
+            dead = self.links.entities[slots]
+            self.links.kill(slots)
+            self.store.ids.kind[dead] = GONE
+            self.store.ids.index[dead] = -1
+        if rows.size:
+            self.links.forget_rows(rows)
+            for table in self.tables.values():
+                before = table.count
+                table.remove(rows)
+                touched.kinds |= before > 0 and table.count == 0
+            for entity in particles.tolist():
+                self.names.pop(entity, None)
+            self.store.remove(rows)
+            touched.mass_rows.append(rows)
+        for entity in ids[kinds == OTHER].tolist():
+            self._forget_esper(entity)
+            self.store.ids.kind[entity] = GONE
+        for entity in particles.tolist():
+            self._forget_esper(entity)
+
+    def spawn(self, batch: ParticleSpawn, born: float, touched: Touched) -> None:
+        """Give ``batch``'s particles rows, table entries, names and esper components."""
+        store = self.store
+        before, rows_before = store.capacity, store.rows
+        rows = store.add(batch.ids, batch.position, batch.velocity, batch.mass, born)
+        touched.grew |= self._follow_capacity(before) or store.rows != rows_before
+        touched.mass_rows.append(rows)
+        for kind, (subset, values) in batch.tables.items():
+            table = self.table(kind)
+            touched.kinds |= table.count == 0
+            if subset is None:
+                table.put(rows, batch.ids, values)
+            else:
+                table.put(rows[subset], batch.ids[subset], values)
+        if batch.names is not None:
+            self.names.update(zip(batch.ids.tolist(), batch.names, strict=True))
+        for entity, components in batch.others:
+            self._add_esper(entity, components)
+        for entity, obj in batch.bind:
+            self.bind(entity, obj)
+
+    def spawn_other(self, entity: int, components: list[Any]) -> None:
+        """An entity that is not a particle nor a spring: its components live in esper."""
+        self.store.ids.kind[entity] = OTHER
+        self._add_esper(entity, components)
+
+    def connect(self, batch: LinkSpawn) -> None:
+        """Make ``batch``'s springs (ids above every spring's, so id order is kept)."""
+        index = self.store.ids.index
+        slots = self.links.append(batch.ids, index[batch.a], index[batch.b], batch.values)
+        self.store.ids.kind[batch.ids] = LINK
+        self.store.ids.index[batch.ids] = slots
+        for entity, obj in batch.bind:
+            self.bind(entity, obj)
+
+    def add_component(self, entity: int, component: Any, touched: Touched) -> None:
+        """Give ``entity`` a component (replacing one of the same type)."""
+        kind = type(component)
+        is_particle = self.store.ids.kind[entity] == PARTICLE
+        if is_particle and kind in STATE_COLUMNS:
+            getattr(self.store, STATE_COLUMNS[kind])[self.row(entity)] = component.value
+            self.bind(entity, component)
+        elif is_particle and kind is Mass:
+            row = self.row(entity)
+            self.store.set_mass(np.array([row]), np.array([component.kg]))
+            touched.mass_rows.append(np.array([row]))
+            self.bind(entity, component)
+        elif is_particle and kind is Name:
+            self.names[entity] = component.text
+        elif is_particle and isinstance(component, Parameters):
+            table = self.table(kind)
+            touched.kinds |= table.count == 0
+            rows = np.array([self.row(entity)])
+            values = {name: np.array([v]) for name, v in component.field_values().items()}
+            table.put(rows, np.array([entity]), values)
+            self.bind(entity, component)
+        else:
+            self._add_esper(entity, [component])
+
+    def remove_component(self, entity: int, kind: type, touched: Touched) -> None:
+        """Take ``entity``'s component of type ``kind`` off (checked to exist)."""
+        if self.store.ids.kind[entity] == PARTICLE and kind in self.tables:
+            table = self.tables[kind]
+            table.remove(np.array([self.row(entity)]))
+            touched.kinds |= table.count == 0
+        elif self.store.ids.kind[entity] == PARTICLE and kind is Name:
+            self.names.pop(entity, None)
+        else:
+            with self.in_esper():
+                esper.remove_component(self._esper_of[entity], kind)
+
+    def compact(self, touched: Touched) -> None:
+        """Move the live particles to the first rows, in id order, and remap every table."""
+        moved = self.store.compact()
+        capacity = self.store.capacity
+        for table in self.tables.values():
+            table.remap(moved, capacity)
+        self.links.remap_rows(moved, capacity)
+        touched.moved = moved
+        touched.grew = True
+
+    def compact_links(self) -> None:
+        """Drop the springs' tombstones (their ids' slots move down)."""
+        moved = self.links.compact()
+        live = np.flatnonzero(moved >= 0)
+        self.store.ids.index[self.links.entities] = moved[live]
+
+    # --- reading ------------------------------------------------------------------------------
+
+    def row(self, entity: int) -> int:
+        return int(self.store.ids.index[entity])
+
+    def kind(self, entity: int) -> int:
+        ids = self.store.ids
+        return int(ids.kind[entity]) if 0 < entity < ids.next_id else GONE
+
+    def bind(self, entity: int, obj: Any) -> Any:
+        """Make ``obj`` (a component of ``entity``) a live face of the world's data; return it."""
+        kind = type(obj)
+        if kind in STATE_COLUMNS:
+            obj._bind(ColumnHandle(self.store, entity, STATE_COLUMNS[kind]))
+        elif kind is Mass:
+            obj._bind(MassBinding(self.store, entity, self.mass_changed.append))
+        elif kind is Spring:
+            obj._bind(LinkBinding(self.store, self.links, entity))
+        elif kind in self.tables:
+            obj._bind(TableBinding(self.store, self.tables[kind], entity))
+        return obj
+
+    def handle(self, entity: int, kind: type) -> Any:
+        """A new live component of ``entity`` (checked to have one)."""
+        obj: Any = object.__new__(kind)
+        if kind in STATE_COLUMNS:
+            obj._value = np.zeros(3)
+        else:
+            object.__setattr__(obj, "_values", {})
+        return self.bind(entity, obj)
+
+    # --- esper --------------------------------------------------------------------------------
+
+    def in_esper(self) -> Any:
+        return _Switched(self.esper_name)
+
+    def esper_id(self, entity: int) -> int | None:
+        return self._esper_of.get(entity)
+
+    def motes_id(self, esper_entity: int) -> int:
+        return self._motes_of[esper_entity]
+
+    def _add_esper(self, entity: int, components: list[Any]) -> None:
+        with self.in_esper():
+            found = self._esper_of.get(entity)
+            if found is None:
+                found = esper.create_entity()
+                self._esper_of[entity] = found
+                self._motes_of[found] = entity
+            for component in components:
+                esper.add_component(found, component)
+
+    def _forget_esper(self, entity: int) -> None:
+        found = self._esper_of.pop(entity, None)
+        if found is None:
+            return
+        del self._motes_of[found]
+        with self.in_esper():
+            esper.delete_entity(found, immediate=True)
+
+
+class _Switched:
+    """Make esper's current world ``name`` for the block (and restore the previous one)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.previous: str | None = None
+
+    def __enter__(self) -> None:
+        self.previous = esper.current_world
+        if self.previous != self.name:
+            esper.switch_world(self.name)
+
+    def __exit__(self, *exc: object) -> None:
+        if self.previous is not None and self.previous != self.name:
+            esper.switch_world(self.previous)
