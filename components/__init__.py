@@ -1,5 +1,6 @@
 """motes components: plain data that entities carry. Units are SI, vectors float64 of shape (3,)."""
 
+from motes.components.emit import Emitter, Payload, Spark
 from motes.components.fluid import Buoyancy
 from motes.components.links import Anchor, Spring
 from motes.components.particle import (
@@ -19,12 +20,15 @@ __all__ = [
     "Buoyancy",
     "Damping",
     "Drag",
+    "Emitter",
     "Force",
     "Gravitating",
     "Lifetime",
     "Mass",
     "Name",
+    "Payload",
     "Position",
+    "Spark",
     "Spring",
     "Velocity",
 ]

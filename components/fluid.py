@@ -25,6 +25,10 @@ class Buoyancy(Parameters):
         "liquid_density": Field(np.float64, unit="kg/m^3", default=1000.0, minimum=0.0),
     }
     __slots__ = ()
+    volume: float
+    max_depth: float
+    liquid_height: float
+    liquid_density: float
 
     def __init__(
         self,

@@ -26,6 +26,11 @@ class Spring(Parameters):
         "bungee": Field(np.bool_, default=False),
     }
     __slots__ = ()
+    a: int
+    b: int
+    stiffness: float
+    rest_length: float
+    bungee: bool
 
     def __init__(
         self, a: int, b: int, stiffness: float, rest_length: float, bungee: bool = False
@@ -46,6 +51,10 @@ class Anchor(Parameters):
         "bungee": Field(np.bool_, default=False),
     }
     __slots__ = ()
+    point: np.ndarray
+    stiffness: float
+    rest_length: float
+    bungee: bool
 
     def __init__(
         self, point: Any, stiffness: float, rest_length: float = 0.0, bungee: bool = False

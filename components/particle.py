@@ -45,6 +45,7 @@ class Mass(Parameters):
         "kg": Field(np.float64, unit="kg", positive=True, allow_inf=True)
     }
     __slots__ = ()
+    kg: float
 
     def __init__(self, kg: float) -> None:
         self._init(kg=kg)
@@ -60,6 +61,7 @@ class Damping(Parameters):
         "keep_per_second": Field(np.float64, unit="1/s", positive=True, maximum=1.0)
     }
     __slots__ = ()
+    keep_per_second: float
 
     def __init__(self, keep_per_second: float) -> None:
         self._init(keep_per_second=keep_per_second)
@@ -76,6 +78,8 @@ class Drag(Parameters):
         "k2": Field(np.float64, unit="N s^2/m^2", default=0.0, minimum=0.0),
     }
     __slots__ = ()
+    k1: float
+    k2: float
 
     def __init__(self, k1: float = 0.0, k2: float = 0.0) -> None:
         self._init(k1=k1, k2=k2)
@@ -97,6 +101,7 @@ class Lifetime(Parameters):
 
     FIELDS: ClassVar[dict[str, Field]] = {"seconds": Field(np.float64, unit="s", positive=True)}
     __slots__ = ()
+    seconds: float
 
     def __init__(self, seconds: float) -> None:
         self._init(seconds=seconds)

@@ -126,17 +126,19 @@ class Composing:
         gravitating: Any = False,
         names: Sequence[str] | None = None,
         lifetimes: Any = None,
-        **components: Any,
+        components: dict[type[Parameters], dict[str, Any]] | None = None,
+        ids: Any = None,
     ) -> np.ndarray:
         """Spawn N particles at once and return their ids (int64 (N,), ascending).
 
         ``positions`` (N, 3) m; ``velocities`` (N, 3) m/s or None (at rest); ``masses`` kg,
         scalar or (N,) (``inf``: immovable). Optional, each a scalar (for all) or one per
         particle: ``damping`` (fraction kept per second), ``drag`` ((2,) or (N, 2) as
-        (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s); ``names``: N strings. Further
-        keywords give other per-particle parameter components by class, as columns:
-        ``spawn_particles(p, Anchor={"point": points, "stiffness": 10.0})``. No Python object is
-        made per particle; the result is bit-identical to spawning them one at a time.
+        (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s); ``names``: N strings;
+        ``components``: other per-particle parameter components, by class, as columns:
+        ``components={Anchor: {"point": points, "stiffness": 10.0}}``. No Python object is
+        made per particle; the result is bit-identical to spawning them one at a time. ``ids``
+        is for restarts only: ids passed over by :meth:`skip_ids` to give these particles.
         """
         position = POSITION_FIELD.coerce(positions, np.shape(positions)[0], "positions")
         n = position.shape[0]
@@ -155,7 +157,7 @@ class Composing:
         if drag is not None:
             pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
             batch.tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
-        for key, values in components.items():
+        for key, values in (components or {}).items():
             cls = _component_class(key)
             batch.tables[cls] = (None, cls.columns(n, values))
         flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
@@ -167,10 +169,20 @@ class Composing:
             if len(names) != n:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
             batch.names = [str(name) for name in names]
-        batch.ids = self._structure.store.ids.allocate(n, PENDING)
+        if ids is None:
+            batch.ids = self._structure.store.ids.allocate(n, PENDING)
+        else:
+            batch.ids = np.asarray(ids, dtype=np.int64).reshape(n)
+            self._structure.store.ids.claim(batch.ids, PENDING)
         self._changes.spawns.append(batch)
         self._changes.particles.update(batch.ids.tolist())
         return batch.ids
+
+    def skip_ids(self, next_id: int) -> None:
+        """Make ``next_id`` the next id handed out (for a restart, which must give its entities
+        the ids of the run it restarts); the ids passed over can be given once, by
+        ``spawn_particles(..., ids=...)``."""
+        self._structure.store.ids.skip_to(int(next_id))
 
     def despawn(self, entity: int) -> None:
         """Despawn ``entity``; a particle takes the springs attached to it along."""
@@ -208,6 +220,18 @@ class Composing:
         if kind != OTHER and type(component) is Spring:
             raise ValueError("a Spring is an entity of its own: use connect()")
         self._changes.edits.append(("add", int(entity), component))
+
+    def add_many(self, ids: Any, component_type: type[Parameters], columns: dict[str, Any]) -> None:
+        """Give each particle of ``ids`` (int (K,), unique) a ``component_type`` parameter
+        component, its fields given as columns (one value for all, or one per particle):
+        ``world.add_many(ids, Anchor, {"point": points, "stiffness": 10.0})``. As many
+        :meth:`add_component` calls, with no object made per particle."""
+        ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+        bad = ~self._particles_or_pending(ids)
+        if bad.any():
+            raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "add_many")
+        values = _component_class(component_type).columns(ids.shape[0], columns)
+        self._changes.edits.append(("add_many", -1, (ids, component_type, values)))
 
     def remove_component(self, entity: int, component_type: type[C]) -> C:
         """Take the ``component_type`` component off ``entity`` and return it (a copy of its

@@ -20,9 +20,10 @@ import numpy as np
 
 from motes.ecs.storage import Columns, State
 
-GONE, PARTICLE, LINK, OTHER, PENDING = 0, 1, 2, 3, 4
-"""Kinds of entity id: despawned (or never made), particle, spring, another entity (esper), or
-spawned but not yet applied (see :mod:`motes.ecs.changes`)."""
+GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED = 0, 1, 2, 3, 4, 5
+"""Kinds of entity id: despawned (or never made), particle, spring, another entity (esper),
+spawned but not yet applied (see :mod:`motes.ecs.changes`), or passed over by
+:meth:`Ids.skip_to` and so still free to be claimed once, by a restart."""
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -47,6 +48,24 @@ class Ids:
         ids = np.arange(first, first + count, dtype=np.int64)
         self.kind[first : first + count] = kind
         return ids
+
+    def skip_to(self, next_id: int) -> None:
+        """Hand out ``next_id`` next; the ids passed over may each be claimed once."""
+        if next_id < self.next_id:
+            raise ValueError(f"ids only grow: {next_id} is below the next id {self.next_id}")
+        self._reserve(next_id)
+        self.kind[self.next_id : next_id] = SKIPPED
+        self.next_id = next_id
+
+    def claim(self, ids: np.ndarray, kind: int) -> None:
+        """Take ``ids`` (passed over by :meth:`skip_to`) as ``kind``; ``ValueError`` if any was
+        not, so no id is ever used twice."""
+        if ids.size and (ids.min() < 1 or ids.max() >= self.next_id):
+            raise ValueError("only ids passed over by skip_to can be claimed")
+        free = self.kind[ids] == SKIPPED
+        if not free.all():
+            raise ValueError(f"id {int(ids[~free][0])} was used already: ids are never reused")
+        self.kind[ids] = kind
 
     def _reserve(self, size: int) -> None:
         if size <= self.kind.shape[0]:

@@ -104,6 +104,7 @@ class Structure:
         for entity in ids[kinds == OTHER].tolist():
             self._forget_esper(entity)
             self.store.ids.kind[entity] = GONE
+            touched.kinds = True
         for entity in particles.tolist():
             self._forget_esper(entity)
 
@@ -128,10 +129,12 @@ class Structure:
         for entity, obj in batch.bind:
             self.bind(entity, obj)
 
-    def spawn_other(self, entity: int, components: list[Any]) -> None:
-        """An entity that is not a particle nor a spring: its components live in esper."""
+    def spawn_other(self, entity: int, components: list[Any], touched: Touched) -> None:
+        """An entity that is not a particle nor a spring: its components live in esper (and
+        may make a system wanted: an emitter, a plane)."""
         self.store.ids.kind[entity] = OTHER
         self._add_esper(entity, components)
+        touched.kinds = True
 
     def connect(self, batch: LinkSpawn) -> None:
         """Make ``batch``'s springs (ids above every spring's, so id order is kept)."""
@@ -165,6 +168,17 @@ class Structure:
             self.bind(entity, component)
         else:
             self._add_esper(entity, [component])
+            touched.kinds = True
+
+    def add_many(
+        self, ids: np.ndarray, kind: type, values: dict[str, np.ndarray], touched: Touched
+    ) -> None:
+        """Give the particles ``ids`` (those still live) a parameter component, as columns."""
+        live = self.store.ids.kinds(ids) == PARTICLE
+        table = self.table(kind)
+        touched.kinds |= table.count == 0 and bool(live.any())
+        rows = self.store.ids.index[ids[live]]
+        table.put(rows, ids[live], {k: v[live] for k, v in values.items()})
 
     def remove_component(self, entity: int, kind: type, touched: Touched) -> None:
         """Take ``entity``'s component of type ``kind`` off (checked to exist)."""
@@ -177,6 +191,7 @@ class Structure:
         else:
             with self.in_esper():
                 esper.remove_component(self._esper_of[entity], kind)
+            touched.kinds = True
 
     def compact(self, touched: Touched) -> None:
         """Move the live particles to the first rows, in id order, and remap every table."""

@@ -210,6 +210,16 @@ class World(Composing):
         copy.flags.writeable = False
         return copy
 
+    def live_rows(self) -> np.ndarray:
+        """The rows of the live particles in :attr:`entity_ids` order, int64 (N,)."""
+        self._flush()
+        return self._structure.store.live_rows()
+
+    @property
+    def next_id(self) -> int:
+        """The id the next entity will get (ids only grow)."""
+        return self._structure.store.ids.next_id
+
     def rows(self, ids: Any) -> np.ndarray:
         """The store rows of particles ``ids`` (int64, same shape), for indexing
         :attr:`columns`; :class:`UnknownEntityError` names an id that is no particle."""
@@ -532,8 +542,13 @@ class World(Composing):
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
             else:
-                structure.spawn_other(*batch)
+                entity, components = batch
+                structure.spawn_other(entity, components, touched)
         for action, entity, component in changes.edits:
+            if action == "add_many":
+                ids, kind, values = component
+                structure.add_many(ids, kind, values, touched)
+                continue
             if structure.kind(entity) == GONE:
                 continue  # despawned in this batch
             if action == "add":

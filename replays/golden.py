@@ -25,6 +25,8 @@ SHORTENED = {
     "bungee": (600, 30),
     "buoys": (600, 30),
     "cloth": (240, 20),
+    "fireworks": (300, 30),
+    "fountain": (60, 6),
     "hanging-spring": (400, 20),
     "orbits": (2000, 100),
     "projectile": (200, 10),

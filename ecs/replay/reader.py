@@ -16,6 +16,7 @@ import rerun.chunk as rrc
 
 from motes.ecs.errors import MotesError
 from motes.systems.record.layout import (
+    DYNAMIC_FIELD,
     FRAME,
     PARTICLES,
     SCENE,
@@ -23,6 +24,7 @@ from motes.systems.record.layout import (
     SIM_TIME,
     STATE,
     STATE_FIELD,
+    DynamicState,
     unpack_states,
 )
 
@@ -35,24 +37,27 @@ class RecordingError(MotesError):
 class Recording:
     """The frames of a recording, sorted by frame number (F recorded frames, N particles).
 
-    ``frames``: int64 (F,). ``sim_time``: float64 (F,), s. ``points``: float32 (F, N, 3), m, the
-    viewer's positions. ``position`` / ``velocity``: float64 (F, N, 3), the exact state (absent
-    from recordings that carry none). ``scene_text``: the static scene TOML, or None.
-    ``settings``: the effective settings, or {}. ``state_time``: float64 (F,), s, the exact
-    simulated time of each frame (None when not recorded). ``static_text``: every static text
-    document, by entity path.
+    ``frames``: int64 (F,). ``sim_time``: float64 (F,), s. ``points``: float32, m, the viewer's
+    positions: (F, N, 3) for a world that never changes, else a list of (N_f, 3) arrays.
+    ``position`` / ``velocity``: float64 (F, N, 3), the exact state of a world that never
+    changes (absent from recordings that carry none); ``dynamic``: per frame, the exact state of
+    a changing world (see :class:`~motes.systems.record.layout.DynamicState`), else None.
+    ``scene_text``: the static scene TOML, or None. ``settings``: the effective settings, or {}.
+    ``state_time``: float64 (F,), s, the exact simulated time of each frame (None when not
+    recorded). ``static_text``: every static text document, by entity path.
     """
 
     path: str
     frames: np.ndarray
     sim_time: np.ndarray
-    points: np.ndarray
+    points: np.ndarray | list[np.ndarray]
     position: np.ndarray | None
     velocity: np.ndarray | None
     scene_text: str | None
     settings: dict[str, Any]
     static_text: dict[str, str] = field(default_factory=dict)
     state_time: np.ndarray | None = None
+    dynamic: list[DynamicState] | None = None
 
     def exact_state(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """Positions (m) and velocities (m/s), float64 (N, 3), of the ``index``-th recorded
@@ -95,16 +100,26 @@ def read_recording(path: str | Path) -> Recording:
         raise RecordingError(
             f"{path}: {PARTICLES} is not laid out as motes writes it ({error})"
         ) from None
-    position = velocity = state_time = None
+    position = velocity = state_time = dynamic = None
     if STATE in per_frame:
-        state_frames, position, velocity, state_time = _state(per_frame[STATE], points.shape[1])
+        try:
+            if DYNAMIC_FIELD in per_frame[STATE][0].schema.names:
+                state_frames, dynamic = _dynamic(per_frame[STATE])
+                state_time = np.array([d.time for d in dynamic])
+            else:
+                count = points.shape[1] if isinstance(points, np.ndarray) else -1
+                state_frames, position, velocity, state_time = _state(per_frame[STATE], count)
+        except (KeyError, ValueError, pa.ArrowException) as error:
+            raise RecordingError(
+                f"{path}: {STATE} is not laid out as motes writes it ({error})"
+            ) from None
         if not np.array_equal(state_frames, frames):
             raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
     settings_text = static_text.get(SETTINGS)
     settings = json.loads(settings_text) if settings_text else {}
     return Recording(
         str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
-        static_text, state_time,
+        static_text, state_time, dynamic,
     )  # fmt: skip
 
 
@@ -122,16 +137,39 @@ def _flat(column: pa.ChunkedArray) -> np.ndarray:
     return array.to_numpy(zero_copy_only=False)
 
 
-def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _points(
+    batches: list[pa.RecordBatch],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | list[np.ndarray]]:
     table = _sorted_table(batches)
     frames = table.column(FRAME).to_numpy().astype(np.int64)
     if SIM_TIME in table.column_names:
         nanoseconds = table.column(SIM_TIME).cast(pa.int64()).to_numpy()
     else:
         nanoseconds = np.zeros(len(frames), dtype=np.int64)
-    points = _flat(table.column("Points3D:positions")).astype(np.float32)
-    count = len(frames)
-    return frames, nanoseconds.astype(np.float64) * 1e-9, points.reshape(count, -1, 3)
+    column = table.column("Points3D:positions").combine_chunks()
+    points = _flat(table.column("Points3D:positions")).astype(np.float32).reshape(-1, 3)
+    lengths = np.diff(column.offsets.to_numpy())
+    per_frame: np.ndarray | list[np.ndarray]
+    if lengths.size and np.all(lengths == lengths[0]):
+        per_frame = points.reshape(len(frames), int(lengths[0]), 3)
+    else:
+        per_frame = np.split(points, np.cumsum(lengths)[:-1])
+    return frames, nanoseconds.astype(np.float64) * 1e-9, per_frame
+
+
+def _dynamic(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, list[DynamicState]]:
+    table = _sorted_table(batches)
+    frames = table.column(FRAME).to_numpy().astype(np.int64)
+    rows = table.column(DYNAMIC_FIELD).to_pylist()
+    states = [DynamicState.unpack(np.asarray(_innermost(row), dtype=np.float64)) for row in rows]
+    return frames, states
+
+
+def _innermost(row: Any) -> Any:
+    """The flat list of numbers in one AnyValues cell (a list wrapped in lists)."""
+    while isinstance(row, list) and row and isinstance(row[0], list):
+        row = row[0]
+    return row
 
 
 def _state(batches: list[pa.RecordBatch], n: int) -> tuple[np.ndarray, ...]:

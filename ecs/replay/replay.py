@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from motes.ecs.replay.reader import Recording, RecordingError, read_recording
+from motes.ecs.replay.restart import restart
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import Scene, parse_scene
 from motes.ecs.world import World
@@ -49,7 +50,7 @@ def recorded_scene(recording: Recording) -> Scene:
     """The scene of ``recording`` with the settings it was run with."""
     if recording.scene_text is None:
         raise RecordingError(f"{recording.path}: holds no scene (/scene is missing)")
-    if recording.position is None:
+    if recording.position is None and recording.dynamic is None:
         raise RecordingError(f"{recording.path}: holds no exact state (/world/state is missing)")
     settings = recording.settings
     name = str(settings.get("scene", Path(recording.path).stem))
@@ -66,7 +67,9 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     world, _ = build_world(scene)
     start = 0 if from_frame is None else from_frame
     index = recording.frame_index(start)
-    if from_frame is not None:
+    if from_frame is not None and recording.dynamic is not None:
+        restart(world, recording.dynamic[index], start)
+    elif from_frame is not None:
         world.positions[:], world.velocities[:] = recording.exact_state(index)
         world.frame = start
         if recording.state_time is not None:
@@ -86,6 +89,8 @@ def compare_frame(
     world: World, recording: Recording, index: int, names: list[str]
 ) -> tuple[float, Mismatch | None]:
     """Largest deviation at recorded frame ``index`` and the first differing particle, if any."""
+    if recording.dynamic is not None:
+        return compare_dynamic(world, recording, index, names)
     deviation = 0.0
     position, velocity = recording.exact_state(index)
     for quantity, live, recorded in (
@@ -100,4 +105,33 @@ def compare_frame(
             amount = float(np.nanmax(difference[row]))
             frame = int(recording.frames[index])
             return deviation, Mismatch(frame, row, names[row], quantity, amount)
+    return deviation, None
+
+
+def compare_dynamic(
+    world: World, recording: Recording, index: int, names: list[str]
+) -> tuple[float, Mismatch | None]:
+    """:func:`compare_frame` for a changing world: the same live ids, then the same state."""
+    assert recording.dynamic is not None
+    state = recording.dynamic[index]
+    frame = int(recording.frames[index])
+    ids = world.entity_ids
+    if not np.array_equal(ids, state.ids):
+        extra = np.setxor1d(ids, state.ids)
+        first = int(extra[0]) if extra.size else -1
+        return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
+    deviation = 0.0
+    for quantity, live, recorded in (
+        ("position", world.positions, state.position),
+        ("velocity", world.velocities, state.velocity),
+    ):
+        differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))
+        difference = np.abs(live - recorded)
+        deviation = max(deviation, float(np.nanmax(difference)) if difference.size else 0.0)
+        if differs.any():
+            row = int(np.flatnonzero(differs.any(axis=1))[0])
+            label = world.label(int(ids[row]))
+            return deviation, Mismatch(
+                frame, row, label, quantity, float(np.nanmax(difference[row]))
+            )
     return deviation, None

@@ -24,7 +24,12 @@ PARTICLE_KEYS = {
     "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
 }  # fmt: skip
 SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee"}
-TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs"}
+EMITTER_KEYS = {
+    "name", "position", "direction", "rate", "speed", "spread", "lifetime", "mass", "drag", "seed",
+    "payload",
+}  # fmt: skip
+PAYLOAD_KEYS = {"count", "speed", "lifetime", "mass"}
+TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs", "emitters"}
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,33 @@ class SpringSpec:
 
 
 @dataclass(frozen=True)
+class PayloadSpec:
+    """An emitter's ``payload`` table: children per burst, speed range m/s, lifetime s, mass kg."""
+
+    count: int
+    speed: tuple[float, float]
+    lifetime: float
+    mass: float
+
+
+@dataclass(frozen=True)
+class EmitterSpec:
+    """One ``[[emitters]]`` entry (see :class:`motes.components.Emitter` for the meaning)."""
+
+    name: str
+    position: tuple[float, float, float]
+    rate: float
+    speed: tuple[float, float]
+    spread: float
+    lifetime: float
+    mass: float
+    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    drag: dict[str, float] | None = None
+    seed: int = 0
+    payload: PayloadSpec | None = None
+
+
+@dataclass(frozen=True)
 class Scene:
     """A validated scene: where it came from, its text, settings and entities in file order."""
 
@@ -99,6 +131,7 @@ class Scene:
     settings: Settings
     particles: tuple[ParticleSpec, ...]
     springs: tuple[SpringSpec, ...] = ()
+    emitters: tuple[EmitterSpec, ...] = ()
     gravitational_constant: float = GRAVITATIONAL_CONSTANT
     softening: float = 0.0
     name: str = field(default="scene")
@@ -111,6 +144,11 @@ class Scene:
 
     def particle_names(self) -> list[str]:
         return [p.name for p in self.particles]
+
+    @property
+    def changes(self) -> bool:
+        """Whether the scene's world changes (it has emitters): its recordings carry ids."""
+        return bool(self.emitters)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -165,7 +203,16 @@ class _Checker:
             self.spring(entry, f"springs[{i}]", names)
             for i, entry in enumerate(self.entries(data, "springs"))
         )
-        return Scene(self.source, text, settings, particles, springs, G, eps, name)
+        emitters: list[EmitterSpec] = []
+        for i, entry in enumerate(self.entries(data, "emitters")):
+            emitter = self.emitter(entry, f"emitters[{i}]")
+            taken = {**{n: f"particles[{k}]" for n, k in names.items()},
+                     **{e.name: f"emitters[{k}]" for k, e in enumerate(emitters)}}  # fmt: skip
+            if emitter.name in taken:
+                where = f"emitters[{i}] ({emitter.name})"
+                raise self.fail(where, "name", f"duplicate of {taken[emitter.name]}")
+            emitters.append(emitter)
+        return Scene(self.source, text, settings, particles, springs, tuple(emitters), G, eps, name)
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:
         self.keys(table, WORLD_KEYS, entry)
@@ -256,6 +303,68 @@ class _Checker:
             rest_length=self.number(entry, "rest_length", where, None, minimum=0.0),
             bungee=self.boolean(entry, "bungee", where, False),
         )
+
+    def emitter(self, entry: Any, where: str) -> EmitterSpec:
+        if not isinstance(entry, dict):
+            raise SceneError(f"{self.source}: {where}: must be a table")
+        name = entry.get("name")
+        if not isinstance(name, str) or not name:
+            raise self.fail(where, "name", "missing or not a non-empty string")
+        where = f"{where} ({name})"
+        self.keys(entry, EMITTER_KEYS, where)
+        direction = self.vector(entry, "direction", where, (0.0, 0.0, 1.0))
+        if not any(direction):
+            raise self.fail(where, "direction", "must not be the zero vector")
+        spread = self.number(entry, "spread", where, None, minimum=0.0)
+        if spread > math.pi:
+            raise self.fail(where, "spread", f"must be in [0, pi], got {spread}")
+        payload = self.optional_table(entry, "payload", where)
+        return EmitterSpec(
+            name=name,
+            position=self.vector(entry, "position", where, None),
+            rate=self.number(entry, "rate", where, None, minimum=0.0),
+            speed=self.speed_range(entry, where),
+            spread=spread,
+            lifetime=self.number(entry, "lifetime", where, None, positive=True),
+            mass=self.number(entry, "mass", where, None, positive=True),
+            direction=direction,
+            drag=self.fields(entry, "drag", where, DRAG_FIELDS),
+            seed=self.seed(entry, where),
+            payload=None if payload is None else self.payload(payload, f"{where} payload"),
+        )
+
+    def seed(self, entry: dict[str, Any], where: str) -> int:
+        seed = self.integer(entry, "seed", where, 0, minimum=0)
+        if seed >= 2**63:
+            raise self.fail(where, "seed", f"must be below 2^63, got {seed}")
+        return seed
+
+    def payload(self, table: dict[str, Any], where: str) -> PayloadSpec:
+        self.keys(table, PAYLOAD_KEYS, where)
+        if "count" not in table:
+            raise self.fail(where, "count", "missing (an integer >= 1)")
+        return PayloadSpec(
+            count=self.integer(table, "count", where, 1, minimum=1),
+            speed=self.speed_range(table, where),
+            lifetime=self.number(table, "lifetime", where, None, positive=True),
+            mass=self.number(table, "mass", where, None, positive=True),
+        )
+
+    def speed_range(self, table: dict[str, Any], where: str) -> tuple[float, float]:
+        """``speed = [min, max]`` m/s (or one number, min = max), both >= 0, min <= max."""
+        if "speed" not in table:
+            raise self.fail(where, "speed", "missing ([min, max] m/s)")
+        value = table["speed"]
+        pair = value if isinstance(value, list) else [value]
+        ok = len(pair) in (1, 2) and all(
+            isinstance(x, int | float) and not isinstance(x, bool) for x in pair
+        )
+        if not ok:
+            raise self.fail(where, "speed", f"must be [min, max] in m/s, got {value!r}")
+        low, high = float(pair[0]), float(pair[-1])
+        if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
+            raise self.fail(where, "speed", f"must be finite with 0 <= min <= max, got {value!r}")
+        return low, high
 
     # --- field checks ---------------------------------------------------------------------------
 

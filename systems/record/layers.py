@@ -85,10 +85,16 @@ def _joined(links: list[Links]) -> Links:
     )
 
 
-def log_static(stream: rr.RecordingStream, world: World, layers: Layers) -> None:
-    """View coordinates, particle sizes and colours, anchor points and liquid surfaces."""
+def log_static(
+    stream: rr.RecordingStream, world: World, layers: Layers, dynamic: bool = False
+) -> None:
+    """View coordinates, particle sizes and colours, anchor points and liquid surfaces.
+
+    A changing world's particles come and go, so they share one size and colour."""
     stream.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     radii, colours = particle_looks(world)
+    if dynamic:
+        radii, colours = radii[:1] if radii.size else np.array([0.01], np.float32), colours[:1]
     stream.log(layout.PARTICLES, rr.Points3D.from_fields(radii=radii, colors=colours), static=True)
     anchored = layers.anchored
     if anchored.start_rows.size:
@@ -108,9 +114,14 @@ def log_static(stream: rr.RecordingStream, world: World, layers: Layers) -> None
         )
 
 
-def log_frame_layers(stream: rr.RecordingStream, position: np.ndarray, layers: Layers) -> None:
-    """Particles, springs and anchor springs of one frame (time already set on ``stream``)."""
-    stream.log(layout.PARTICLES, rr.Points3D(points_array(position)))
+def log_frame_layers(
+    stream: rr.RecordingStream, position: np.ndarray, order: np.ndarray, layers: Layers
+) -> None:
+    """Particles, springs and anchor springs of one frame (time already set on ``stream``).
+
+    ``position``: the rows' positions (N rows, m); ``order``: the live rows in entity-id order,
+    the order the particles are drawn in; the links name rows."""
+    stream.log(layout.PARTICLES, rr.Points3D(points_array(position[order])))
     pairs, anchored = layers.pairs, layers.anchored
     if pairs.start_rows.size:
         assert pairs.end_rows is not None

@@ -4,13 +4,22 @@ The recorder writes with these names and the reader (:mod:`motes.ecs.replay.read
 them; ``docs/recording.md`` describes them for users.
 
 Timelines: :data:`FRAME` (sequence: steps taken, 0 is the initial state) and :data:`SIM_TIME`
-(duration, s). The exact state of a recorded frame is one float64 array of 6 N + 1 values: the
-positions (N, 3) flattened, the velocities (N, 3) flattened, then the simulated time (s), logged
-as the ``AnyValues`` field :data:`STATE_FIELD` of :data:`STATE`; one array is a third cheaper to
-log than three fields, and it is everything a replay compares and restarts from.
+(duration, s). The exact state of a recorded frame is one float64 array, logged as an
+``AnyValues`` field of :data:`STATE`, everything a replay compares and restarts from:
+
+- a world whose particles never change: field :data:`STATE_FIELD`, 6 N + 1 values: the positions
+  (N, 3) flattened, the velocities (N, 3) flattened, then the simulated time (s); one array is a
+  third cheaper to log than three fields;
+- a changing world (lifetimes, emitters): field :data:`DYNAMIC_FIELD`, 3 + 10 N values: N, the
+  next entity id, the time (s), then per live particle in id order its id, position (3),
+  velocity (3), birth time (s), emitter (the entity that spawned it, 0 for none) and generation
+  (0 a spark, 1 a payload's child). Ids are integers below 2^53, exact in float64.
+  :data:`IDS` holds the same ids as an ``AnyValues`` ``ids`` int64 array for viewers.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +33,10 @@ SETTINGS = "/settings"
 WORLD = "/world"
 """Static ``ViewCoordinates``: right-handed, Z up. Everything drawn lives under it."""
 PARTICLES = "/world/particles"
-"""``Points3D``: one float32 position per particle in row order; static radii and colours."""
+"""``Points3D``: one float32 position per live particle in entity-id order."""
+IDS = "/world/ids"
+"""``AnyValues`` ``ids``: the live particles' entity ids (int64), changing worlds only."""
+IDS_FIELD = "ids"
 SPRINGS = "/world/springs"
 """``LineStrips3D``: one segment per spring, coloured by strain."""
 ANCHOR_POINTS = "/world/anchors/points"
@@ -35,6 +47,7 @@ LIQUID = "/world/liquid"
 """Static ``Boxes3D``: the liquid surface under buoyant particles."""
 STATE = "/world/state"
 STATE_FIELD = "state"
+DYNAMIC_FIELD = "dynamic_state"
 ENERGY = "/energy"
 KINETIC = "/energy/kinetic"
 POTENTIAL = "/energy/potential"
@@ -45,7 +58,7 @@ LOG = "/log"
 
 
 def state_size(count: int) -> int:
-    """Length of the packed exact state of ``count`` particles."""
+    """Length of the packed exact state of ``count`` particles (a world that never changes)."""
     return 6 * count + 1
 
 
@@ -74,3 +87,46 @@ def unpack_states(packed: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarra
     position = packed[:, : 3 * count].reshape(frames, count, 3)
     velocity = packed[:, 3 * count : 6 * count].reshape(frames, count, 3)
     return position, velocity, packed[:, -1].copy()
+
+
+@dataclass(frozen=True)
+class DynamicState:
+    """One frame of a changing world: ``ids`` int64 (N,) ascending, ``position`` and
+    ``velocity`` float64 (N, 3), ``born`` (N,) s, ``emitter`` and ``generation`` int64 (N,),
+    ``next_id`` and ``time`` (s)."""
+
+    ids: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    born: np.ndarray
+    emitter: np.ndarray
+    generation: np.ndarray
+    next_id: int
+    time: float
+
+    def pack(self) -> np.ndarray:
+        """float64 (3 + 10 N,): see the module docstring."""
+        n = self.ids.shape[0]
+        columns = [
+            self.ids[:, None], self.position, self.velocity, self.born[:, None],
+            self.emitter[:, None], self.generation[:, None],
+        ]  # fmt: skip
+        head = np.array([n, self.next_id, self.time], dtype=np.float64)
+        return np.concatenate([head, np.hstack(columns).astype(np.float64).reshape(-1)])
+
+    @classmethod
+    def unpack(cls, packed: np.ndarray) -> DynamicState:
+        """The inverse of :meth:`pack`; ``ValueError`` if the array is not one."""
+        if packed.ndim != 1 or packed.shape[0] < 3:
+            raise ValueError(f"a dynamic state has at least 3 values, got shape {packed.shape}")
+        n = int(packed[0])
+        if packed[0] != n or n < 0 or packed.shape[0] != 3 + 10 * n:
+            raise ValueError(f"a dynamic state of {packed[0]} particles has {3 + 10 * max(n, 0)} "
+                             f"values, got {packed.shape[0]}")  # fmt: skip
+        table = packed[3:].reshape(n, 10)
+        return cls(
+            ids=table[:, 0].astype(np.int64), position=table[:, 1:4].copy(),
+            velocity=table[:, 4:7].copy(), born=table[:, 7].copy(),
+            emitter=table[:, 8].astype(np.int64), generation=table[:, 9].astype(np.int64),
+            next_id=int(packed[1]), time=float(packed[2]),
+        )  # fmt: skip

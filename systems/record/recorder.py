@@ -20,6 +20,7 @@ import numba
 import numpy as np
 import rerun as rr
 
+from motes.components import Anchor, Emitter, Lifetime, Spark
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.record import layout
@@ -43,8 +44,8 @@ class RerunRecorder:
         self._error: BaseException | None = None
         self._worker: threading.Thread | None = None
         self._layers: Layers | None = None
-        self._models: list[Any] = []
-        self._mass = np.zeros(0)
+        self._versions: tuple[int, ...] = ()
+        self.dynamic = False
         self._threads: int | None = None  # the thread count to give back on close
 
     def __enter__(self) -> RerunRecorder:
@@ -54,12 +55,18 @@ class RerunRecorder:
         self.close()
 
     def begin(self, world: World, scene_text: str, settings: dict[str, Any]) -> None:
-        """Log the static scene, settings and geometry, then the current state as a frame."""
+        """Log the static scene, settings and geometry, then the current state as a frame.
+
+        A world with lifetimes or emitters is recorded as a changing one: the live particles'
+        ids beside their positions, and the dynamic exact state (see
+        :mod:`motes.systems.record.layout`).
+        """
         stream = self.stream
         stream.log(layout.SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True)
         text = json.dumps(settings, sort_keys=True)
         stream.log(layout.SETTINGS, rr.TextDocument(text, media_type="text/plain"), static=True)
         world.columns  # noqa: B018  (builds the world, which calls rebuild() on its systems)
+        self.dynamic = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
         if self._layers is None:  # not added to the world: draw it as it is now
             self.rebuild(world)
         # numba's thread count belongs to the calling thread; close() gives it back.
@@ -72,24 +79,50 @@ class RerunRecorder:
     def rebuild(self, world: World) -> None:
         """Refresh what is drawn after the world's model changed (called by the world)."""
         self._layers = Layers.of(world)
-        self._models = world.force_models()
-        columns = world.columns
-        self._mass = np.where(columns.inverse_mass > 0, columns.mass, 0.0)
-        log_static(self.stream, world, self._layers)
+        self._versions = _versions(world)
+        log_static(self.stream, world, self._layers, self.dynamic)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
             self.log_frame(world)
 
     def log_frame(self, world: World) -> None:
-        """Queue the world's current state (copied) for logging at its frame and time."""
-        state = world.columns.state
+        """Copy what the frame shows (the rows' state, the energies, the live particles' order)
+        and queue the logging of it at the world's frame and time."""
+        if _versions(world) != self._versions:  # springs or anchors came or went
+            self._layers, self._versions = Layers.of(world), _versions(world)
+        columns = world.columns
+        state = columns.state
         frame, time = world.frame, world.time
         position, velocity = state.position.copy(), state.velocity.copy()
-        layers, models, mass = self._layers, self._models, self._mass
+        order = world.live_rows()
+        mass = np.where(columns.inverse_mass > 0, columns.mass, 0.0)
+        kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
+        potential = world.potential_energy()
+        exact = self._dynamic_state(world, order, position, velocity) if self.dynamic else None
+        layers = self._layers
         assert layers is not None  # begin() or the world's rebuild drew them
-        self._submit(lambda: self._write(frame, time, position, velocity, layers, models, mass))
+        self._submit(
+            lambda: self._write(frame, time, position, velocity, order, layers, kinetic,
+                                potential, exact)
+        )  # fmt: skip
         self.frames_logged += 1
+
+    def _dynamic_state(
+        self, world: World, order: np.ndarray, position: np.ndarray, velocity: np.ndarray
+    ) -> layout.DynamicState:
+        sparks = world.table(Spark)
+        slots = sparks.slot_of_row[order]
+        made = slots >= 0
+        emitter = np.zeros(order.shape[0], dtype=np.int64)
+        generation = np.zeros(order.shape[0], dtype=np.int64)
+        emitter[made] = sparks.field("emitter")[slots[made]]
+        generation[made] = sparks.field("generation")[slots[made]]
+        return layout.DynamicState(
+            ids=world.columns.entity_ids[order].copy(), position=position[order],
+            velocity=velocity[order], born=world.born[order].copy(), emitter=emitter,
+            generation=generation, next_id=world.next_id, time=world.time,
+        )  # fmt: skip
 
     def warn(self, text: str, level: str = "WARN") -> None:
         """Queue a ``TextLog`` line at the latest frame logged."""
@@ -131,19 +164,30 @@ class RerunRecorder:
         time: float,
         position: np.ndarray,
         velocity: np.ndarray,
+        order: np.ndarray,
         layers: Layers,
-        models: list[Any],
-        mass: np.ndarray,
+        kinetic: float,
+        potential: float,
+        exact: layout.DynamicState | None,
     ) -> None:
         stream = self.stream
         stream.set_time(layout.FRAME, sequence=frame)
         stream.set_time(layout.SIM_TIME, duration=time)
-        log_frame_layers(stream, position, layers)
-        kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
-        potential = float(sum(model.potential_energy(position) for model in models))
+        log_frame_layers(stream, position, order, layers)
         stream.log(layout.KINETIC, rr.Scalars(kinetic))
         stream.log(layout.POTENTIAL, rr.Scalars(potential))
         stream.log(layout.TOTAL, rr.Scalars(kinetic + potential))
-        packed = layout.pack_state(position, velocity, time)
-        values: dict[str, Any] = {layout.STATE_FIELD: packed}
+        values: dict[str, Any]  # AnyValues' keywords are its fields
+        if exact is None:
+            values = {layout.STATE_FIELD: layout.pack_state(position, velocity, time)}
+        else:
+            values = {layout.DYNAMIC_FIELD: exact.pack()}
+            if exact.ids.size:  # Rerun drops an empty batch (with a warning)
+                ids: dict[str, Any] = {layout.IDS_FIELD: exact.ids}
+                stream.log(layout.IDS, rr.AnyValues(**ids))
         stream.log(layout.STATE, rr.AnyValues(**values))
+
+
+def _versions(world: World) -> tuple[int, ...]:
+    """What the drawn links depend on: the spring table's and the anchor table's versions."""
+    return world.links.version, world.table(Anchor).version, world.columns.count
