@@ -9,7 +9,7 @@ replays, testing helpers), :mod:`motes.ecs.study` (the speed/accuracy study) and
 """
 
 from motes.ecs.contracts import ForceEvaluator, ForceModel, Integrator, Links, PostStep, WorldView
-from motes.ecs.errors import BlowUpError, MotesError, SceneError
+from motes.ecs.errors import BlowUpError, MotesError, SceneError, UnknownEntityError
 from motes.ecs.registry import register_integrator, register_system
 from motes.ecs.schedule import Stage
 from motes.ecs.storage import Columns, State
@@ -30,6 +30,7 @@ __all__ = [
     "SceneError",
     "Stage",
     "State",
+    "UnknownEntityError",
     "World",
     "WorldView",
     "register_integrator",

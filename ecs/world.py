@@ -453,6 +453,7 @@ class World(Composing):
         """Positions to draw between the last two steps, float64 (N, 3), rows in
         :attr:`entity_ids` order: (1 - alpha) of the previous step's plus alpha of the last
         one's, for the particles that existed at both (new ones are drawn where they are)."""
+        self._flush()
         store = self._structure.store
         rows = store.live_rows()
         now = store.position[rows]
