@@ -1,7 +1,8 @@
 """``motes run SCENE --explain``: the systems a scene activates and what each costs per frame.
 
 The costs are measured by :meth:`motes.ecs.World.profile` on a throwaway copy of the world (built
-from the same scene), so the run itself is unaffected.
+from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
+reports how many substeps its steps took, on average, over the measured frames.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from motes.ecs.world import World
 
 def report(name: str, world: World, dt: float, frames: int = 200) -> str:
     """The table ``--explain`` prints, measured over ``frames`` steps of ``world``."""
+    integrator = world.active_integrator()  # profile steps this instance (then rebuilds)
     costs, total = world.profile(frames, dt)
     lines = [f"{name}: {world.particle_count()} particles; active systems, cost per frame:"]
     for cost in costs:
@@ -20,4 +22,11 @@ def report(name: str, world: World, dt: float, frames: int = 200) -> str:
     accounted = sum(c.seconds for c in costs)
     lines.append(f"  {'':<9} {'engine overhead':<20} {1e6 * (total - accounted):9.1f} us")
     lines.append(f"  {'':<9} {'whole step':<20} {1e6 * total:9.1f} us")
+    if integrator.adaptive:
+        mean = getattr(integrator, "mean_substeps", float("nan"))
+        tolerance = getattr(integrator, "tolerance", float("nan"))
+        lines.append(
+            f"  {integrator.name}: {mean:.3g} substeps a step on average over "
+            f"{frames + 1} steps (tolerance {tolerance:g})"
+        )
     return "\n".join(lines)

@@ -30,6 +30,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record-every", type=int, help="record frame 0 and every K-th after")
     run.add_argument("--no-record", action="store_true", help="simulate without recording")
     run.add_argument(
+        "--tolerance", type=float, help="dopri5's per-step tolerance, m (overrides the scene)"
+    )
+    run.add_argument(
         "--explain", action="store_true", help="print the active models and their cost per frame"
     )
 

@@ -88,6 +88,7 @@ def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any
         "dt": args.dt,
         "integrator": args.integrator,
         "record_every": args.record_every,
+        "tolerance": getattr(args, "tolerance", None),
     }
     overrides = {k: v for k, v in overrides.items() if v is not None}
     return scene.with_settings(**overrides), overrides
@@ -164,6 +165,7 @@ def effective_settings(scene: Scene, overrides: dict[str, Any]) -> dict[str, Any
         "frames": s.frames,
         "integrator": s.integrator,
         "record_every": s.record_every,
+        "tolerance": s.tolerance,
         "gravity": list(s.gravity),
         "overrides": overrides,
     }

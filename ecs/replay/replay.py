@@ -54,7 +54,7 @@ def recorded_scene(recording: Recording) -> Scene:
     settings = recording.settings
     name = str(settings.get("scene", Path(recording.path).stem))
     scene = parse_scene(recording.scene_text, f"{recording.path}:/scene", name=name)
-    keys = ("dt", "frames", "integrator", "record_every")
+    keys = ("dt", "frames", "integrator", "record_every", "tolerance")
     return scene.with_settings(**{k: settings[k] for k in keys if k in settings})
 
 

@@ -20,6 +20,7 @@ from motes.components import (
 from motes.ecs.errors import SceneError
 from motes.ecs.scene.schema import Scene
 from motes.ecs.world import World
+from motes.systems.integrators.tolerance import AdaptiveTolerance
 
 
 def build_world(scene: Scene) -> tuple[World, np.ndarray]:
@@ -31,6 +32,8 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
         gravitational_constant=scene.gravitational_constant,
         softening=scene.softening,
     )
+    if settings.tolerance is not None:
+        world.add_system(AdaptiveTolerance(settings.tolerance))
     ids: dict[str, int] = {}
     for spec in scene.particles:
         components: list[Any] = [

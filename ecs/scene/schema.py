@@ -18,7 +18,7 @@ from motes.ecs.errors import SceneError
 from motes.ecs.registry import integrators
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 
-WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every"}
+WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every", "tolerance"}
 PAIRWISE_KEYS = {"G", "softening"}
 PARTICLE_KEYS = {
     "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
@@ -55,13 +55,15 @@ DRAG_FIELDS = {"k1": Field("number", 0.0, minimum=0.0), "k2": Field("number", 0.
 
 @dataclass(frozen=True)
 class Settings:
-    """The ``[world]`` table: dt (s), frames, integrator name, gravity (m/s^2), record_every."""
+    """The ``[world]`` table: dt (s), frames, integrator name, gravity (m/s^2), record_every, and
+    tolerance (an adaptive integrator's per-step tolerance, m; None: its default)."""
 
     dt: float = 0.01
     frames: int = 1000
     integrator: str = DEFAULT_INTEGRATOR
     gravity: tuple[float, float, float] = DEFAULT_GRAVITY
     record_every: int = 1
+    tolerance: float | None = None
 
 
 @dataclass(frozen=True)
@@ -180,7 +182,20 @@ class _Checker:
                 entry, "integrator", f"unknown integrator {integrator!r} (known: {known})"
             )
         gravity = self.vector(table, "gravity", entry, defaults.gravity)
-        return Settings(dt, frames, integrator, gravity, record_every)
+        return Settings(dt, frames, integrator, gravity, record_every, self.tolerance(table, entry))
+
+    def tolerance(self, table: dict[str, Any], entry: str) -> float | None:
+        """``tolerance``: > 0 (inf allowed: one fixed step), only with an adaptive integrator."""
+        if table.get("tolerance") is None:
+            return None
+        value = self.number(table, "tolerance", entry, None, positive=True, allow_inf=True)
+        integrator = table.get("integrator", Settings().integrator)
+        if not integrators()[integrator].adaptive:
+            raise self.fail(
+                entry, "tolerance", f"valid only with dopri5 (an adaptive integrator), "
+                f"not with {integrator}",
+            )  # fmt: skip
+        return value
 
     def particle(self, entry: Any, where: str) -> ParticleSpec:
         if not isinstance(entry, dict):
