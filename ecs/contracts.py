@@ -8,6 +8,7 @@ whole core import no system and no front-end, not even for type annotations.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, Protocol, TypeVar
 
@@ -137,6 +138,13 @@ class ForceModel:
         """
         return None
 
+    def decay_rates(self, velocity: np.ndarray, inverse_mass: np.ndarray) -> np.ndarray | None:
+        """Per-particle decay rate (1/s) of the velocity-dependent force at ``velocity`` (m/s,
+        (N, 3)): the largest eigenvalue of -M^-1 df/dv, shape (N,). An explicit velocity update
+        v += dt a(v) is stable while rate * dt < 2. None for models without velocity dependence.
+        """
+        return None
+
     def stiffest(self) -> tuple[float, str] | None:
         """The highest angular frequency (rad/s) this model can drive, and what drives it.
 
@@ -191,6 +199,9 @@ class Integrator:
     """The global error is O(dt ** convergence_order) on smooth problems."""
     stable_omega_dt: ClassVar[float] = 2.0
     """Largest omega * dt for which the method is stable on an undamped oscillator."""
+    explicit_omega_dt: ClassVar[float] = math.inf
+    """For an implicit method (``stable_omega_dt`` inf): the limit of omega dt, and of decay rate
+    times dt, of the forces it treats explicitly (those without a differential)."""
     adaptive: ClassVar[bool] = False
     """True if a step divides itself into substeps sized to a tolerance: then no frame dt is
     unstable, and ``stable_omega_dt`` (one substep's limit) is for information only."""

@@ -30,5 +30,14 @@ class DragForce(PerParticleModel):
         speed = np.sqrt(np.einsum("ij,ij->i", v, v))
         force[self.rows] -= (self.k1 + self.k2 * speed)[:, None] * v
 
+    def decay_rates(self, velocity: np.ndarray, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # df/dv = -(k1 + k2 |v|) I - k2 |v| u u^T (u = v / |v|): its largest eigenvalue in size is
+        # k1 + 2 k2 |v|, along v. The quadratic part grows with the speed: this is at ``velocity``.
+        v = velocity[self.rows]
+        speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+        rates = np.zeros(inverse_mass.shape[0])
+        rates[self.rows] = inverse_mass[self.rows] * (self.k1 + 2.0 * self.k2 * speed)
+        return rates
+
     def describe(self) -> str:
         return f"{len(self.entities)} particles with drag"

@@ -128,6 +128,7 @@ class ImplicitEuler(Integrator):
     name = "implicit-euler"
     convergence_order = 1
     stable_omega_dt = math.inf
+    explicit_omega_dt = 2.0  # pairwise gravity and drag are stepped by semi-implicit Euler in it
     summary = (
         "order 1, 1 force evaluation + a CG solve on df/dx, not symplectic: energy decays, "
         "stable at any dt for springs, anchors and buoyancy (Baraff-Witkin)"

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from motes.components import Anchor, Mass, Position
+from motes.components import Anchor, Drag, Gravitating, Mass, Position
 from motes.ecs import World
 from motes.ecs.cli.main import main
 from motes.ecs.stability import estimate
@@ -137,3 +137,44 @@ def test_explain_lists_only_the_active_models_with_their_cost(capsys):
     assert "buoyancy" in out and "semi-implicit-euler" in out and "whole step" in out
     assert "springs" not in out and "pairwise-gravity" not in out and "anchors" not in out
     assert " us " in out
+
+
+def dragged(k1: float, mass: float, speed: float, integrator: str = "implicit-euler") -> World:
+    """A particle with linear drag ``k1`` N s/m moving at ``speed`` m/s, no gravity."""
+    world = World(gravity=(0, 0, 0), integrator=integrator)
+    world.spawn_particle((0, 0, 0), (speed, 0, 0), mass, Drag(k1=k1))
+    return world
+
+
+def test_implicit_euler_is_limited_by_the_drag_it_treats_explicitly():
+    # Implicit Euler takes drag from the step's start: v1 = v0 (1 - h k1 / m), which grows in size
+    # once h k1 / m > 2. So the prediction is exactly 2 m / k1, and it separates decay from growth.
+    k1, m = 4.0, 0.5
+    prediction = estimate(dragged(k1, m, 1.0), 0.01)
+    assert prediction.dt_max == pytest.approx(2 * m / k1, rel=1e-12)
+    assert "drag" in prediction.limiting and "treated explicitly" in prediction.limiting
+    for factor, grows in ((0.98, False), (1.02, True)):
+        world = dragged(k1, m, 1.0)
+        world.run(200, factor * prediction.dt_max)
+        assert bool(abs(world.velocities[0, 0]) > 1.0) is grows
+
+
+def test_implicit_euler_is_limited_by_softened_pairwise_gravity():
+    world = World(gravity=(0, 0, 0), integrator="implicit-euler", gravitational_constant=1.0,
+                  softening=0.1)  # fmt: skip
+    for x in (0.0, 1.0):
+        world.spawn(Position(x, 0, 0), Mass(1.0), Gravitating())
+    prediction = estimate(world, 0.01)
+    semi_implicit = World(gravity=(0, 0, 0), gravitational_constant=1.0, softening=0.1)
+    for x in (0.0, 1.0):
+        semi_implicit.spawn(Position(x, 0, 0), Mass(1.0), Gravitating())
+    # Pairwise gravity is stepped by semi-implicit Euler inside implicit Euler: the same bound.
+    assert prediction.dt_max == pytest.approx(estimate(semi_implicit, 0.01).dt_max, rel=1e-12)
+    assert math.isfinite(prediction.dt_max) and "pairwise-gravity" in prediction.limiting
+
+
+def test_check_reports_dopri5_as_adaptive_with_one_substeps_limit(capsys):
+    assert main(["check", "cloth", "--integrator", "dopri5", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["dt_max"] is None and data["adaptive"] is True and data["stable"] is True
+    assert data["substep_dt_max"] == pytest.approx(0.99718900863 / data["omega_max"], rel=1e-9)
