@@ -1,4 +1,5 @@
-"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``study``, ``replay``, ``view``.
+"""The ``motes`` command line: ``run``, ``scenes``, ``check``, ``study``, ``tune``, ``replay``,
+``view``.
 
 The only place that parses arguments. Exit statuses are those of
 :class:`~motes.ecs.cli.status.Exit`; errors are one line on stderr, never a traceback.
@@ -10,6 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from motes.ecs.cli.pool_options import add_pool_options
 from motes.ecs.cli.status import Exit
 from motes.ecs.errors import MotesError
 
@@ -44,13 +46,36 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--integrator", help="integrator name (overrides the scene)")
     check.add_argument("--json", action="store_true", help="print a JSON object instead")
 
-    study = commands.add_parser("study", help="measure speed against accuracy of every integrator")
+    study = commands.add_parser(
+        "study", help="measure speed against accuracy of every integrator (on SCENE, if given)"
+    )
+    study.add_argument("scene", nargs="?", default=None, help="scene file or built-in name")
     study.add_argument(
-        "--quick", action="store_true", help="fewer timesteps and shorter runs (under a minute)"
+        "--quick", action="store_true", help="fewer timesteps and shorter runs (five problems)"
     )
     study.add_argument(
         "--out", default="study", help="directory for study.csv, .md and .png (default study/)"
     )
+    study.add_argument("--integrators", nargs="+", help="integrator names (default: all)")
+    study.add_argument("--dts", nargs="+", help="time steps in s (default: dt * 2^k, k = 2..-6)")
+    study.add_argument("--horizon", type=float, help="simulated seconds (default: run, <= 2 s)")
+    add_pool_options(study)
+
+    tune = commands.add_parser(
+        "tune", help="find the cheapest integrator and dt within an error tolerance"
+    )
+    tune.add_argument("scene", help="scene file or built-in name")
+    tune.add_argument(
+        "--tolerance", type=float, required=True, metavar="METRES", help="largest error allowed"
+    )
+    tune.add_argument("--horizon", type=float, help="simulated seconds (default: run, <= 2 s)")
+    tune.add_argument("--energy", type=float, metavar="RELATIVE", help="largest energy drift")
+    tune.add_argument(
+        "--max-substeps", type=int, default=1024, help="most steps per recorded frame (1024)"
+    )
+    tune.add_argument("--integrators", nargs="+", help="integrator names (default: all)")
+    tune.add_argument("--json", action="store_true", help="print one JSON object instead")
+    add_pool_options(tune)
 
     replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
     replay.add_argument("file", help="a recording made by motes run")
@@ -79,6 +104,10 @@ def dispatch(args: argparse.Namespace) -> int:
         from motes.ecs.cli.study import study_command
 
         return study_command(args)
+    if args.command == "tune":
+        from motes.ecs.cli.tune import tune_command
+
+        return tune_command(args)
     if args.command == "replay":
         from motes.ecs.cli.replay import replay_command
 

@@ -8,11 +8,10 @@ the runs whose error lies in the asymptotic window :data:`~motes.ecs.study.sweep
 
 from __future__ import annotations
 
-import csv
 import itertools
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,7 +20,8 @@ import numpy as np
 from motes.ecs.errors import MotesError
 from motes.ecs.registry import integrator_class
 from motes.ecs.study.price import price_markdown
-from motes.ecs.study.sweep import CSV_COLUMNS, WINDOW, StudyResult, StudyRow
+from motes.ecs.study.rows import CSV_COLUMNS, StudyRow, write_csv
+from motes.ecs.study.sweep import WINDOW, StudyResult
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -86,17 +86,6 @@ def extrapolated_cost(rows: list[StudyRow], fit: OrderFit, target: float) -> flo
 
 
 # --- writing ------------------------------------------------------------------------------------
-
-
-def write_csv(rows: Iterable[StudyRow], path: Path) -> None:
-    """One line per run with the columns of :data:`CSV_COLUMNS` (dt s, error m, seconds)."""
-    assert tuple(f.name for f in fields(StudyRow)) == CSV_COLUMNS
-    with path.open("w", newline="") as stream:
-        writer = csv.writer(stream)
-        writer.writerow(CSV_COLUMNS)
-        for r in rows:
-            cells = (r.dt, f"{r.error:.6e}", f"{r.seconds:.6f}", r.force_evaluations)
-            writer.writerow((r.problem, r.integrator, *(str(c) for c in cells)))
 
 
 def order_cell(fit: OrderFit) -> str:
@@ -191,10 +180,14 @@ def cost_table(result: StudyResult, target: float) -> list[str]:
 
 
 def runs_table(rows: Iterable[StudyRow]) -> list[str]:
-    """Markdown table of every run."""
-    lines = [table_row(CSV_COLUMNS), table_row(["---"] * len(CSV_COLUMNS))]
+    """Markdown table of every run (the CSV's columns but the empty ``scene``)."""
+    columns = CSV_COLUMNS[1:]
+    lines = [table_row(columns), table_row(["---"] * len(columns))]
     for r in rows:
-        cells = (f"{r.dt:.4g}", f"{r.error:.3e}", f"{r.seconds:.4f}", str(r.force_evaluations))
+        cells = (
+            f"{r.dt:.4g}", f"{r.error:.3e}", f"{r.seconds:.4f}", str(r.force_evaluations),
+            f"{r.energy_drift:+.2e}", "yes" if r.blew_up else "no", f"{r.substeps:.3g}",
+        )  # fmt: skip
         lines.append(table_row([r.problem, r.integrator, *cells]))
     return lines
 
@@ -216,10 +209,10 @@ def markdown(result: StudyResult) -> str:
     parts = [
         "# Integrator study: error against cost",
         "",
-        f"Written by `{mode}` in {result.seconds:.0f} s. Error: the largest distance (m) between "
-        "the simulated and the exact positions at the end of the run (Kepler: the relative "
-        "position of the two bodies). Cost: force evaluations (every force-stage evaluation, "
-        "the integrators' intermediate stages included) and wall time.",
+        f"Written by `{mode}` in {result.seconds:.0f} s on {workers(result.workers)}. Error: the "
+        "largest distance (m) between the simulated and the exact positions at the end of the "
+        "run (Kepler: the relative position of the two bodies). Cost: force evaluations (every "
+        "force-stage evaluation, the integrators' intermediate stages included) and wall time.",
         "",
         "## Problems",
         "",
@@ -240,6 +233,11 @@ def markdown(result: StudyResult) -> str:
     parts += ["", *price_markdown(result.drifts, result.costs)]
     parts += ["", "## Every run", "", *runs_table(result.rows), ""]
     return "\n".join(parts)
+
+
+def workers(count: int) -> str:
+    """``this process`` or ``N worker processes``."""
+    return "this process (no cluster)" if count <= 1 else f"{count} worker processes"
 
 
 def order_notes() -> list[str]:

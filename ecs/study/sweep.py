@@ -1,49 +1,38 @@
-"""The study's runs: every registered integrator on every reference problem, over a dt sweep.
+"""The five-problem study's runs: every registered integrator on every reference problem, over a
+dt sweep, as tasks on a pool (see :mod:`motes.ecs.study.pool`).
 
 Each problem of :mod:`motes.ecs.study.problems` runs with every integrator over a sweep of
-timesteps, halving dt from the problem's coarsest step. A run's error is the largest distance (m)
-between its observable and the analytic answer (or a converged reference); its cost is the number
-of force evaluations (``World.force_evaluations``, the integrators' extra stages included) and its
-wall time. :mod:`motes.ecs.study.report` analyses and writes the result.
+timesteps, halving dt from the problem's coarsest step; each (problem, integrator) sweep is a
+chain that decides from each run's error whether to halve again, so the runs of all sweeps go
+to the workers at once. A run's error is the largest distance (m) between its observable and
+the analytic answer (or a converged reference); its cost is the number of force evaluations
+(``World.force_evaluations``, the integrators' extra stages included) and its wall time.
+:mod:`motes.ecs.study.report` analyses and writes the result.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from motes.ecs.errors import BlowUpError
-from motes.ecs.registry import integrators
+from motes.ecs.study.pool import Call, Chain, InProcess, Pool, Progress, Shared, drive, one_run
 from motes.ecs.study.price import EnergyDrift, StepCost, price
 from motes.ecs.study.problems import Problem, problems
+from motes.ecs.study.rows import CSV_COLUMNS, StudyRow, integrator_names
+from motes.ecs.study.scene_runs import drift, energy
 
-CSV_COLUMNS = ("problem", "integrator", "dt", "error", "seconds", "force_evaluations")
+__all__ = ["CSV_COLUMNS", "WINDOW", "StudyResult", "StudyRow", "integrator_names", "study"]
+
 WINDOW = (1e-10, 1e-2)
 """m: errors in this range are above rounding and in the asymptotic regime."""
-STUDY_ORDER = ("explicit-euler", "semi-implicit-euler", "velocity-verlet", "rk4", "implicit-euler")
-"""How the report lists the built-in integrators (by accuracy); others follow by name."""
 REFERENCE_TOLERANCE = 1e-12
 """m: a fine-step reference is converged when halving its step changes it by less than this."""
 REFERENCE_FIRST_STEPS = 4096
 REFERENCE_MAX_STEPS = 2**18
-
-Progress = Callable[[str], None]
-
-
-@dataclass(frozen=True)
-class StudyRow:
-    """One run: ``dt`` s, ``error`` m, ``seconds`` of wall time, force-stage evaluations."""
-
-    problem: str
-    integrator: str
-    dt: float
-    error: float
-    seconds: float
-    force_evaluations: int
 
 
 @dataclass(frozen=True)
@@ -76,37 +65,63 @@ class StudyResult:
     """Energy change per period on the oscillator (see :mod:`motes.ecs.study.price`)."""
     costs: list[StepCost] = field(default_factory=list)
     """Wall time per step on the cloth (see :mod:`motes.ecs.study.price`)."""
+    workers: int = 1
 
 
-# --- running ------------------------------------------------------------------------------------
+# --- tasks ---------------------------------------------------------------------------------------
 
 
-def integrator_names() -> list[str]:
-    """Registered integrators: the built-in ones in order of accuracy, then any others by name."""
-    registered = integrators()
-    known = [name for name in STUDY_ORDER if name in registered]
-    return known + sorted(set(registered) - set(known))
+def problem_named(name: str, quick: bool) -> Problem:
+    """The reference problem ``name`` (problems hold functions: tasks name them instead)."""
+    return next(p for p in problems(quick) if p.name == name)
 
 
-def timed_run(problem: Problem, integrator: str, steps: int) -> tuple[np.ndarray, float, int]:
-    """Run ``problem`` for ``steps`` steps: (observable m, wall seconds, force evaluations).
+@dataclass(frozen=True)
+class ProblemRun:
+    """A run's error (m), wall seconds, force evaluations, energy drift, blow-up and substeps."""
 
-    The world is built before the clock starts. A run that blows up observes NaN.
-    """
+    error: float
+    seconds: float
+    force_evaluations: int
+    energy_drift: float
+    blew_up: bool
+    substeps: float
+
+
+def timed_run(problem: Problem, integrator: str, steps: int) -> tuple[np.ndarray, ProblemRun]:
+    """Run ``problem`` for ``steps`` steps: the observable (m, NaN after a blow-up) and the run's
+    cost (its error still unknown: NaN). The world is built before the clock starts."""
     world = problem.build(integrator)
-    world.active_integrator()  # builds the columns and the model outside the timing
+    stepper = world.active_integrator()  # builds the columns and the model outside the timing
+    start_energy, blew_up = energy(world), False
     start = time.perf_counter()
     try:
         world.run(steps, problem.duration / steps)
         observed = problem.observe(world)
     except BlowUpError:
-        observed = np.full_like(problem.observe(world), np.nan)
-    return observed, time.perf_counter() - start, world.force_evaluations
+        observed, blew_up = np.full_like(problem.observe(world), np.nan), True
+    seconds = time.perf_counter() - start
+    end_energy = math.nan if blew_up else energy(world)
+    substeps = float(getattr(stepper, "mean_substeps", 1.0)) if stepper.adaptive else 1.0
+    run = ProblemRun(
+        math.nan, seconds, world.force_evaluations, drift(start_energy, end_energy), blew_up,
+        substeps,
+    )  # fmt: skip
+    return observed, run
 
 
-def warm_up(problem: Problem, integrator: str) -> None:
-    """Take two untimed steps so compiled kernels are loaded before any run is timed."""
-    timed_run(problem, integrator, 2)
+def problem_run(
+    name: str, quick: bool, integrator: str, steps: int, expected: np.ndarray | None
+) -> ProblemRun:
+    """Task: one run of problem ``name`` and its error (m) against ``expected`` (None: exact)."""
+    problem = problem_named(name, quick)
+    if expected is None:
+        assert problem.exact is not None
+        expected = problem.exact(problem.duration)
+    with one_run():
+        timed_run(problem, integrator, 2)  # loads the kernels before any run is timed
+        observed, run = timed_run(problem, integrator, steps)
+    return replace(run, error=run_error(observed, expected))
 
 
 def reference(problem: Problem) -> tuple[np.ndarray, str]:
@@ -126,10 +141,28 @@ def reference(problem: Problem) -> tuple[np.ndarray, str]:
         previous = current
 
 
+def problem_reference(name: str, quick: bool) -> tuple[np.ndarray | None, str]:
+    """Task: problem ``name``'s converged fine-step reference and its note (None: exact)."""
+    problem = problem_named(name, quick)
+    if problem.exact is not None:
+        return None, ""
+    with one_run():
+        return reference(problem)
+
+
+def price_task(names: list[str], quick: bool) -> tuple[list[EnergyDrift], list[StepCost]]:
+    """Task: the energy drift and time-per-step tables (timed together, in one process)."""
+    with one_run():
+        return price(names, quick)
+
+
 def run_error(observed: np.ndarray, expected: np.ndarray) -> float:
     """Largest distance between observed and expected positions, m (inf after a blow-up)."""
     error = float(np.max(np.linalg.norm(observed - expected, axis=1)))
     return error if math.isfinite(error) else math.inf
+
+
+# --- chains --------------------------------------------------------------------------------------
 
 
 def sweep_done(errors: list[float], steps: int, sweep: Sweep) -> bool:
@@ -139,46 +172,52 @@ def sweep_done(errors: list[float], steps: int, sweep: Sweep) -> bool:
     return len(errors) >= sweep.min_runs and errors[-1] < sweep.stop_below
 
 
-def sweep_integrator(
-    problem: Problem, integrator: str, expected: np.ndarray, sweep: Sweep
-) -> list[StudyRow]:
-    """Runs of ``integrator`` on ``problem``, halving dt from the coarsest step."""
-    warm_up(problem, integrator)
+def sweep_chain(
+    problem: Problem, integrator: str, quick: bool, expected: object, sweep: Sweep
+) -> Chain:
+    """The runs of ``integrator`` on ``problem``, halving dt from the coarsest step, as a chain;
+    ``expected``: the reference task. Returns the rows."""
+    reference_value, _ = yield expected
     rows: list[StudyRow] = []
     steps = problem.first_steps
     while not sweep_done([r.error for r in rows], steps, sweep):
-        observed, seconds, evaluations = timed_run(problem, integrator, steps)
-        error = run_error(observed, expected)
+        call = Call(problem_run, (problem.name, quick, integrator, steps, reference_value))
+        run: ProblemRun = yield call
         dt = problem.duration / steps
-        rows.append(StudyRow(problem.name, integrator, dt, error, seconds, evaluations))
+        rows.append(StudyRow(
+            "", problem.name, integrator, dt, run.error, run.seconds, run.force_evaluations,
+            run.energy_drift, run.blew_up, run.substeps,
+        ))  # fmt: skip
         steps *= 2
     return rows
 
 
-def study(quick: bool, progress: Progress | None = None) -> StudyResult:
-    """Run every problem with every registered integrator; ``progress`` gets one line each."""
+def study(quick: bool, pool: Pool | None = None, progress: Progress | None = None) -> StudyResult:
+    """Run every problem with every registered integrator on ``pool`` (default: in process)."""
     start = time.perf_counter()
+    pool = pool if pool is not None else InProcess()
     sweep = QUICK_SWEEP if quick else FULL_SWEEP
     names = integrator_names()
-    rows: list[StudyRow] = []
-    notes: dict[str, str] = {}
     chosen = problems(quick)
-    for problem in chosen:
-        expected, note = reference(problem)
-        if note:
-            notes[problem.name] = note
-        for integrator in names:
-            runs = sweep_integrator(problem, integrator, expected, sweep)
-            rows.extend(runs)
-            if progress is not None:
-                progress(f"{problem.name} {integrator}: {len(runs)} runs, {total_seconds(runs)}")
-    drifts, costs = price(names, quick)
-    if progress is not None:
-        progress("energy drift per period and time per step: done")
+    shared = Shared(pool)
+    references = {
+        p.name: shared.task(p.name, Call(problem_reference, (p.name, quick))) for p in chosen
+    }
+
+    def price_chain() -> Chain:
+        return (yield Call(price_task, (names, quick)))
+
+    chains = [sweep_chain(p, n, quick, references[p.name], sweep) for p in chosen for n in names]
+    notes_chains = [note_chain(references[p.name]) for p in chosen]
+    *sweeps, (drifts, costs) = drive(pool, [*chains, *notes_chains, price_chain()], progress)
+    rows = [row for runs in sweeps[: len(chains)] for row in runs]
+    notes = {p.name: note for p, note in zip(chosen, sweeps[len(chains) :], strict=True) if note}
     seconds = time.perf_counter() - start
-    return StudyResult(quick, rows, chosen, names, notes, seconds, drifts, costs)
+    workers = getattr(pool, "workers", 1)
+    return StudyResult(quick, rows, chosen, names, notes, seconds, drifts, costs, workers)
 
 
-def total_seconds(rows: Iterable[StudyRow]) -> str:
-    """The wall time of ``rows``, formatted."""
-    return f"{sum(r.seconds for r in rows):.2f} s"
+def note_chain(reference_task: object) -> Chain:
+    """A chain that waits for a reference task and returns its note."""
+    _, note = yield reference_task
+    return note

@@ -22,7 +22,7 @@ from motes.ecs.study.problems import (
     oscillator_problem,
 )
 from motes.ecs.study.report import measured_order
-from motes.ecs.study.sweep import StudyRow
+from motes.ecs.study.rows import StudyRow, read_csv
 
 pytestmark = pytest.mark.slow  # the quick study takes seconds; most tests here share it
 
@@ -32,7 +32,10 @@ THEORY = {name: cls.convergence_order for name, cls in integrators().items()}
 FIXED_STEP = [name for name, cls in integrators().items() if not cls.adaptive]
 PROBLEMS = {"oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain"}
 ORDER_CHECKED = ("oscillator", "kepler-circular", "chain")
-COLUMNS = ["problem", "integrator", "dt", "error", "seconds", "force_evaluations"]
+COLUMNS = [
+    "scene", "problem", "integrator", "dt", "error", "seconds", "force_evaluations",
+    "energy_drift", "blew_up", "substeps",
+]  # fmt: skip
 WINDOW = (1e-10, 1e-2)
 
 
@@ -42,12 +45,12 @@ def quick_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
-        status = study_command(build_parser().parse_args(["study", "--quick", "--out", str(out)]))
+        args = ["study", "--quick", "--out", str(out), "--workers", "1"]
+        status = study_command(build_parser().parse_args(args))
     assert status == 0
     with (out / "study.csv").open(newline="") as stream:
-        header, *lines = list(csv.reader(stream))
-    rows = [StudyRow(p, i, float(d), float(e), float(s), int(f)) for p, i, d, e, s, f in lines]
-    return out, stdout.getvalue(), header, rows
+        header = next(csv.reader(stream))
+    return out, stdout.getvalue(), header, read_csv(out / "study.csv")
 
 
 def runs(rows: list[StudyRow], problem: str, integrator: str) -> list[StudyRow]:
@@ -122,13 +125,17 @@ def test_markdown_and_png_are_written(quick_study):
     assert str(out / "study.csv") in stdout
 
 
+def row(dt: float, error: float) -> StudyRow:
+    return StudyRow("", "p", "i", dt, error, 1e-3, 1, 0.0, False, 1.0)
+
+
 def test_measured_order_is_the_least_squares_slope_in_the_window():
     # Off-law errors outside [1e-10, 1e-2] (pre-asymptotic, rounding) must not bend the fit.
     errors = [1.0, 0.5, 3e-3, 3e-3 / 8, 3e-3 / 64, 3e-3 / 512, 1e-11, 3e-11]
-    rows = [StudyRow("p", "i", 0.1 / 2**k, e, 1e-3, 1) for k, e in enumerate(errors)]
+    rows = [row(0.1 / 2**k, e) for k, e in enumerate(errors)]
     fit = measured_order(rows)
     assert (fit.convergence_order, fit.points) == (pytest.approx(3.0, abs=1e-9), 4)
-    rounding = [StudyRow("p", "i", 0.1 / 2**k, 1e-15, 1e-3, 1) for k in range(4)]
+    rounding = [row(0.1 / 2**k, 1e-15) for k in range(4)]
     assert measured_order(rounding).convergence_order is None
     assert "not measurable" in measured_order(rounding).note
 
