@@ -78,8 +78,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_pool_options(tune)
 
     replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
-    replay.add_argument("file", help="a recording made by motes run")
+    replay.add_argument("file", nargs="+", help="recordings made by motes run")
     replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
+    add_pool_options(replay)
 
     view = commands.add_parser("view", help="open a recording in the Rerun viewer")
     view.add_argument("file", help="a .rrd recording")

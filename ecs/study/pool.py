@@ -184,10 +184,13 @@ def open_pool(scheduler: str | None = None, workers: int | None = None) -> Itera
 # --- driving chains ------------------------------------------------------------------------------
 
 
-def drive(pool: Pool, chains: list[Chain], progress: Progress | None = None) -> list[Any]:
+def drive(
+    pool: Pool, chains: list[Chain], progress: Progress | None = None, shared: Shared | None = None
+) -> list[Any]:
     """Run every chain to its end on ``pool``; their return values, in the chains' order.
 
-    A task several chains yield (a shared reference) is waited for once and handed to each.
+    A task several chains yield (a shared reference) is waited for once and handed to each. The
+    tasks of ``shared`` (submitted for chains to pass on as arguments) count in the progress.
     """
     results: list[Any] = [None] * len(chains)
     waiting: dict[Hashable, list[int]] = {}
@@ -195,19 +198,23 @@ def drive(pool: Pool, chains: list[Chain], progress: Progress | None = None) -> 
     finished: set[Hashable] = set()
     completion = pool.completion()
 
+    def watch(task: Any) -> list[int]:
+        """The chains waiting for ``task``, which is watched from now on."""
+        seen.add(task.key)
+        if task.key not in waiting:
+            waiting[task.key] = []
+            completion.add(task)
+        return waiting[task.key]
+
     def advance(index: int, value: Any) -> None:
         try:
             item = chains[index].send(value)
         except StopIteration as stop:
             results[index] = stop.value
             return
-        task = pool.submit(item) if isinstance(item, Call) else item
-        seen.add(task.key)
-        if task.key in waiting:
-            waiting[task.key].append(index)
-        else:
-            waiting[task.key] = [index]
-            completion.add(task)
+        watch(pool.submit(item) if isinstance(item, Call) else item).append(index)
+        while shared is not None and shared.new:
+            watch(shared.new.pop(0))
 
     for index in range(len(chains)):
         advance(index, None)
@@ -227,11 +234,14 @@ class Shared:
     def __init__(self, pool: Pool) -> None:
         self.pool = pool
         self.tasks: dict[Hashable, Any] = {}
+        self.new: list[Any] = []
+        """Submitted but not yet watched by :func:`drive`."""
 
     def task(self, key: Hashable, call: Call) -> Any:
         """The task of ``call``, submitted the first time ``key`` is asked for."""
         if key not in self.tasks:
             self.tasks[key] = self.pool.submit(call)
+            self.new.append(self.tasks[key])
         return self.tasks[key]
 
 

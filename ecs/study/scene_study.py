@@ -220,7 +220,7 @@ def study_scene(
         return (yield Call(change, (reference, finer)))
 
     chains = [run(m, dt) for m in sweep.methods for dt in sweep.dts]
-    *rows, moved = drive(pool, [*chains, check()], progress)
+    *rows, moved = drive(pool, [*chains, check()], progress, shared)
     judged = [r.error for r in rows if math.isfinite(r.error) and r.error >= ROUNDING]
     smallest = min(judged) if judged else None
     verdict = ReferenceCheck(sweep.reference.dt, moved, smallest)

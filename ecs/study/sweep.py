@@ -209,7 +209,9 @@ def study(quick: bool, pool: Pool | None = None, progress: Progress | None = Non
 
     chains = [sweep_chain(p, n, quick, references[p.name], sweep) for p in chosen for n in names]
     notes_chains = [note_chain(references[p.name]) for p in chosen]
-    *sweeps, (drifts, costs) = drive(pool, [*chains, *notes_chains, price_chain()], progress)
+    *sweeps, (drifts, costs) = drive(
+        pool, [*chains, *notes_chains, price_chain()], progress, shared
+    )
     rows = [row for runs in sweeps[: len(chains)] for row in runs]
     notes = {p.name: note for p, note in zip(chosen, sweeps[len(chains) :], strict=True) if note}
     seconds = time.perf_counter() - start

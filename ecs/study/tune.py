@@ -268,9 +268,10 @@ def nothing_meets(setup: TuneSetup, searches: list[Search]) -> str:
 def tune(setup: TuneSetup, pool: Pool, progress: Progress | None = None) -> TuneResult:
     """Search every method on ``pool``; the cheapest verified candidate."""
     started = time.perf_counter()
-    references = References(Shared(pool), setup)
+    shared = Shared(pool)
+    references = References(shared, setup)
     chains = [search_chain(setup, method, references) for method in setup.methods]
-    searches: list[Search] = drive(pool, chains, progress)
+    searches: list[Search] = drive(pool, chains, progress, shared)
     choice, failure = choose(setup, searches)
     seconds = time.perf_counter() - started
     return TuneResult(setup, searches, choice, failure, seconds, getattr(pool, "workers", 1))
