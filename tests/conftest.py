@@ -8,6 +8,8 @@ that users and the study need too live in the library (``motes.ecs.scene.cloth``
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -47,6 +49,19 @@ def rerun_strict_mode():
 
     rr.set_strict_mode(True)
     yield
+
+
+@pytest.fixture(scope="session")
+def quick_study_run(tmp_path_factory) -> tuple[Path, str]:
+    """``motes study --quick --workers 1 --out DIR``, run once for the session (the study's own
+    tests and the comparison with a run on Dask share it): (DIR, what it printed)."""
+    from motes.ecs.cli.main import main
+
+    out = tmp_path_factory.mktemp("quick-study")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert main(["study", "--quick", "--out", str(out), "--workers", "1"]) == 0
+    return out, printed.getvalue()
 
 
 @pytest.fixture

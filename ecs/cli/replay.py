@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import argparse
 
+from motes.ecs.cli.replay_lines import result_line
 from motes.ecs.cli.status import Exit
 from motes.ecs.replay.reader import RecordingError, read_recording
-from motes.ecs.replay.replay import ReplayResult, replay
+from motes.ecs.replay.replay import replay
 
 
 def replay_command(args: argparse.Namespace) -> int:
@@ -25,18 +26,3 @@ def replay_command(args: argparse.Namespace) -> int:
     result = replay(recording, args.from_frame)
     print(result_line(args.file, result))
     return Exit.OK if result.identical else Exit.DIFFERS
-
-
-def result_line(path: str, result: ReplayResult) -> str:
-    """One line: identical or where it first differs, and what was compared."""
-    span = f"frames {result.first_frame}..{result.last_frame}"
-    largest = f"largest deviation {result.max_deviation:.3g}"
-    summary = f"compared {result.frames_compared} frames ({span}); {largest}"
-    if result.identical:
-        return f"{path}: identical: {summary}"
-    m = result.mismatch
-    assert m is not None
-    return (
-        f"{path}: differs: first at frame {m.frame}, particle {m.name!r} (row {m.row}): "
-        f"{m.quantity} off by {m.deviation:.3g}; {summary}"
-    )

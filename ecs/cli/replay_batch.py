@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from motes.ecs.cli.pool_options import pool_for
-from motes.ecs.cli.replay import result_line
+from motes.ecs.cli.replay_lines import result_line
 from motes.ecs.cli.status import Exit
 from motes.ecs.cli.taskbar import TaskBar
 from motes.ecs.study.batch import replay_all

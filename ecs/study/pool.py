@@ -23,6 +23,7 @@ import itertools
 import logging
 import os
 import threading
+import warnings
 from collections import deque
 from collections.abc import Callable, Generator, Hashable, Iterator
 from contextlib import contextmanager
@@ -168,15 +169,17 @@ def open_pool(scheduler: str | None = None, workers: int | None = None) -> Itera
         with client:
             yield OnDask(client)
         return
-    cluster = LocalCluster(
-        n_workers=workers or cores(),
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-        env={"NUMBA_NUM_THREADS": "1"},  # before numba loads: no parallel regions at all
-    )
+    with warnings.catch_warnings():  # its HTTP server moves off a busy default port: say nothing
+        warnings.filterwarnings("ignore", "Port .* is already in use", UserWarning)
+        cluster = LocalCluster(
+            n_workers=workers or cores(),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            env={"NUMBA_NUM_THREADS": "1"},  # before numba loads: no parallel regions at all
+        )
     with cluster, Client(cluster) as client:
         yield OnDask(client)
 

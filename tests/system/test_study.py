@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import io
 import math
 
 import numpy as np
 import pytest
 
 from motes.ecs.cli.main import build_parser
-from motes.ecs.cli.study import study_command
 from motes.ecs.registry import integrators
 from motes.ecs.study.problems import (
     KEPLER_ECCENTRICITY,
@@ -40,17 +37,12 @@ WINDOW = (1e-10, 1e-2)
 
 
 @pytest.fixture(scope="module")
-def quick_study(tmp_path_factory):
-    """Run ``motes study --quick --out DIR`` once: (output dir, stdout, csv header, rows)."""
-    out = tmp_path_factory.mktemp("study")
-    stdout = io.StringIO()
-    with contextlib.redirect_stdout(stdout):
-        args = ["study", "--quick", "--out", str(out), "--workers", "1"]
-        status = study_command(build_parser().parse_args(args))
-    assert status == 0
+def quick_study(quick_study_run):
+    """``motes study --quick --workers 1 --out DIR``: (output dir, stdout, csv header, rows)."""
+    out, stdout = quick_study_run
     with (out / "study.csv").open(newline="") as stream:
         header = next(csv.reader(stream))
-    return out, stdout.getvalue(), header, read_csv(out / "study.csv")
+    return out, stdout, header, read_csv(out / "study.csv")
 
 
 def runs(rows: list[StudyRow], problem: str, integrator: str) -> list[StudyRow]:
