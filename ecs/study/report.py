@@ -252,6 +252,10 @@ def order_notes() -> list[str]:
         "term at the coarse end fits a little off its order; the slope of the two finest runs "
         "shows the asymptote. RK4 on the oscillator is one: its O(dt^4) phase error comes with "
         "an O(dt^5) amplitude error.",
+        "",
+        "dopri5 sizes its substeps to its tolerance (1e-6 here) within each step, so its error "
+        "follows the tolerance more than the dt swept: its slope is no order of the method, and "
+        "at coarse dt it takes several substeps a step (the CSV's `substeps`).",
     ]
 
 
