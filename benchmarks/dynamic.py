@@ -171,9 +171,9 @@ def main() -> None:
     args = parser.parse_args()
     blocks = 3 if args.quick else args.blocks
     print(f"motes dynamic-world benchmark: {blocks} blocks of {args.frames} frames, dt = 1/60 s")
-    print(
-        f"{'case':<44} {'churn ms':>9} {'still ms':>9} {'ratio':>7} {'spread':>13} {'us/change':>10}"
-    )
+    columns = ("churn ms", "still ms", "ratio", "spread", "us/change")
+    widths = (9, 9, 7, 13, 10)
+    print(f"{'case':<44} " + " ".join(f"{c:>{w}}" for c, w in zip(columns, widths, strict=True)))
     cases = [(10_000, 100, False), (10_000, 100, True), (50_000, 100, False)]
     if not args.quick:
         cases += [(1_000, 1, False), (10_000, 1, False), (1_000, 100, False)]

@@ -15,6 +15,7 @@ from motes.components import Anchor, Buoyancy, Damping, Drag, Emitter, Name, Pay
 from motes.ecs.errors import SceneError
 from motes.ecs.scene.schema import EmitterSpec, Scene
 from motes.ecs.world import World
+from motes.systems.integrators.tolerance import AdaptiveTolerance
 
 OPTIONAL = ((Anchor, "anchor"), (Buoyancy, "buoyancy"), (Drag, "drag"))
 """Per-particle optional tables of a scene file and the components they become."""
@@ -29,6 +30,8 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
         gravitational_constant=scene.gravitational_constant,
         softening=scene.softening,
     )
+    if settings.tolerance is not None:
+        world.add_system(AdaptiveTolerance(settings.tolerance))
     specs = scene.particles
     try:
         ids = world.spawn_particles(

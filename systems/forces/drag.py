@@ -35,5 +35,16 @@ class DragForce(PerParticleModel):
         table = self.table
         accumulate_drag(velocity, table.rows, table.field("k1"), table.field("k2"), force)
 
+    def decay_rates(self, velocity: np.ndarray, inverse_mass: np.ndarray) -> np.ndarray | None:
+        # df/dv = -(k1 + k2 |v|) I - k2 |v| u u^T (u = v / |v|): its largest eigenvalue in size is
+        # k1 + 2 k2 |v|, along v. The quadratic part grows with the speed: this is at ``velocity``.
+        rows = self.table.rows
+        v = velocity[rows]
+        speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+        k1, k2 = self.table.field("k1"), self.table.field("k2")
+        rates = np.zeros(inverse_mass.shape[0])
+        rates[rows] = inverse_mass[rows] * (k1 + 2.0 * k2 * speed)
+        return rates
+
     def describe(self) -> str:
         return f"{self.table.count} particles with drag"

@@ -7,11 +7,22 @@ components and state in the same relative id order.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
-from motes.components import Anchor, Buoyancy, Damping, Drag, Gravitating, Mass, Position, Spring
-from motes.components import Velocity
+from motes.components import (
+    Anchor,
+    Buoyancy,
+    Damping,
+    Drag,
+    Gravitating,
+    Mass,
+    Position,
+    Spring,
+    Velocity,
+)
 from motes.ecs import Stage, UnknownEntityError, World
 
 RNG = np.random.default_rng(12)
@@ -103,7 +114,7 @@ def test_bulk_and_one_at_a_time_spawns_give_the_same_bits():
     bulk.connect_many(ids[:-1], ids[1:], 50.0)
     made = [single.spawn(Position(p), Velocity(v), Mass(m), Drag(0.1, 0.01), Damping(0.8))
             for p, v, m in zip(positions, velocities, masses.tolist(), strict=True)]  # fmt: skip
-    for a, b in zip(made[:-1], made[1:], strict=True):
+    for a, b in itertools.pairwise(made):
         single.connect(a, b, 50.0)  # rest length: the current distance, computed the same way
     assert made == ids.tolist()
     bulk.run(40, 0.005)
@@ -146,7 +157,7 @@ def test_ids_only_grow_and_are_never_reused():
 )
 def test_a_despawned_id_fails_clearly_and_changes_nothing(use):
     world = World()
-    keep, gone = world.spawn_particles(np.zeros((2, 3)), drag=(1.0, 0.0)).tolist()
+    _, gone = world.spawn_particles(np.zeros((2, 3)), drag=(1.0, 0.0)).tolist()
     world.despawn(gone)
     before = world.entity_ids.copy()
     with pytest.raises(UnknownEntityError, match=rf"entity {gone}\b") as caught:
