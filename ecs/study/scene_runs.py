@@ -80,8 +80,7 @@ def refuse_emitters(scene: Any) -> None:
     """Stop a study or a tuning of a scene that spawns particles while it runs: changing dt would
     change what is spawned, so no two runs would be of the same world.
 
-    The hook for ``[[emitters]]`` (not in the scene format yet): any scene with a non-empty
-    ``emitters`` attribute is refused with one line.
+    A scene with ``[[emitters]]`` is refused with one line.
     """
     if getattr(scene, "emitters", None):
         raise MotesError(

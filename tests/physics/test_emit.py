@@ -178,3 +178,14 @@ def test_an_emitter_name_must_not_repeat_a_particle_s():
         SceneError, match=r"emitters\[0\] \(jet\): name: duplicate of particles\[0\]"
     ):
         parse_scene(textwrap.dedent(text), "s.toml")
+
+
+@pytest.mark.parametrize(
+    "command", [["study", "fountain"], ["tune", "fireworks", "--tolerance", "1e-3"]]
+)
+def test_study_and_tune_refuse_a_scene_with_emitters(command, capsys):
+    from motes.ecs.cli.main import main
+
+    assert main(command) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "[[emitters]]" in err and "cannot be studied or tuned" in err
