@@ -18,10 +18,14 @@ so a million particles spawned in bulk are checked as fast as one.
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+
+FLOAT_MAX = float(np.finfo(np.float64).max)
 
 
 def vector3(value: Any, what: str) -> np.ndarray:
@@ -69,6 +73,9 @@ class Field:
         if self.dtype is not np.float64 or values.shape[0] == 0:
             return None
         flat = values.reshape(values.shape[0], -1)
+        low, high = self._bounds_cached
+        if bool(np.all((flat >= low) & (flat <= high))):  # NaN fails both: one pass for all checks
+            return None
         finite = np.isfinite(flat)
         ok = finite | (np.isposinf(flat) if self.allow_inf else False)
         if self.positive:
@@ -83,6 +90,29 @@ class Field:
         index = int(bad[0])
         value = values[index].tolist()
         return index, f"must be {self.allowed()}, got {value}"
+
+    def scalar(self, value: float | int, what: str) -> np.float64:
+        """One plain number of a scalar float field, checked like :meth:`problem` checks."""
+        number = float(value)
+        low, high = self._bounds_cached
+        if not low <= number <= high:
+            raise ValueError(f"{what} must be {self.allowed()}, got {number}")
+        return np.float64(number)
+
+    @functools.cached_property
+    def _bounds_cached(self) -> tuple[float, float]:
+        return self._bounds()
+
+    def _bounds(self) -> tuple[float, float]:
+        """The closed interval the field's values must lie in: every check at once."""
+        top = math.inf if self.allow_inf else FLOAT_MAX
+        low = -FLOAT_MAX
+        if self.positive:
+            low = max(low, 5e-324)  # the smallest float above 0: x >= it is x > 0
+        if self.minimum is not None:
+            low = max(low, self.minimum)
+        high = top if self.maximum is None else min(top, self.maximum)
+        return low, high
 
     def allowed(self) -> str:
         """What values are allowed, in words."""
@@ -127,7 +157,11 @@ class Parameters:
         object.__setattr__(self, "_binding", None)
         own = {}
         for name, field in self.FIELDS.items():
-            array = field.coerce(values[name], 1, f"{type(self).__name__}.{name}")
+            value = values[name]
+            if field.dtype is np.float64 and not field.shape and type(value) in (float, int):
+                own[name] = field.scalar(value, f"{type(self).__name__.lower()} {name}")
+                continue  # a plain number: checked without numpy, as spawn() makes many
+            array = field.coerce(value, 1, f"{type(self).__name__}.{name}")
             own[name] = self.check(name, array)[0]
         object.__setattr__(self, "_values", own)
 

@@ -82,9 +82,9 @@ class Changes:
         return bool(self.despawns or self.despawn_arrays or self.spawns or self.edits or self.links)
 
     def despawned_ids(self) -> np.ndarray:
-        """Every queued despawn, sorted by id, once each."""
+        """Every queued despawn, sorted by id (each once: a second despawn fails when asked)."""
         arrays = [np.array(self.despawns, dtype=np.int64), *self.despawn_arrays]
-        return np.unique(np.concatenate(arrays))
+        return np.sort(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
 
     def clear(self) -> None:
         self.despawns.clear()

@@ -98,7 +98,7 @@ class Composing:
                 bind.append(component)
             else:
                 others.append(component)
-        entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
+        entity = self._structure.store.ids.allocate_one(PENDING)
         single = Single(entity, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
                         mass, parameters, name, others, bind)  # fmt: skip
         self._changes.spawns.append(single)
@@ -195,8 +195,11 @@ class Composing:
         ids = np.asarray(ids, dtype=np.int64).reshape(-1)
         kinds = self._structure.store.ids.kinds(ids)
         pending = self._changes.pending
-        bad = (kinds == GONE) | np.isin(ids, np.fromiter(pending, np.int64, len(pending)))
-        if np.unique(ids).size != ids.size:
+        bad = kinds == GONE
+        if pending:
+            bad |= np.isin(ids, np.fromiter(pending, np.int64, len(pending)))
+        order = np.sort(ids)
+        if np.any(order[1:] == order[:-1]):
             bad |= _repeated(ids)
         if bad.any():
             raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "despawn")

@@ -40,6 +40,15 @@ class Ids:
         self.index = np.full(capacity, -1, dtype=np.int64)
         self.next_id = 1  # esper's convention: entity ids start at 1
 
+    def allocate_one(self, kind: int) -> int:
+        """One new id, recorded as ``kind`` (the one-at-a-time calls' path: no arrays)."""
+        entity = self.next_id
+        self.next_id += 1
+        if self.next_id > self.kind.shape[0]:
+            self._reserve(self.next_id)
+        self.kind[entity] = kind
+        return entity
+
     def allocate(self, count: int, kind: int) -> np.ndarray:
         """``count`` new ids (int64, ascending), recorded as ``kind``."""
         first = self.next_id

@@ -40,9 +40,10 @@ class Touched:
     kinds: bool = False
 
     def rows(self) -> np.ndarray:
+        """The rows whose mass changed (a row may appear twice: freed, then reused)."""
         if not self.mass_rows:
             return np.zeros(0, dtype=np.int64)
-        return np.unique(np.concatenate(self.mass_rows))
+        return np.concatenate(self.mass_rows) if len(self.mass_rows) > 1 else self.mass_rows[0]
 
 
 class Structure:
@@ -85,7 +86,9 @@ class Structure:
         kinds = self.store.ids.kinds(ids)
         particles, springs = ids[kinds == PARTICLE], ids[kinds == LINK]
         rows = self.store.ids.index[particles]
-        slots = np.union1d(self.store.ids.index[springs], self.links.slots_of_rows(rows))
+        slots = self.store.ids.index[springs]
+        if self.links.live:
+            slots = np.union1d(slots, self.links.slots_of_rows(rows))
         if slots.size:
             dead = self.links.entities[slots]
             self.links.kill(slots)
@@ -94,19 +97,21 @@ class Structure:
         if rows.size:
             self.links.forget_rows(rows)
             for table in self.tables.values():
-                before = table.count
-                table.remove(rows)
-                touched.kinds |= before > 0 and table.count == 0
-            for entity in particles.tolist():
-                self.names.pop(entity, None)
+                if table.count:
+                    table.remove(rows)
+                    touched.kinds |= table.count == 0
+            if self.names:
+                for entity in particles.tolist():
+                    self.names.pop(entity, None)
             self.store.remove(rows)
             touched.mass_rows.append(rows)
         for entity in ids[kinds == OTHER].tolist():
             self._forget_esper(entity)
             self.store.ids.kind[entity] = GONE
             touched.kinds = True
-        for entity in particles.tolist():
-            self._forget_esper(entity)
+        if self._esper_of:  # particles with user components
+            for entity in particles.tolist():
+                self._forget_esper(entity)
 
     def spawn(self, batch: ParticleSpawn, born: float, touched: Touched) -> None:
         """Give ``batch``'s particles rows, table entries, names and esper components."""

@@ -96,7 +96,7 @@ class RowTable:
     def remove(self, rows: np.ndarray) -> None:
         """Take the entries of ``rows`` out (rows without one are ignored)."""
         slots = self.slot_of_row[rows]
-        slots = np.unique(slots[slots >= 0])
+        slots = np.sort(slots[slots >= 0])  # rows are unique, and so are their slots
         if not slots.size:
             return
         end = self.count - slots.size
