@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import dynamic
 import esper_baseline
 import motes_runner
 import numpy as np
@@ -466,7 +467,7 @@ def to_json(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; exit status 1 if a float64 backend disagrees with motes."""
-    names = [*SCENES, "memory"]
+    names = [*SCENES, "memory", "dynamic"]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps (well under a minute)")
     parser.add_argument("--json", metavar="FILE", type=Path, help="write every figure as JSON")
@@ -506,9 +507,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "memory" in selected:
         print(f"  memory: {MEMORY_STEPS} motes steps of cloth-32 under tracemalloc")
         memory = memory_check()
+    churn = None
+    if "dynamic" in selected:
+        print("  dynamic: the 10,000-spark fountain, 100 spawns + 100 despawns a frame (bulk)")
+        churn = dynamic.churn_ratio(10_000, 100, 3 if args.quick else 7, 60, single=False)
     print()
     if results:
         print(report(results))
+    if churn is not None:
+        print(
+            f"\ndynamic (benchmarks/dynamic.py, fountain, 10,000 live, 100 + 100 a frame, bulk): "
+            f"{1e3 * churn['cpu']:.3f} ms CPU a frame against {1e3 * churn['still_cpu']:.3f} ms "
+            f"unchanged: {churn['ratio']:.2f}x (spread {churn['ratio_min']:.2f}-"
+            f"{churn['ratio_max']:.2f}), {churn['per_change_us']:.2f} us a change"
+        )
     if memory is not None:
         print()
         print(

@@ -124,6 +124,17 @@ def churn_ratio(live: int, churn: int, blocks: int, frames: int, single: bool) -
     return out
 
 
+def cost_per_change(live: int, blocks: int, frames: int) -> tuple[float, float]:
+    """The engine's fixed cost a frame and cost per change (s), fitted to the extra CPU time
+    of 10, 100 and 1,000 spawns + despawns a frame (bulk) at ``live`` sparks."""
+    churns = (10, 100, 1000)
+    extra = [churn_ratio(live, c, blocks, frames, False) for c in churns]
+    changes = np.array([2.0 * c for c in churns])
+    cost = np.array([r["cpu"] - r["still_cpu"] for r in extra])
+    slope, fixed = np.polyfit(changes, cost, 1)
+    return float(fixed), float(slope)
+
+
 def rss_bytes() -> int:
     with open(f"/proc/{os.getpid()}/statm") as stream:
         return int(stream.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
@@ -184,6 +195,9 @@ def main() -> None:
         spread = f"{r['ratio_min']:.2f}-{r['ratio_max']:.2f}"
         print(f"{label:<44} {1e3 * r['cpu']:9.3f} {1e3 * r['still_cpu']:9.3f} "
               f"{r['ratio']:6.2f}x {spread:>13} {r['per_change_us']:10.2f}")  # fmt: skip
+    fixed, slope = cost_per_change(10_000, blocks, args.frames)
+    print(f"engine cost of a changing frame (fit over 10, 100, 1,000 + as many a frame, 10,000 "
+          f"live): {1e6 * fixed:.0f} us a frame + {1e6 * slope:.2f} us a change")  # fmt: skip
     bulk = bulk_spawn(1_000_000)
     print(f"bulk spawn rate, 1,000,000 particles: {bulk['spawn_rate'] / 1e6:.1f} M particles/s")
     print(f"build a 1,000,000-particle world and take its first step: "

@@ -75,8 +75,6 @@ class Changes:
     links: list[LinkSpawn] = field(default_factory=list)
     pending: set[int] = field(default_factory=set)
     """Despawns queued (so a second despawn of the same id fails at once)."""
-    particles: set[int] = field(default_factory=set)
-    """Particles queued for spawning (springs may join them before they are applied)."""
 
     def __bool__(self) -> bool:
         return bool(self.despawns or self.despawn_arrays or self.spawns or self.edits or self.links)
@@ -93,7 +91,6 @@ class Changes:
         self.edits.clear()
         self.links.clear()
         self.pending.clear()
-        self.particles.clear()
 
 
 def merged_links(batches: list[LinkSpawn]) -> LinkSpawn | None:

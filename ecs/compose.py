@@ -29,7 +29,7 @@ from motes.components import (
 from motes.components.base import Field, Parameters
 from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
 from motes.ecs.errors import UnknownEntityError
-from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING
+from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE
 
 if TYPE_CHECKING:
     from motes.ecs.structure import Structure
@@ -98,11 +98,10 @@ class Composing:
                 bind.append(component)
             else:
                 others.append(component)
-        entity = self._structure.store.ids.allocate_one(PENDING)
+        entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
         single = Single(entity, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
                         mass, parameters, name, others, bind)  # fmt: skip
         self._changes.spawns.append(single)
-        self._changes.particles.add(entity)
         return entity
 
     def spawn_particle(
@@ -170,12 +169,11 @@ class Composing:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
             batch.names = [str(name) for name in names]
         if ids is None:
-            batch.ids = self._structure.store.ids.allocate(n, PENDING)
+            batch.ids = self._structure.store.ids.allocate(n, PENDING_PARTICLE)
         else:
             batch.ids = np.asarray(ids, dtype=np.int64).reshape(n)
-            self._structure.store.ids.claim(batch.ids, PENDING)
+            self._structure.store.ids.claim(batch.ids, PENDING_PARTICLE)
         self._changes.spawns.append(batch)
-        self._changes.particles.update(batch.ids.tolist())
         return batch.ids
 
     def skip_ids(self, next_id: int) -> None:
@@ -339,16 +337,10 @@ class Composing:
     def _particles_or_pending(self, ids: np.ndarray) -> np.ndarray:
         """Whether each id is a particle or a particle queued for spawning, and not despawning."""
         kinds = self._structure.store.ids.kinds(ids)
-        ok = (kinds == PARTICLE) | (kinds == PENDING)
+        ok = (kinds == PARTICLE) | (kinds == PENDING_PARTICLE)
         if self._changes.pending:
             ok &= ~np.isin(ids, np.fromiter(self._changes.pending, np.int64))
-        if (kinds == PENDING).any():
-            ok[kinds == PENDING] = self._pending_particles(ids[kinds == PENDING])
         return ok
-
-    def _pending_particles(self, ids: np.ndarray) -> np.ndarray:
-        queued = self._changes.particles
-        return np.array([i in queued for i in ids.tolist()], dtype=bool)
 
 
 def _component_class(kind: Any) -> type[Parameters]:

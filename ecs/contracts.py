@@ -139,8 +139,8 @@ class ForceModel:
         """Potential energy (J) at ``position``; 0 for non-conservative models."""
         return 0.0
 
-    def constant_force(self, rows: np.ndarray) -> np.ndarray:
-        """A constant model's force (N, float64 (K, 3)) on ``rows`` (int64 (K,))."""
+    def constant_force(self, rows: np.ndarray | slice) -> np.ndarray:
+        """A constant model's force (N, float64 (K, 3)) on ``rows`` (int64 (K,), or a slice)."""
         raise NotImplementedError
 
     def sync(self, world: WorldView) -> None:

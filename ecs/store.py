@@ -20,10 +20,12 @@ import numpy as np
 
 from motes.ecs.storage import Columns, State
 
-GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED = 0, 1, 2, 3, 4, 5
+GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
 """Kinds of entity id: despawned (or never made), particle, spring, another entity (esper),
-spawned but not yet applied (see :mod:`motes.ecs.changes`), or passed over by
-:meth:`Ids.skip_to` and so still free to be claimed once, by a restart."""
+spawned but not yet applied (see :mod:`motes.ecs.changes`; a particle so has a kind of its
+own, which springs may join), or passed over by :meth:`Ids.skip_to` and so still free to be
+claimed once, by a restart."""
+QUEUED = (PENDING, PENDING_PARTICLE)
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -57,6 +59,11 @@ class Ids:
         ids = np.arange(first, first + count, dtype=np.int64)
         self.kind[first : first + count] = kind
         return ids
+
+    def pending(self, ids: np.ndarray) -> np.ndarray:
+        """Whether each id is queued for spawning (of any kind), bool."""
+        kinds = self.kinds(ids)
+        return (kinds == PENDING) | (kinds == PENDING_PARTICLE)
 
     def skip_to(self, next_id: int) -> None:
         """Hand out ``next_id`` next; the ids passed over may each be claimed once."""
@@ -120,6 +127,8 @@ class ParticleStore:
         self.live = 0
         self.mass_version = 0
         """Counts mass writes: models that keep masses gather them again when it moved."""
+        self.ordered = True
+        """Whether the rows in use, holes aside, ascend by entity id."""
         self._free = np.zeros(0, dtype=np.int64)  # a stack of holes, most recently freed last
         self._free_count = 0
         self._allocate(capacity)
@@ -186,17 +195,29 @@ class ParticleStore:
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
         rows[reused:] = np.arange(self.rows, self.rows + fresh)
+        where: np.ndarray | slice = rows
+        if not reused:  # new rows only: a slice writes them several times faster
+            where = slice(self.rows, self.rows + fresh)
         if fresh:
             self.rows += fresh
             self._columns = None
-        self.position[rows] = position
-        self.velocity[rows] = velocity
-        self.force[rows] = 0.0
-        self.born[rows] = born
-        self.row_entity[rows] = ids
-        self.set_mass(rows, mass)
-        self.ids.kind[ids] = PARTICLE
-        self.ids.index[ids] = rows
+        self.position[where] = position
+        self.velocity[where] = velocity
+        if reused:  # rows past the ones in use are zero already (made so, or zeroed when freed)
+            self.force[where] = 0.0
+        if reused or born != 0.0:
+            self.born[where] = born
+        self.row_entity[where] = ids
+        self.set_mass(where, mass)
+        at: np.ndarray | slice = ids
+        if n and ids[-1] - ids[0] == n - 1:  # consecutive ids, as handed out: a slice again
+            at = slice(int(ids[0]), int(ids[-1]) + 1)
+        self.ids.kind[at] = PARTICLE
+        self.ids.index[at] = rows
+        if reused or (
+            fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
+        ):
+            self.ordered = False  # a hole refilled, or a restart's lower id after higher ones
         self.live += n
         return rows
 
@@ -221,12 +242,12 @@ class ParticleStore:
         self._free_count += count
         self.live -= count
 
-    def set_mass(self, rows: np.ndarray, mass: np.ndarray) -> None:
+    def set_mass(self, rows: np.ndarray | slice, mass: np.ndarray) -> None:
         """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""
         self.mass_version += 1
         self.mass[rows] = mass
         finite = ~np.isinf(mass)
-        inverse = np.zeros(rows.shape[0])
+        inverse = np.zeros(np.shape(mass))
         np.divide(1.0, mass, out=inverse, where=finite)
         self.inverse_mass[rows] = inverse
         self.inverse_mass_xyz[rows] = inverse[:, None]
@@ -252,8 +273,7 @@ class ParticleStore:
 
     def in_id_order(self) -> bool:
         """Whether the rows in use are exactly the live particles, ascending by entity id."""
-        entities = self.row_entity[: self.rows]
-        return self.holes == 0 and bool(np.all(entities[1:] > entities[:-1]))
+        return self.holes == 0 and self.ordered
 
     def compact(self) -> np.ndarray:
         """Move the live particles to rows [0, live) in entity-id order; return the map from old
@@ -276,4 +296,5 @@ class ParticleStore:
         self.rows = order.shape[0]
         self._free_count = 0
         self._columns = None
+        self.ordered = True
         return moved

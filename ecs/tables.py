@@ -50,7 +50,17 @@ class RowTable:
             name: np.zeros((capacity, *f.shape), dtype=f.dtype)
             for name, f in component.FIELDS.items()
         }
-        self.slot_of_row = np.full(row_capacity, -1, dtype=np.int64)
+        self._row_capacity = row_capacity
+        self._slot_of_row: np.ndarray | None = (
+            None  # made on the first entry: most tables stay empty
+        )
+
+    @property
+    def slot_of_row(self) -> np.ndarray:
+        """Per store row, the slot of its entry, int64 (-1 for none)."""
+        if self._slot_of_row is None:
+            self._slot_of_row = np.full(self._row_capacity, -1, dtype=np.int64)
+        return self._slot_of_row
 
     @property
     def rows(self) -> np.ndarray:
@@ -68,7 +78,9 @@ class RowTable:
 
     def grow_rows(self, row_capacity: int) -> None:
         """Follow the store's capacity."""
-        self.slot_of_row = _grow(self.slot_of_row, row_capacity, -1)
+        self._row_capacity = row_capacity
+        if self._slot_of_row is not None:
+            self._slot_of_row = _grow(self._slot_of_row, row_capacity, -1)
 
     def put(self, rows: np.ndarray, entities: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Give ``rows`` (int64 (n,), unique) entries with checked ``values`` (n, *shape) per
@@ -115,7 +127,7 @@ class RowTable:
         self.version += 1
 
     def has(self, row: int) -> bool:
-        return bool(self.slot_of_row[row] >= 0)
+        return self._slot_of_row is not None and bool(self._slot_of_row[row] >= 0)
 
     def get(self, row: int, name: str) -> Any:
         """Field ``name`` of the entry of ``row`` (a view for vector fields)."""
@@ -129,8 +141,10 @@ class RowTable:
     def remap(self, moved: np.ndarray, row_capacity: int) -> None:
         """Apply a store compaction's old-to-new row map."""
         self._rows[: self.count] = moved[self._rows[: self.count]]
-        self.slot_of_row = np.full(row_capacity, -1, dtype=np.int64)
-        self.slot_of_row[self.rows] = np.arange(self.count)
+        self._row_capacity = row_capacity
+        self._slot_of_row = None
+        if self.count:
+            self.slot_of_row[self.rows] = np.arange(self.count)
         self.version += 1
 
 

@@ -32,7 +32,7 @@ from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
 from motes.ecs.storage import Columns, State
-from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, PENDING
+from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, QUEUED
 from motes.ecs.structure import STATE_COLUMNS, Structure, Touched
 from motes.ecs.tables import LinkTable, RowTable
 
@@ -248,7 +248,7 @@ class World(Composing):
         """
         self._flush()
         kind = self._structure.kind(int(entity))
-        if kind in (GONE, PENDING):
+        if kind == GONE or kind in QUEUED:
             raise UnknownEntityError(int(entity), "component")
         if not self.has(entity, component_type):
             raise KeyError(f"entity {entity} has no {component_type.__name__} component")
@@ -535,9 +535,9 @@ class World(Composing):
             edits.clear()
         changes, structure = self._changes, self._structure
         despawned = changes.despawned_ids()
-        kinds = structure.store.ids.kinds(despawned)
-        self._cancel(despawned[kinds == PENDING])
-        structure.despawn(despawned[kinds != PENDING], touched)
+        queued = structure.store.ids.pending(despawned)
+        self._cancel(despawned[queued])
+        structure.despawn(despawned[~queued], touched)
         self._drop_links_to(despawned)
         for batch in _batches(changes.spawns):
             if isinstance(batch, ParticleSpawn):
@@ -659,7 +659,7 @@ class World(Composing):
         base = None
         if self._constant:
             base = self._base[: columns.count]
-            self._set_base(np.arange(columns.count))
+            self._set_base(slice(0, columns.count))
         self._forces = Evaluator(
             schedule.stage(Stage.CLEAR), models, columns.count, self._governor, base
         )
@@ -675,7 +675,7 @@ class World(Composing):
         )
         self._record_systems = schedule.stage(Stage.RECORD)
 
-    def _set_base(self, rows: np.ndarray) -> None:
+    def _set_base(self, rows: np.ndarray | slice) -> None:
         """The constant forces of ``rows``: the first constant model's, plus any others'."""
         first, *others = self._constant
         self._base[rows] = first.constant_force(rows)

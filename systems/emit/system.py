@@ -70,7 +70,9 @@ class Emit(PostStep):
         if count <= 0:
             return
         rng = generator(emitter.seed, entity, frame, EMISSION)
-        axis = np.asarray(emitter.direction)
+        axis = np.asarray(emitter.direction, dtype=np.float64)
+        norm = float(np.linalg.norm(axis))  # an edited direction need not be of unit length
+        axis = axis / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
         low, high = np.asarray(emitter.speed).tolist()
         velocity = (
             cone_directions(rng, count, axis, emitter.spread)

@@ -28,7 +28,7 @@ class UniformGravity(ForceModel):
         self.gravity = world.gravity.copy()
         self.world = world
 
-    def constant_force(self, rows: np.ndarray) -> np.ndarray:
+    def constant_force(self, rows: np.ndarray | slice) -> np.ndarray:
         columns = self.world.columns
         mass = np.where(columns.inverse_mass[rows] > 0, columns.mass[rows], 0.0)
         return mass[:, None] * self.gravity[None, :]
