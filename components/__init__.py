@@ -1,5 +1,6 @@
 """motes components: plain data that entities carry. Units are SI, vectors float64 of shape (3,)."""
 
+from motes.components.contacts import Cable, ContactSettings, Plane, Radius, Rod
 from motes.components.fluid import Buoyancy
 from motes.components.links import Anchor, Spring
 from motes.components.particle import (
@@ -17,6 +18,8 @@ from motes.components.particle import (
 __all__ = [
     "Anchor",
     "Buoyancy",
+    "Cable",
+    "ContactSettings",
     "Damping",
     "Drag",
     "Force",
@@ -24,7 +27,10 @@ __all__ = [
     "Lifetime",
     "Mass",
     "Name",
+    "Plane",
     "Position",
+    "Radius",
+    "Rod",
     "Spring",
     "Velocity",
 ]

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 import numpy as np
 
 from motes.components import (
+    Cable,
     Damping,
     Drag,
     Force,
@@ -22,7 +23,10 @@ from motes.components import (
     Lifetime,
     Mass,
     Name,
+    Plane,
     Position,
+    Radius,
+    Rod,
     Spring,
     Velocity,
 )
@@ -69,6 +73,9 @@ class Composing:
         if Spring in kinds:
             spring = components[kinds.index(Spring)]
             return int(self._connect([spring.a], [spring.b], spring.field_values(), [spring])[0])
+        for bond in components:
+            if isinstance(bond, Rod | Cable):
+                self._check_bond(bond)
         entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
         return entity
@@ -126,6 +133,7 @@ class Composing:
         gravitating: Any = False,
         names: Sequence[str] | None = None,
         lifetimes: Any = None,
+        radii: Any = None,
         **components: Any,
     ) -> np.ndarray:
         """Spawn N particles at once and return their ids (int64 (N,), ascending).
@@ -133,7 +141,8 @@ class Composing:
         ``positions`` (N, 3) m; ``velocities`` (N, 3) m/s or None (at rest); ``masses`` kg,
         scalar or (N,) (``inf``: immovable). Optional, each a scalar (for all) or one per
         particle: ``damping`` (fraction kept per second), ``drag`` ((2,) or (N, 2) as
-        (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s); ``names``: N strings. Further
+        (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s), ``radii`` (m, >= 0: spheres that
+        collide; 0 a point); ``names``: N strings. Further
         keywords give other per-particle parameter components by class, as columns:
         ``spawn_particles(p, Anchor={"point": points, "stiffness": 10.0})``. No Python object is
         made per particle; the result is bit-identical to spawning them one at a time.
@@ -148,7 +157,7 @@ class Composing:
             ),
             mass=Mass.columns(n, {"kg": masses})["kg"],
         )  # fmt: skip
-        optional = {Damping: damping, Lifetime: lifetimes}
+        optional = {Damping: damping, Lifetime: lifetimes, Radius: radii}
         for kind, value in optional.items():
             if value is not None:
                 batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
@@ -300,6 +309,82 @@ class Composing:
         links.bind = [(int(ids[0]), obj) for obj in bind]
         self._changes.links.append(links)
         return ids
+
+    # --- planes, rods and cables ---------------------------------------------------------------
+
+    def plane(
+        self,
+        normal: Iterable[float],
+        offset: float = 0.0,
+        restitution: float = 0.0,
+        friction: float = 0.0,
+    ) -> int:
+        """Spawn the half-space n . x >= ``offset`` (m, along the unit normal; ``normal`` is
+        normalised) that particles are kept in, with its ``restitution`` in [0, 1] and Coulomb
+        ``friction``; returns its entity id."""
+        return self.spawn(Plane(tuple(normal), offset, restitution, friction))  # type: ignore[arg-type]
+
+    def rod(
+        self,
+        a: int,
+        b: int | None = None,
+        *,
+        point: Iterable[float] | None = None,
+        length: float | None = None,
+    ) -> int:
+        """Join particle ``a`` to particle ``b`` (or to the fixed ``point``, m) at the fixed
+        distance ``length`` (m; default: the current distance); returns the rod's entity id."""
+        return self._bond(Rod, a, b, point, length, {})
+
+    def cable(
+        self,
+        a: int,
+        b: int | None = None,
+        *,
+        point: Iterable[float] | None = None,
+        length: float | None = None,
+        restitution: float = 0.0,
+    ) -> int:
+        """Join ``a`` to ``b`` (or ``point``) by a cable of maximum length ``length`` (m;
+        default: the current distance) that rebounds with ``restitution`` when it goes taut;
+        returns its entity id."""
+        return self._bond(Cable, a, b, point, length, {"restitution": restitution})
+
+    def _bond(
+        self,
+        kind: type[Rod] | type[Cable],
+        a: int,
+        b: int | None,
+        point: Iterable[float] | None,
+        length: float | None,
+        extra: dict[str, Any],
+    ) -> int:
+        fixed = None if point is None else tuple(float(c) for c in point)
+        if length is None:
+            ends = [a] if b is None else [a, b]
+            bad = ~self._particles_or_pending(np.array(ends, dtype=np.int64))
+            if bad.any():
+                raise UnknownEntityError(int(ends[int(np.flatnonzero(bad)[0])]), kind.kind)
+            self._flush()  # the current distance needs the ends' current positions
+            where = self.positions_of(ends)  # type: ignore[attr-defined]
+            other = np.array(fixed, dtype=np.float64) if b is None else where[1]
+            length = float(np.sqrt(np.sum((where[0] - other) ** 2)))
+        return self.spawn(kind(a, b, fixed, length, **extra))  # type: ignore[arg-type]
+
+    def _check_bond(self, bond: Rod | Cable) -> None:
+        """A rod's or cable's ends must be particles (or queued ones), not both immovable."""
+        ends = np.array(bond.ends(), dtype=np.int64)
+        bad = ~self._particles_or_pending(ends)
+        if bad.any():
+            raise UnknownEntityError(int(ends[np.flatnonzero(bad)[0]]), f"a {bond.kind}'s end")
+        store = self._structure.store
+        known = store.ids.kinds(ends) == PARTICLE
+        if known.all():
+            immovable = store.inverse_mass[store.ids.index[ends]] == 0.0
+            if bond.b is not None and immovable.all():
+                raise ValueError(f"a {bond.kind} joins two immovable particles")
+            if bond.b is None and immovable.all():
+                raise ValueError(f"a {bond.kind} joins an immovable particle to a fixed point")
 
     # --- checks -------------------------------------------------------------------------------
 

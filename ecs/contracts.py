@@ -79,6 +79,17 @@ class WorldView(Protocol):
         """The active force models, in run order."""
         ...
 
+    @property
+    def contacts(self) -> Any:
+        """The world's :class:`~motes.components.ContactSettings`."""
+        ...
+
+    @property
+    def version(self) -> int:
+        """A count that moves with every applied structural change (spawn, despawn, a component
+        added or removed, a mass edit, a compaction): for systems that cache what they derive."""
+        ...
+
     def active_integrator(self) -> Integrator:
         """The integrator the next step uses."""
         ...
@@ -279,6 +290,34 @@ class PostStep:
         raise NotImplementedError
 
     def advance(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        return self.name
+
+
+class Constraint:
+    """A system of the ``constrain`` stage: it projects the state after the integrate stage.
+
+    ``constrain(columns, start, dt)`` changes ``columns.state`` in place; ``start`` is the state
+    the step began from (positions m and velocities m/s, float64 (N, 3), copies the system may
+    read but not keep). Like a post-step system it declares ``wanted`` and is built from the
+    world. ``keeps_finite`` as for :class:`PostStep`.
+    """
+
+    name: ClassVar[str]
+    stage: ClassVar[Stage] = Stage.CONSTRAIN
+    order: ClassVar[int] = 0
+    keeps_finite: ClassVar[bool] = False
+
+    @classmethod
+    def wanted(cls, world: WorldView) -> bool:
+        raise NotImplementedError
+
+    def __init__(self, world: WorldView) -> None:
+        raise NotImplementedError
+
+    def constrain(self, columns: Columns, start: State, dt: float) -> None:
         raise NotImplementedError
 
     def describe(self) -> str:

@@ -5,7 +5,9 @@ A step is a fixed sequence of named stages; each stage must be complete before t
 1. ``clear``     zero the force accumulators
 2. ``force``     every active force model adds its force, at the current state
 3. ``integrate`` the integrator advances the state by dt (then post-step systems such as damping)
-4. ``record``    observers (the Rerun recorder) look at the new state
+4. ``constrain`` contacts and hard constraints project the new state (after damping), so what
+                 is recorded satisfies them
+5. ``record``    observers (the Rerun recorder) look at the new state
 
 Systems declare their stage and an ``order`` within it. The schedule sorts by (stage, order, name)
 and never by registration order, so registering the same systems in any order gives the same
@@ -25,11 +27,12 @@ class Stage(IntEnum):
     CLEAR = 0
     FORCE = 1
     INTEGRATE = 2
-    RECORD = 3
+    CONSTRAIN = 3
+    RECORD = 4
 
     @property
     def label(self) -> str:
-        """Lower-case stage name: ``clear``, ``force``, ``integrate``, ``record``."""
+        """Lower-case stage name: ``clear``, ``force``, ``integrate``, ``constrain``, ``record``."""
         return self.name.lower()
 
 

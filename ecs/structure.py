@@ -19,6 +19,7 @@ import numpy as np
 
 from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters
+from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
 from motes.ecs.changes import LinkSpawn, ParticleSpawn
 from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
 from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
@@ -57,6 +58,7 @@ class Structure:
         self._esper_of: dict[int, int] = {}  # motes id -> esper id
         self._motes_of: dict[int, int] = {}  # esper id -> motes id
         self.mass_changed: list[int] = []  # rows of mass edits since the world last looked
+        self.bonds_of: dict[int, set[int]] = {}  # particle id -> the rods and cables joined to it
         with self.in_esper():
             pass
 
@@ -101,7 +103,12 @@ class Structure:
                 self.names.pop(entity, None)
             self.store.remove(rows)
             touched.mass_rows.append(rows)
-        for entity in ids[kinds == OTHER].tolist():
+        # A particle takes its rods and cables along, like its springs.
+        bonds = {b for entity in particles.tolist() for b in self.bonds_of.get(entity, ())}
+        others = set(ids[kinds == OTHER].tolist()) | bonds
+        touched.kinds |= bool(bonds)
+        for entity in sorted(others):
+            touched.kinds |= self._is_constraint(entity)
             self._forget_esper(entity)
             self.store.ids.kind[entity] = GONE
         for entity in particles.tolist():
@@ -128,10 +135,14 @@ class Structure:
         for entity, obj in batch.bind:
             self.bind(entity, obj)
 
-    def spawn_other(self, entity: int, components: list[Any]) -> None:
+    def spawn_other(
+        self, entity: int, components: list[Any], touched: Touched | None = None
+    ) -> None:
         """An entity that is not a particle nor a spring: its components live in esper."""
         self.store.ids.kind[entity] = OTHER
         self._add_esper(entity, components)
+        if touched is not None:
+            touched.kinds |= any(isinstance(c, CONSTRAINT_TYPES) for c in components)
 
     def connect(self, batch: LinkSpawn) -> None:
         """Make ``batch``'s springs (ids above every spring's, so id order is kept)."""
@@ -164,6 +175,7 @@ class Structure:
             table.put(rows, np.array([entity]), values)
             self.bind(entity, component)
         else:
+            touched.kinds |= isinstance(component, CONSTRAINT_TYPES)
             self._add_esper(entity, [component])
 
     def remove_component(self, entity: int, kind: type, touched: Touched) -> None:
@@ -175,6 +187,9 @@ class Structure:
         elif self.store.ids.kind[entity] == PARTICLE and kind is Name:
             self.names.pop(entity, None)
         else:
+            touched.kinds |= kind in CONSTRAINT_TYPES
+            if kind in (Rod, Cable):
+                self._unindex_bond(entity)
             with self.in_esper():
                 esper.remove_component(self._esper_of[entity], kind)
 
@@ -237,6 +252,8 @@ class Structure:
         return self._motes_of[esper_entity]
 
     def _add_esper(self, entity: int, components: list[Any]) -> None:
+        if any(isinstance(c, Rod | Cable) for c in components):
+            self._unindex_bond(entity)  # a new rod or cable replaces the entity's old one
         with self.in_esper():
             found = self._esper_of.get(entity)
             if found is None:
@@ -245,8 +262,38 @@ class Structure:
                 self._motes_of[found] = entity
             for component in components:
                 esper.add_component(found, component)
+        for component in components:
+            if isinstance(component, Rod | Cable):
+                for end in component.ends():
+                    self.bonds_of.setdefault(end, set()).add(entity)
+
+    def _bond_components(self, entity: int) -> list[Any]:
+        found = self._esper_of.get(entity)
+        if found is None:
+            return []
+        with self.in_esper():
+            bonds = [esper.try_component(found, kind) for kind in (Rod, Cable)]
+        return [bond for bond in bonds if bond is not None]
+
+    def _unindex_bond(self, entity: int) -> None:
+        """Forget ``entity``'s rods and cables in :attr:`bonds_of`."""
+        for bond in self._bond_components(entity):
+            for end in bond.ends():
+                joined = self.bonds_of.get(end)
+                if joined is not None:
+                    joined.discard(entity)
+                    if not joined:
+                        del self.bonds_of[end]
+
+    def _is_constraint(self, entity: int) -> bool:
+        found = self._esper_of.get(entity)
+        if found is None:
+            return False
+        with self.in_esper():
+            return any(esper.has_component(found, kind) for kind in CONSTRAINT_TYPES)
 
     def _forget_esper(self, entity: int) -> None:
+        self._unindex_bond(entity)
         found = self._esper_of.pop(entity, None)
         if found is None:
             return

@@ -19,7 +19,7 @@ from typing import Any, TypeVar
 import esper
 import numpy as np
 
-from motes.components import Force, Mass, Name, Position, Spring, Velocity
+from motes.components import ContactSettings, Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters, vector3
 from motes.ecs.changes import Changes, ParticleSpawn, Single, gather_singles, merged_links
 from motes.ecs.compose import Composing
@@ -64,6 +64,7 @@ class World(Composing):
         integrator: str = DEFAULT_INTEGRATOR,
         gravitational_constant: float = GRAVITATIONAL_CONSTANT,
         softening: float = 0.0,
+        contacts: ContactSettings | None = None,
     ) -> None:
         self._structure = Structure()
         self._changes = Changes()
@@ -83,11 +84,16 @@ class World(Composing):
         self._layout_dirty = True  # rows or the set of wanted systems changed: wire again
         self._governor: ThreadGovernor | None = None  # kept across rebuilds (ecs.governor)
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # for interpolation
+        self._constrain: list[Any] = []  # the constrain stage's systems
+        self._start = (np.zeros((0, 3)), np.zeros((0, 3)))  # the step's start state, for them
+        self.version = 0
+        """Counts applied structural changes (see :class:`~motes.ecs.contracts.WorldView`)."""
         self._accumulated = 0.0  # s of real time not yet simulated (advance)
         self.gravity = gravity
         self.integrator = integrator
         self.gravitational_constant = gravitational_constant
         self.softening = softening
+        self.contacts = contacts if contacts is not None else ContactSettings()
         self.frame = 0
         """Steps taken since the world was made."""
         self.time = 0.0
@@ -144,13 +150,26 @@ class World(Composing):
         self._softening = float(value)
         self._model_dirty = True
 
+    @property
+    def contacts(self) -> ContactSettings:
+        """Particle-particle contact settings (restitution, friction, threshold, iterations)."""
+        return self._contacts
+
+    @contacts.setter
+    def contacts(self, value: ContactSettings) -> None:
+        if not isinstance(value, ContactSettings):
+            raise TypeError(f"contacts: expected ContactSettings, got {type(value).__name__}")
+        self._contacts = value
+        self._model_dirty = True
+
     # --- systems -------------------------------------------------------------------------------
 
     def add_system(self, system: Any) -> None:
         """Schedule a user system (needs ``name``, ``stage``, ``order`` and its stage's method).
 
         Stage methods: clear ``clear(force)``, force ``accumulate(position, velocity, force)``,
-        integrate ``advance(columns, dt, forces)``, record ``observe(world)``. A system with a
+        integrate ``advance(columns, dt, forces)``, constrain ``constrain(columns, start, dt)``
+        (``start``: the state the step began from), record ``observe(world)``. A system with a
         ``rebuild(world)`` method gets it called after each rebuild of the model.
         """
         Schedule([*self._user_systems, system])  # a taken name fails here
@@ -383,11 +402,16 @@ class World(Composing):
             started = perf_counter() if governor is not None else 0.0
             if integrator.needs_start_forces and not integrator.forces_at_start(columns, forces):
                 forces(columns.state, columns.force)  # the clear and force stages
+            start = self._keep_start(columns) if self._constrain else None
             check = integrator.step(columns, dt, forces)
             if governor is not None:
                 governor.observe(perf_counter() - started)
             for system in self._post_step:
                 system.advance(columns, dt, forces)
+            if start is not None:
+                for system in self._constrain:
+                    system.constrain(columns, start, dt)
+                check = check if self._constrain_keeps_finite else None
             # What the integrator found scanning the new state (see Integrator.step), trusted
             # only if no later system could have changed it; None makes the guard scan itself.
             self.state_check = check if self._post_step_keeps_finite else None
@@ -406,6 +430,18 @@ class World(Composing):
         finally:
             self._stepping = False
         self._flush()
+
+    def _keep_start(self, columns: Columns) -> State:
+        """Copies of the positions and velocities the step starts from, for the constrain stage."""
+        x0, v0 = self._start
+        n = columns.count
+        if x0.shape[0] < n:
+            x0, v0 = np.zeros((2 * n, 3)), np.zeros((2 * n, 3))
+            self._start = (x0, v0)
+        start = State(x0[:n], v0[:n])
+        np.copyto(start.position, columns.state.position)
+        np.copyto(start.velocity, columns.state.velocity)
+        return start
 
     def run(self, frames: int, dt: float) -> None:
         """Take ``frames`` steps of ``dt`` seconds."""
@@ -485,6 +521,7 @@ class World(Composing):
         self._forces = TimedEvaluator(evaluator, models, clear)
         self._integrator = stand_ins[id(self._integrator)]
         self._post_step = [stand_ins[id(s)] for s in self._post_step]
+        self._constrain = [stand_ins[id(s)] for s in self._constrain]
         self._record_systems = [stand_ins[id(s)] for s in self._record_systems]
         try:
             started = perf_counter()
@@ -532,7 +569,7 @@ class World(Composing):
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
             else:
-                structure.spawn_other(*batch)
+                structure.spawn_other(*batch, touched=touched)
         for action, entity, component in changes.edits:
             if structure.kind(entity) == GONE:
                 continue  # despawned in this batch
@@ -544,6 +581,7 @@ class World(Composing):
         if links is not None:
             structure.connect(links)
         changes.clear()
+        self.version += 1
         if structure.store.wants_compaction():
             structure.compact(touched)
         if structure.links.wants_compaction():
@@ -587,6 +625,7 @@ class World(Composing):
             links.values = {k: v[keep] for k, v in links.values.items()}
 
     def _compact_now(self) -> None:
+        self.version += 1
         touched = Touched()
         self._structure.compact(touched)
         self._touched(touched)
@@ -656,6 +695,10 @@ class World(Composing):
         self._post_step = [s for s in integrate if s is not self._integrator]
         self._post_step_keeps_finite = all(
             getattr(s, "keeps_finite", False) for s in self._post_step
+        )
+        self._constrain = schedule.stage(Stage.CONSTRAIN)
+        self._constrain_keeps_finite = all(
+            getattr(s, "keeps_finite", False) for s in self._constrain
         )
         self._record_systems = schedule.stage(Stage.RECORD)
 
@@ -729,6 +772,11 @@ def _forget_esper_world(name: str) -> None:
         esper.delete_world(name)
 
 
-_STAGE_METHOD = {Stage.FORCE: "accumulate", Stage.INTEGRATE: "step", Stage.RECORD: "observe"}
+_STAGE_METHOD = {
+    Stage.FORCE: "accumulate",
+    Stage.INTEGRATE: "step",
+    Stage.CONSTRAIN: "constrain",
+    Stage.RECORD: "observe",
+}
 
 __all__ = ["DEFAULT_GRAVITY", "GRAVITATIONAL_CONSTANT", "Force", "Position", "Velocity", "World"]

@@ -97,7 +97,7 @@ def test_stages_run_in_named_order():
     world = chain_world()
     stages = [s.stage for s in world.schedule]
     assert stages == sorted(stages)
-    assert [s.label for s in Stage] == ["clear", "force", "integrate", "record"]
+    assert [s.label for s in Stage] == ["clear", "force", "integrate", "constrain", "record"]
 
 
 class Wind:

@@ -1,0 +1,302 @@
+"""One step of contacts and links on plain arrays: :func:`solve` corrects the state in place.
+
+The kernels are in :mod:`~motes.systems.constraints.grid` (broadphase) and
+:mod:`~motes.systems.constraints.passes` (sweeps); this module sizes the scratch, calls them in
+order and reads their counters. The method and its derivations are in docs/physics.md.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from motes.systems.constraints import grid, passes
+
+MARGIN = 1.1
+"""A pair is a candidate while |x_a - x_b| < MARGIN (r_a + r_b), a plane candidate while its gap
+is below (MARGIN - 1) 2 r; the grid's cell is MARGIN 2 r_max. It must exceed 1 so that the
+corrections of a sweep reach pairs that were apart at the integrated positions; 1.1 settles a
+pile fastest for its cost (docs/physics.md)."""
+
+
+class Planes(NamedTuple):
+    """normal float64 (P, 3), unit; offset (P,) m; restitution (P,); friction (P,): in the
+    solve order (entity id)."""
+
+    normal: np.ndarray
+    offset: np.ndarray
+    restitution: np.ndarray
+    friction: np.ndarray
+
+
+class Links(NamedTuple):
+    """Rods and cables in the solve order (entity id): rows ``a``, ``b`` int64 (L,) (b = -1: to
+    ``point`` (L, 3), m), ``length`` (L,) m, ``is_cable`` bool (L,), ``restitution`` (L,)."""
+
+    a: np.ndarray
+    b: np.ndarray
+    point: np.ndarray
+    length: np.ndarray
+    is_cable: np.ndarray
+    restitution: np.ndarray
+
+
+def no_planes() -> Planes:
+    return Planes(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+
+
+def no_links() -> Links:
+    none = np.zeros(0, dtype=np.int64)
+    return Links(none, none.copy(), np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool), np.zeros(0))
+
+
+class Diagnostics(NamedTuple):
+    """What one :func:`solve` did. Contacts count the candidates that touched or were corrected
+    in some sweep (the ones the velocity pass solved); taut links count rods and taut cables."""
+
+    pair_candidates: int
+    plane_candidates: int
+    pair_contacts: int
+    plane_contacts: int
+    taut_links: int
+    max_penetration: float
+    """Deepest remaining overlap (m) over all candidates at the end of the step, 0 if none."""
+
+    @property
+    def contacts(self) -> int:
+        return self.pair_contacts + self.plane_contacts
+
+
+NOTHING = Diagnostics(0, 0, 0, 0, 0, 0.0)
+
+
+class Scratch:
+    """Working arrays of the solver; they grow when a step needs more and never shrink, so a
+    steady state allocates nothing. They carry nothing from one step to the next that the
+    results depend on (no cached impulses, no warm start): any Scratch gives the same bits."""
+
+    GROWTH = 2
+    """Buffers that overflow are regrown to this many times what was needed."""
+
+    def __init__(self) -> None:
+        self.particles = -1
+        self.cells = -1
+        self.pair_cap = 0
+        self.plane_cap = 0
+        self.link_cap = -1
+        self.bounds = np.zeros(7)
+        self.counts = np.zeros((2, 5), dtype=np.int64)
+        self.stats = np.zeros((3, 4))
+        self.sides = np.zeros(4, dtype=np.int64)
+        self.k_lo = np.zeros(3, dtype=np.int64)
+        self.dims = np.ones(3, dtype=np.int64)
+        self.wrap = np.zeros(3, dtype=np.bool_)
+        self.ensure_particles(0)
+        self.ensure_cells(1)
+        self.ensure_pairs(64)
+        self.ensure_planes(64)
+        self.ensure_links(0)
+        self.grow_events = 0
+        """How many times a buffer had to grow (memory is flat once this stops rising)."""
+
+    def ensure_particles(self, n: int) -> None:
+        if n <= self.particles:
+            return
+        self.particles = n
+        self.x_int = np.zeros((n, 3))
+        self.v_int = np.zeros((n, 3))
+        self.corrected = np.zeros(n, dtype=np.uint8)
+        self.side = np.zeros(n, dtype=np.uint8)
+        self.rows = np.zeros(n, dtype=np.int64)
+        self.points = np.zeros(n, dtype=np.int64)
+        self.cell_of = np.zeros(n, dtype=np.int64)
+        self.sorted_x = np.zeros((n, 3))
+        self.sorted_row = np.zeros(n, dtype=np.int64)
+        self.sorted_r = np.zeros(n)
+
+    def ensure_cells(self, cells: int) -> None:
+        if cells <= self.cells:
+            return
+        self.cells = cells
+        self.cell_start = np.zeros(cells + 1, dtype=np.int64)
+        self.cursor = np.zeros(cells, dtype=np.int64)
+
+    def ensure_pairs(self, cap: int) -> None:
+        if cap <= self.pair_cap:
+            return
+        self.pair_cap = cap
+        self.raw_a = np.zeros((2, cap), dtype=np.int64)
+        self.raw_b = np.zeros((2, cap), dtype=np.int64)
+        self.pa = np.zeros((2, cap), dtype=np.int64)
+        self.pb = np.zeros((2, cap), dtype=np.int64)
+        self.pair_active = np.zeros((2, cap), dtype=np.uint8)
+        self.pair_jn = np.zeros((2, cap))
+        self.pair_jt = np.zeros((2, cap))
+
+    def ensure_planes(self, cap: int) -> None:
+        if cap <= self.plane_cap:
+            return
+        self.plane_cap = cap
+        self.cp = np.zeros((2, cap), dtype=np.int64)
+        self.ci = np.zeros((2, cap), dtype=np.int64)
+        self.plane_active = np.zeros((2, cap), dtype=np.uint8)
+        self.plane_jn = np.zeros((2, cap))
+        self.plane_jt = np.zeros((2, cap))
+
+    def ensure_links(self, count: int) -> None:
+        if count <= self.link_cap:
+            return
+        self.link_cap = count
+        self.link_active = np.zeros(count, dtype=np.uint8)
+
+    def nbytes(self) -> int:
+        """Bytes held in the scratch arrays."""
+        return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
+
+
+def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int]:
+    """Split the rows into spheres and points, lay the grid and counting-sort the spheres;
+    returns (spheres M, points P, first cell of side 1)."""
+    s.ensure_particles(x.shape[0])
+    count, point_count, finite = grid.grid_bounds(
+        x, radius, inverse_mass, order, s.rows, s.points, s.side, s.bounds
+    )
+    if not finite:
+        raise FloatingPointError("a particle with a radius has a non-finite position")
+    c_half = 0
+    if count > 0:
+        cell = grid.grid_layout(s.bounds, MARGIN, count, s.k_lo, s.dims, s.wrap)
+        cells = int(s.dims[0] * s.dims[1] * s.dims[2])
+        if cells > s.cells:
+            s.grow_events += 1
+            s.ensure_cells(cells)
+        sorted_ = (s.sorted_x, s.sorted_row, s.sorted_r, s.side)
+        cells_ = (s.cell_of, s.cell_start, s.cursor)
+        layout = (s.k_lo, s.dims, s.wrap)
+        c_half = grid.bin_particles(x, radius, s.rows, count, cell, *layout, *cells_, *sorted_)
+    split = int(s.cell_start[c_half]) if count > 0 else 0
+    s.sides[:] = (count, split, point_count, point_count // 2)
+    return count, point_count, c_half
+
+
+def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads) -> None:
+    """The candidate search (and start-of-solve copies), regrowing the buffers on overflow."""
+    search = grid.candidates_halves if threads else grid.candidates_in_turn
+    while True:
+        search(
+            x, v, radius, inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x,
+            s.sorted_row, s.sorted_r, s.side, points, s.points, MARGIN, planes.normal,
+            planes.offset, s.x_int, s.v_int, s.corrected, s.raw_a, s.raw_b, s.pa, s.pb, s.cp,
+            s.ci, s.counts,
+        )  # fmt: skip
+        most_pairs = int(s.counts[:, 4].max())
+        most_planes = int(s.counts[:, 3].max())
+        if most_pairs <= s.pair_cap and most_planes <= s.plane_cap:
+            return
+        # Overflow: nothing was written to x or v yet, so the search can simply run again.
+        s.grow_events += 1
+        s.ensure_pairs(Scratch.GROWTH * most_pairs)
+        s.ensure_planes(Scratch.GROWTH * most_planes)
+
+
+PHASES = ("grid", "pairs", "sweep", "velocity")
+"""Keys of the ``timings`` dict :func:`solve` adds seconds to."""
+
+
+def solve(
+    x0: np.ndarray,
+    v0: np.ndarray,
+    x: np.ndarray,
+    v: np.ndarray,
+    inverse_mass: np.ndarray,
+    radius: np.ndarray,
+    order: np.ndarray,
+    planes: Planes,
+    links: Links,
+    settings: tuple[float, float, float, int],
+    dt: float,
+    scratch: Scratch,
+    threads: bool = False,
+    timings: dict[str, float] | None = None,
+) -> Diagnostics:
+    """Solve one step's contacts and links, in place on ``x`` and ``v``.
+
+    x0, v0: float64 (N, 3), positions (m) and velocities (m/s) at the start of the step; x, v:
+    the same after the integrate stage, changed in place. inverse_mass: float64 (N,), 1/kg (0:
+    immovable); radius: float64 (N,), m (0: a point); order: int64 (L,), the live rows in
+    entity-id order (the canonical order the grid is filled in). settings: the pairs'
+    (restitution, friction, restitution threshold m/s, iterations). dt in s.
+    ``threads``: run the sides on two threads (else in turn on one): the same bits either way.
+    ``timings``: if given, seconds per phase (:data:`PHASES`) are added to it.
+    Rows no constraint corrected keep the bits of x and v.
+    """
+    restitution, friction, threshold, iterations = settings
+    clock = time.perf_counter if timings is not None else None
+    t0 = clock() if clock else 0.0
+    s = scratch
+    s.ensure_links(links.a.shape[0])
+    count, points, c_half = _bin(x, radius, inverse_mass, order, s)
+    t1 = clock() if clock else 0.0
+    _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads)
+    t2 = clock() if clock else 0.0
+    sweep = passes.sweep_halves if threads else passes.sweep_in_turn
+    for it in range(iterations):
+        sweep(
+            s.counts, s.pa, s.pb, s.cp, s.ci, s.sides, s.sorted_row, s.points, x, x0, v, s.x_int,
+            inverse_mass, radius, friction, planes.normal, planes.offset, planes.friction,
+            links.a, links.b, links.point, links.length, links.is_cable, s.link_active,
+            s.pair_active, s.plane_active, s.corrected, it == 0, it == iterations - 1, dt,
+        )  # fmt: skip
+    t3 = clock() if clock else 0.0
+    velocity = passes.velocity_halves if threads else passes.velocity_in_turn
+    for it in range(iterations):
+        velocity(
+            s.counts, s.pa, s.pb, s.cp, s.ci, x, x0, v, v0, s.v_int, inverse_mass, radius,
+            restitution, friction, threshold, planes.normal, planes.offset, planes.restitution,
+            planes.friction, links.a, links.b, links.point, links.length, links.is_cable,
+            links.restitution, s.link_active, s.pair_active, s.plane_active, s.pair_jn,
+            s.pair_jt, s.plane_jn, s.plane_jt, it == 0, s.stats,
+        )  # fmt: skip
+    if clock is not None and timings is not None:
+        t4 = clock()
+        for key, seconds in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+            timings[key] = timings.get(key, 0.0) + seconds
+    return _diagnostics(s, links.a.shape[0])
+
+
+def _diagnostics(s: Scratch, link_count: int) -> Diagnostics:
+    counts, st = s.counts, s.stats
+    return Diagnostics(
+        pair_candidates=int(counts[:, :3].sum()),
+        plane_candidates=int(counts[0, 3] + counts[1, 3]),
+        pair_contacts=int(st[0, 2] + st[1, 2] + st[2, 2]),
+        plane_contacts=int(st[0, 3] + st[1, 3]),
+        taut_links=int(np.count_nonzero(s.link_active[:link_count])),
+        max_penetration=float(max(st[0, 0], st[1, 0], st[2, 0], st[0, 1], st[1, 1], 0.0)),
+    )
+
+
+def pair_candidates(
+    x: np.ndarray,
+    radius: np.ndarray,
+    inverse_mass: np.ndarray,
+    order: np.ndarray | None = None,
+    threads: bool = False,
+) -> np.ndarray:
+    """The pair candidates of positions ``x`` (float64 (N, 3), m) as :func:`solve` would find
+    them, int64 (K, 2) rows (a, b) in the order one thread solves them: the crossing group,
+    then side 0's, then side 1's, each part 0's pairs before part 1's. For tests and tools."""
+    s = Scratch()
+    rows = np.arange(x.shape[0]) if order is None else order
+    count, points, c_half = _bin(x, radius, inverse_mass, rows, s)
+    _search(x, np.zeros_like(x), radius, inverse_mass, no_planes(), count, points, c_half, s,
+            threads)  # fmt: skip
+    out = []
+    for group in (2, 0, 1):
+        for t in range(2):
+            start = int(s.counts[t, :group].sum())
+            stop = start + int(s.counts[t, group])
+            out.append(np.column_stack([s.pa[t, start:stop], s.pb[t, start:stop]]))
+    return np.concatenate(out).astype(np.int64)

@@ -1,0 +1,187 @@
+"""The ``constrain`` stage's built-in system: contacts (spheres, planes) and rods and cables.
+
+It gathers the solver's arrays from the world (radii, planes, rods and cables, the live rows in
+entity-id order) when the world's structure changes, never in the steps between, and runs
+:func:`motes.systems.constraints.solver.solve` on the state the integrate stage left. It keeps
+nothing between steps that the results depend on, so a world restarted from a recorded state
+steps bit for bit like the unbroken run.
+
+Threads: from ``PARALLEL_MIN_SPHERES`` spheres on, and when threads pay at all
+(:func:`motes.ecs.halves.threads_pay`), the solver's two sides run on two threads or in turn on
+one, whichever its own :class:`~motes.ecs.governor.ThreadGovernor` finds faster by the clock:
+the bits are the same either way.
+"""
+
+from __future__ import annotations
+
+from time import perf_counter
+from typing import Any
+
+import numpy as np
+
+from motes.components import Cable, Plane, Radius, Rod
+from motes.ecs.contracts import Constraint, WorldView
+from motes.ecs.governor import ThreadGovernor
+from motes.ecs.halves import threads_pay
+from motes.ecs.registry import register_system
+from motes.ecs.storage import Columns, State
+from motes.systems.constraints.solver import (
+    NOTHING,
+    Diagnostics,
+    Links,
+    Planes,
+    Scratch,
+    no_links,
+    no_planes,
+    solve,
+)
+
+PARALLEL_MIN_SPHERES = 4096
+"""From this many spheres the solver's sides may run on two threads (below, starting the threads
+costs more than they save)."""
+
+
+def has_constraints(world: WorldView) -> bool:
+    """Whether ``world`` has spheres, planes, rods or cables."""
+    return (
+        world.table(Radius).count > 0
+        or bool(world.query(Plane))
+        or bool(world.query(Rod))
+        or bool(world.query(Cable))
+    )
+
+
+@register_system
+class Constraints(Constraint):
+    """Contacts between spheres and with planes, rods and cables: docs/physics.md."""
+
+    name = "contacts"
+
+    @classmethod
+    def wanted(cls, world: WorldView) -> bool:
+        return has_constraints(world)
+
+    def __init__(self, world: WorldView) -> None:
+        self.world = world
+        self.settings = world.contacts
+        self.gravity_norm = float(np.linalg.norm(world.gravity))
+        self.radii = world.table(Radius)
+        self.scratch = Scratch()
+        self.last: Diagnostics = NOTHING
+        """What the latest step did (counts and the deepest overlap)."""
+        self.governor: ThreadGovernor | None = None
+        """Chooses one or two threads when the sides may run on two; tests pin it."""
+        self._key: tuple[int, ...] | None = None
+        self.radius = np.zeros(0)
+        self.order = np.zeros(0, dtype=np.int64)
+        self.planes: Planes = no_planes()
+        self.links: Links = no_links()
+        self.link_ids = np.zeros(0, dtype=np.int64)
+
+    def sync(self, world: WorldView) -> None:
+        """Rows moved or the set of systems changed: gather everything again."""
+        self._key = None
+
+    # --- the arrays, gathered when the structure changes ----------------------------------------
+
+    def _refresh(self, columns: Columns) -> None:
+        key = (self.world.version, self.radii.edits, self.radii.version, columns.count)
+        if key == self._key:
+            return
+        self._key = key
+        world, n = self.world, columns.count
+        radius = np.zeros(n)
+        radius[self.radii.rows] = self.radii.field("metres")
+        self.radius = radius
+        self.order = np.ascontiguousarray(world.rows(live_ids(columns)), dtype=np.int64)
+        self.planes = gather_planes(world)
+        self.links, self.link_ids = gather_links(world)
+        spheres = int(np.count_nonzero(radius > 0.0))
+        if spheres >= PARALLEL_MIN_SPHERES and threads_pay():
+            if self.governor is None:
+                self.governor = ThreadGovernor()
+                self.prime()
+        else:
+            self.governor = None
+
+    # --- the stage ------------------------------------------------------------------------------
+
+    def constrain(self, columns: Columns, start: State, dt: float) -> None:
+        self._refresh(columns)
+        settings = self.settings
+        pairs = (
+            settings.restitution,
+            settings.friction,
+            settings.threshold(dt, self.gravity_norm),
+            settings.iterations,
+        )
+        governor = self.governor
+        threads = governor is not None and governor.threads
+        began = perf_counter()
+        self.last = solve(
+            start.position, start.velocity, columns.state.position, columns.state.velocity,
+            columns.inverse_mass, self.radius, self.order, self.planes, self.links, pairs,
+            float(dt), self.scratch, threads,
+        )  # fmt: skip
+        if governor is not None:
+            governor.observe(perf_counter() - began)
+
+    def prime(self) -> None:
+        """Load both ways' kernels now, not inside the step where the governor first switches."""
+        from motes.systems.constraints.prime import prime
+
+        prime()
+
+    def describe(self) -> str:
+        spheres = int(np.count_nonzero(self.radius > 0.0))
+        rods = int(np.count_nonzero(~self.links.is_cable))
+        cables = int(self.links.is_cable.shape[0]) - rods
+        return (
+            f"{spheres} spheres, {self.planes.offset.shape[0]} planes, {rods} rods, {cables} "
+            f"cables; {self.settings.iterations} sweep(s); last step {self.last.contacts} contacts"
+        )
+
+
+def live_ids(columns: Columns) -> np.ndarray:
+    """The live particles' entity ids, ascending (holes have entity -1)."""
+    ids = columns.entity_ids
+    return np.sort(ids[ids >= 0])
+
+
+def gather_planes(world: WorldView) -> Planes:
+    """The world's planes as arrays, by entity id."""
+    found: list[tuple[int, Any]] = world.query(Plane)
+    if not found:
+        return no_planes()
+    planes = [plane for _, plane in found]
+    return Planes(
+        np.array([p.normal for p in planes], dtype=np.float64).reshape(-1, 3),
+        np.array([p.offset for p in planes], dtype=np.float64),
+        np.array([p.restitution for p in planes], dtype=np.float64),
+        np.array([p.friction for p in planes], dtype=np.float64),
+    )
+
+
+def gather_links(world: WorldView) -> tuple[Links, np.ndarray]:
+    """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
+    found = sorted([*world.query(Rod), *world.query(Cable)], key=lambda pair: pair[0])
+    if not found:
+        return no_links(), np.zeros(0, dtype=np.int64)
+    ids = np.array([entity for entity, _ in found], dtype=np.int64)
+    bonds = [bond for _, bond in found]
+    a = world.rows(np.array([bond.a for bond in bonds], dtype=np.int64))
+    to_point = np.array([bond.b is None for bond in bonds])
+    b = np.full(len(bonds), -1, dtype=np.int64)
+    if not to_point.all():
+        ends = np.array([bond.b for bond in bonds if bond.b is not None], dtype=np.int64)
+        b[~to_point] = world.rows(ends)
+    point = np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds], dtype=np.float64)
+    links = Links(
+        np.ascontiguousarray(a, dtype=np.int64),
+        b,
+        point.reshape(-1, 3),
+        np.array([bond.length for bond in bonds], dtype=np.float64),
+        np.array([isinstance(bond, Cable) for bond in bonds], dtype=np.bool_),
+        np.array([getattr(bond, "restitution", 0.0) for bond in bonds], dtype=np.float64),
+    )
+    return links, ids
