@@ -19,7 +19,17 @@ from typing import Any, TypeVar
 import esper
 import numpy as np
 
-from motes.components import ContactSettings, Force, Mass, Name, Position, Spring, Velocity
+from motes.components import (
+    Cable,
+    ContactSettings,
+    Force,
+    Mass,
+    Name,
+    Position,
+    Rod,
+    Spring,
+    Velocity,
+)
 from motes.components.base import Parameters, vector3
 from motes.ecs.changes import Changes, ParticleSpawn, Single, gather_singles, merged_links
 from motes.ecs.compose import Composing
@@ -565,6 +575,7 @@ class World(Composing):
         self._cancel(despawned[kinds == PENDING])
         structure.despawn(despawned[kinds != PENDING], touched)
         self._drop_links_to(despawned)
+        self._drop_bonds_to(despawned)
         for batch in _batches(changes.spawns):
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
@@ -623,6 +634,21 @@ class World(Composing):
             self._structure.store.ids.kind[dropped] = GONE
             links.ids, links.a, links.b = links.ids[keep], links.a[keep], links.b[keep]
             links.values = {k: v[keep] for k, v in links.values.items()}
+
+    def _drop_bonds_to(self, ids: np.ndarray) -> None:
+        """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_links_to`)."""
+        if not ids.size:
+            return
+        gone = set(ids.tolist())
+        kept: list[Any] = []
+        for item in self._changes.spawns:
+            if isinstance(item, tuple) and any(
+                isinstance(c, Rod | Cable) and gone.intersection(c.ends()) for c in item[1]
+            ):
+                self._structure.store.ids.kind[item[0]] = GONE
+                continue
+            kept.append(item)
+        self._changes.spawns[:] = kept
 
     def _compact_now(self) -> None:
         self.version += 1

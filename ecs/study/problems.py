@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motes.components import Anchor, Gravitating, Mass, Position, Velocity
+from motes.components import Anchor, Gravitating, Mass, Position, Radius, Velocity
 from motes.ecs.world import World
 
 Observable = Callable[[World], np.ndarray]
@@ -174,6 +174,82 @@ def build_chain(integrator: str) -> World:
     return world
 
 
+# --- bounce --------------------------------------------------------------------------------------
+
+BOUNCE_HEIGHT = 1.0
+"""m: the drop, from the sphere's bottom to the ground."""
+BOUNCE_RESTITUTION = 0.8
+BOUNCE_RADIUS = 0.1
+"""m."""
+
+
+def build_bounce(integrator: str, restitution: float = BOUNCE_RESTITUTION) -> World:
+    """A 1 kg sphere of radius 0.1 m dropped from rest BOUNCE_HEIGHT above a plane z >= 0 of
+    ``restitution`` e, under g = 9.807 m/s^2."""
+    world = World(gravity=PROJECTILE_G, integrator=integrator)
+    world.plane((0.0, 0.0, 1.0), 0.0, restitution=restitution)
+    world.spawn(Position(0.0, 0.0, BOUNCE_RADIUS + BOUNCE_HEIGHT), Mass(1.0), Radius(BOUNCE_RADIUS))
+    return world
+
+
+def first_apex_time(
+    height: float = BOUNCE_HEIGHT, restitution: float = BOUNCE_RESTITUTION
+) -> float:
+    """s: the fall sqrt(2 h / g) and the rise to the first apex, e times as long."""
+    return (1.0 + restitution) * math.sqrt(2.0 * height / -PROJECTILE_G[2])
+
+
+def exact_bounce(t: float) -> np.ndarray:
+    """The sphere's centre at its first apex, r + e^2 h above the ground, m (t is that time)."""
+    return np.array([[0.0, 0.0, BOUNCE_RADIUS + BOUNCE_RESTITUTION**2 * BOUNCE_HEIGHT]])
+
+
+# --- rod pendulum --------------------------------------------------------------------------------
+
+PENDULUM_LENGTH = 1.0
+"""m."""
+PENDULUM_AMPLITUDE = 0.3
+"""rad, released from rest."""
+
+
+def pendulum_period(length: float, amplitude: float, g: float = 9.807) -> float:
+    """The exact period of a rigid pendulum, 4 sqrt(l / g) K(sin(amplitude / 2)), s, with the
+    complete elliptic integral K = pi / (2 AGM(1, cos(amplitude / 2)))."""
+    a, b = 1.0, math.cos(amplitude / 2.0)
+    for _ in range(40):
+        a, b = (a + b) / 2.0, math.sqrt(a * b)
+    return 4.0 * math.sqrt(length / g) * math.pi / (2.0 * a)
+
+
+def rod_pendulum(
+    integrator: str, amplitude: float = PENDULUM_AMPLITUDE, to_particle: bool = False
+) -> World:
+    """A 1 kg bob on a rod of PENDULUM_LENGTH from the origin, released from rest ``amplitude``
+    rad from the vertical in the x-z plane; the rod ends at a fixed point or, with
+    ``to_particle``, at an immovable particle there (the bob is the last particle)."""
+    world = World(gravity=PROJECTILE_G, integrator=integrator)
+    pivot = None
+    if to_particle:
+        pivot = world.spawn(Position(0.0, 0.0, 0.0), Mass(math.inf))
+    length = PENDULUM_LENGTH
+    bob = world.spawn(
+        Position(length * math.sin(amplitude), 0.0, -length * math.cos(amplitude)), Mass(1.0)
+    )
+    if pivot is None:
+        world.rod(bob, point=(0.0, 0.0, 0.0), length=length)
+    else:
+        world.rod(bob, pivot, length=length)
+    return world
+
+
+def exact_pendulum(t: float) -> np.ndarray:
+    """The bob back where it started, m: ``t`` is a whole number of periods."""
+    periods = t / pendulum_period(PENDULUM_LENGTH, PENDULUM_AMPLITUDE)
+    assert abs(periods - round(periods)) < 1e-9, "the pendulum is compared at whole periods"
+    a = PENDULUM_AMPLITUDE
+    return np.array([[PENDULUM_LENGTH * math.sin(a), 0.0, -PENDULUM_LENGTH * math.cos(a)]])
+
+
 def oscillator_problem(quick: bool) -> Problem:
     """The anchored oscillator over 2 s (quick) or 10 s."""
     return Problem(
@@ -236,12 +312,44 @@ def chain_problem(quick: bool) -> Problem:
     )
 
 
+def bounce_problem(quick: bool) -> Problem:
+    """A sphere dropped on a plane, observed at its first apex (quick or not)."""
+    return Problem(
+        "bounce",
+        f"sphere dropped {BOUNCE_HEIGHT} m onto a plane of restitution {BOUNCE_RESTITUTION}; "
+        "its first apex against e^2 h",
+        first_apex_time(),
+        16,
+        build_bounce,
+        movable_positions,
+        exact_bounce,
+    )
+
+
+def rod_pendulum_problem(quick: bool) -> Problem:
+    """A rod pendulum after one period (quick) or four: the period's error (and the energy's,
+    which moves the amplitude) as a position error."""
+    periods = 1 if quick else 4
+    return Problem(
+        "rod-pendulum",
+        f"bob on a {PENDULUM_LENGTH} m rod released at {PENDULUM_AMPLITUDE} rad; back at its "
+        "start after whole exact (elliptic) periods",
+        periods * pendulum_period(PENDULUM_LENGTH, PENDULUM_AMPLITUDE),
+        16 * periods,
+        rod_pendulum,
+        movable_positions,
+        exact_pendulum,
+    )
+
+
 def problems(quick: bool) -> list[Problem]:
-    """The five reference problems, in study order; ``quick`` shortens the runs."""
+    """The reference problems, in study order; ``quick`` shortens the runs."""
     return [
         oscillator_problem(quick),
         projectile_problem(quick),
         kepler_problem(quick, 0.0),
         kepler_problem(quick, KEPLER_ECCENTRICITY),
         chain_problem(quick),
+        bounce_problem(quick),
+        rod_pendulum_problem(quick),
     ]

@@ -30,7 +30,10 @@ THEORY = {name: cls.convergence_order for name, cls in integrators().items()}
 # An adaptive integrator's error follows its tolerance, not the frame dt the sweep halves: the
 # slope of error against dt is no order of the method, so it is not checked against one.
 FIXED_STEP = [name for name, cls in integrators().items() if not cls.adaptive]
-PROBLEMS = {"oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain"}
+PROBLEMS = {
+    "oscillator", "projectile", "kepler-circular", "kepler-eccentric", "chain", "bounce",
+    "rod-pendulum",
+}  # fmt: skip
 ORDER_CHECKED = ("oscillator", "kepler-circular", "chain")
 COLUMNS = ["problem", "integrator", "dt", "error", "seconds", "force_evaluations"]
 WINDOW = (1e-10, 1e-2)

@@ -1,0 +1,142 @@
+"""Rods (SHAKE/RATTLE) and cables: a pendulum's length, period and energy; chains; cables."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from motes.components import ContactSettings, Mass, Position, Velocity
+from motes.ecs import World
+from motes.ecs.schedule import Stage
+from motes.ecs.study.problems import pendulum_period, rod_pendulum
+
+G = 9.807
+DT = 1 / 600
+L = 1.0
+
+
+def swing(world: World, periods: float, amplitude: float = 0.3) -> np.ndarray:
+    steps = round(periods * pendulum_period(L, amplitude, G) / DT)
+    out = []
+    for _ in range(steps):
+        world.step(DT)
+        out.append(world.positions[-1].copy())
+    return np.array(out)
+
+
+def crossings(xs: np.ndarray) -> np.ndarray:
+    """Times of the downward zero crossings of x, linearly interpolated."""
+    x = xs[:, 0]
+    k = np.flatnonzero((x[:-1] > 0) & (x[1:] <= 0))
+    return (k + 1 + x[k] / (x[k] - x[k + 1])) * DT
+
+
+@pytest.mark.parametrize("integrator", ["semi-implicit-euler", "velocity-verlet"])
+@pytest.mark.parametrize("fixed_end", ["point", "particle"])
+def test_rod_pendulum_length_period_energy(integrator, fixed_end):
+    amplitude = 0.3
+    world = rod_pendulum(integrator, amplitude, to_particle=fixed_end == "particle")
+    path = swing(world, 10.0) - (0.0 if fixed_end == "point" else world.positions[0])
+    # Length: the SHAKE root is exact; rounding only (the promise is 1e-9 relative).
+    assert np.max(np.abs(np.linalg.norm(path, axis=1) - L)) <= 1e-9 * L
+    # Period: against the exact (elliptic) period, 1e-3 relative.
+    t = crossings(path)
+    period = (t[-1] - t[0]) / (len(t) - 1)
+    assert period == pytest.approx(pendulum_period(L, amplitude, G), rel=1e-3)
+    # Energy after 10 periods, from the amplitude of the last swing (at a turning point the
+    # energy is all potential, so the O(dt) oscillation of semi-implicit Euler's energy does
+    # not enter): at least 0.999 of the start. With the current-length direction instead of
+    # SHAKE's (PBD, Cyclone) about a quarter is lost (docs/physics.md).
+    last = path[-round(pendulum_period(L, amplitude, G) / DT) :]
+    reached = math.asin(min(1.0, np.max(np.abs(last[:, 0])) / L))
+    assert (1 - math.cos(reached)) / (1 - math.cos(amplitude)) >= 0.999
+
+
+def test_single_rod_one_sweep_is_exact_after_a_step():
+    # A fast spin: the direction turns by alpha = 0.05 rad in the step, where linear SHAKE
+    # would leave C alpha^2 / 2 = 6e-4 m; the quadratic root leaves rounding.
+    world = World(gravity=(0.0, 0.0, 0.0))
+    a = world.spawn(Position(0.5, 0.0, 0.0), Velocity(0.0, 15.0, 0.0), Mass(1.0))
+    b = world.spawn(Position(-0.5, 0.0, 0.0), Velocity(0.0, -15.0, 0.0), Mass(1.0))
+    world.rod(a, b)
+    world.step(DT)
+    x, v = world.positions, world.velocities
+    assert abs(np.linalg.norm(x[0] - x[1]) - L) <= 1e-9 * L
+    u = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
+    assert abs((v[0] - v[1]) @ u) <= 1e-12  # RATTLE: no relative velocity along the rod
+    assert np.abs(v.sum(axis=0)).max() <= 1e-12  # momentum
+
+
+def chain(sweeps: int) -> World:
+    """Ten rods of 0.1 m from a fixed point, released horizontally."""
+    world = World(contacts=ContactSettings(iterations=sweeps))
+    ids = world.spawn_particles([[0.1 * (k + 1), 0.0, 0.0] for k in range(10)])
+    world.rod(int(ids[0]), point=(0.0, 0.0, 0.0))
+    for k in range(1, 10):
+        world.rod(int(ids[k]), int(ids[k - 1]))
+    return world
+
+
+def test_chain_converges_with_sweeps():
+    # Gauss-Seidel over the chain leaves a residual after 0.1 s that falls as sweeps are added
+    # (measured: 1.0e-4 m with one sweep down to 7e-11 with 256).
+    residual = []
+    for sweeps in (1, 4, 16, 64, 256):
+        world = chain(sweeps)
+        world.run(60, DT)
+        ends = np.vstack([np.zeros(3), world.positions])
+        residual.append(np.max(np.abs(np.linalg.norm(np.diff(ends, axis=0), axis=1) - 0.1)))
+    assert all(later < earlier for earlier, later in itertools.pairwise(residual))
+    assert residual[0] > 1e-6 and residual[-1] <= 1e-9  # m
+
+
+def test_slack_cable_changes_nothing_and_taut_cable_never_exceeds_its_length():
+    tied, free = World(), World()
+    for world in (tied, free):
+        bob = world.spawn(Position(0.3, 0.0, -0.5), Velocity(0.5, 0.0, 1.0), Mass(1.0))
+    tied.cable(bob, point=(0.0, 0.0, 0.0), length=L)
+    system = tied.schedule.stage(Stage.CONSTRAIN)[0]
+    slack_steps, taut_steps = 0, 0
+    for _ in range(3000):
+        tied.step(DT)
+        free.step(DT)
+        # Taut, the cable's SHAKE root leaves the length exact to rounding.
+        assert np.linalg.norm(tied.positions[0]) <= L * (1 + 1e-12)
+        if taut_steps == 0 and system.last.taut_links == 0:
+            # Slack until it first goes taut: the very same bits as without the cable.
+            assert np.array_equal(tied.positions, free.positions)
+            assert np.array_equal(tied.velocities, free.velocities)
+            slack_steps += 1
+        else:
+            taut_steps += 1
+    assert slack_steps > 100 and taut_steps > 100  # both phases were exercised
+
+
+def test_cable_restitution_when_it_goes_taut():
+    # Radially outward at u, no gravity: the stretch speed u becomes -e u when taut.
+    e, u = 0.5, 2.0
+    world = World(gravity=(0.0, 0.0, 0.0))
+    bob = world.spawn(Position(0.9, 0.0, 0.0), Velocity(u, 0.0, 0.0), Mass(1.0))
+    world.cable(bob, point=(0.0, 0.0, 0.0), length=L, restitution=e)
+    world.run(60, DT)
+    assert world.velocities[0, 0] == pytest.approx(-e * u, rel=1e-12)
+    assert np.linalg.norm(world.positions[0]) <= L
+
+
+def test_rod_to_a_despawned_particle_goes_with_it():
+    world = World()
+    a, b = world.spawn_particles([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    rod = world.rod(int(a), int(b))
+    world.despawn(int(b))
+    world.step(DT)
+    from motes.components import Rod
+
+    assert world.query(Rod) == []
+    from motes.ecs.errors import UnknownEntityError
+
+    with pytest.raises(UnknownEntityError):
+        world.component(rod, Rod)
+    assert world.velocities[0, 2] == pytest.approx(-G * DT)  # falls freely now
