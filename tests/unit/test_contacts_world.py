@@ -125,7 +125,7 @@ def test_rows_out_of_id_order_step_like_a_world_built_from_scratch():
     a.run(50, DT)
     a.despawn_many(ids[40:60])
     a.step(DT)
-    new = a.spawn_particles(lattice(5, 1)[:20] + [0.0, 0.0, 1.0], None, 1.0, radii=R)
+    new = a.spawn_particles(lattice(5, 1)[:20] + np.array([0.0, 0.0, 1.0]), None, 1.0, radii=R)
     a.step(DT)
     rows = a.rows(a.entity_ids)
     assert not np.all(np.diff(rows) > 0), "the test needs rows out of id order"
