@@ -14,17 +14,22 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from motes.components import ContactSettings
 from motes.ecs.errors import SceneError
 from motes.ecs.registry import integrators
+from motes.ecs.scene import contacts
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 
 WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every"}
 PAIRWISE_KEYS = {"G", "softening"}
 PARTICLE_KEYS = {
     "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
+    "radius",
 }  # fmt: skip
 SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee"}
-TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs"}
+TOP_KEYS = {
+    "world", "pairwise_gravity", "particles", "springs", "contacts", "planes", "rods", "cables",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,7 @@ class ParticleSpec:
     anchor: dict[str, Any] | None = None
     buoyancy: dict[str, Any] | None = None
     drag: dict[str, float] | None = None
+    radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +108,10 @@ class Scene:
     gravitational_constant: float = GRAVITATIONAL_CONSTANT
     softening: float = 0.0
     name: str = field(default="scene")
+    contacts: ContactSettings | None = None
+    planes: tuple[contacts.PlaneSpec, ...] = ()
+    rods: tuple[contacts.BondSpec, ...] = ()
+    cables: tuple[contacts.BondSpec, ...] = ()
 
     def with_settings(self, **changes: Any) -> Scene:
         """A copy whose settings have ``changes`` (validated like the file's)."""
@@ -165,7 +175,12 @@ class _Checker:
             self.spring(entry, f"springs[{i}]", names)
             for i, entry in enumerate(self.entries(data, "springs"))
         )
-        return Scene(self.source, text, settings, particles, springs, G, eps, name)
+        return Scene(
+            self.source, text, settings, particles, springs, G, eps, name,
+            contacts.contact_settings(self, data), contacts.planes(self, data),
+            contacts.bonds(self, data, "rods", particles),
+            contacts.bonds(self, data, "cables", particles),
+        )  # fmt: skip
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:
         self.keys(table, WORLD_KEYS, entry)
@@ -211,6 +226,7 @@ class _Checker:
             anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
             buoyancy=self.fields(entry, "buoyancy", where, BUOYANCY_FIELDS),
             drag=self.fields(entry, "drag", where, DRAG_FIELDS),
+            radius=self.number(entry, "radius", where, 0.0, minimum=0.0),
         )
 
     def fields(
