@@ -15,7 +15,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.components import LineStrip3DBatch, Position3DBatch
 
-from motes.components import Buoyancy, Gravitating
+from motes.components import Buoyancy, Gravitating, Radius
 from motes.ecs.contracts import Links
 from motes.ecs.world import World
 from motes.systems.record import layout
@@ -144,7 +144,8 @@ def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the live particles, in
     entity-id order.
 
-    A buoyant particle is drawn as the sphere of its volume; others scale with the cube root of
+    A sphere (:class:`~motes.components.Radius`) is drawn true to size, a buoyant particle as
+    the sphere of its volume; others scale with the cube root of
     their mass relative to the median, from a base of 1% of the scene's extent. Immovable
     particles are dark grey, gravitating ones orange, the rest light blue.
     """
@@ -162,6 +163,9 @@ def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     radii = base * np.clip(scale, 0.5, 2.0)
     buoys = world.table(Buoyancy)
     radii[order[buoys.rows]] = np.cbrt(3.0 * buoys.field("volume") / (4.0 * np.pi))
+    spheres = world.table(Radius)
+    sized = spheres.field("metres") > 0.0
+    radii[order[spheres.rows[sized]]] = spheres.field("metres")[sized]  # true to size
     colours = np.full(rows.shape[0], 0x8CC8FFFF, dtype=np.uint32)
     colours[~finite] = 0x505050FF
     colours[order[world.table(Gravitating).rows]] = 0xFFA030FF

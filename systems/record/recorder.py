@@ -23,6 +23,7 @@ import rerun as rr
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.record import layout
+from motes.systems.record.contacts import ContactFrame, ContactLayer
 from motes.systems.record.layers import Layers, log_frame_layers, log_static
 
 
@@ -43,6 +44,7 @@ class RerunRecorder:
         self._error: BaseException | None = None
         self._worker: threading.Thread | None = None
         self._layers: Layers | None = None
+        self._contacts: ContactLayer | None = None
         self._models: list[Any] = []
         self._mass = np.zeros(0)
         self._threads: int | None = None  # the thread count to give back on close
@@ -76,6 +78,9 @@ class RerunRecorder:
         columns = world.columns
         self._mass = np.where(columns.inverse_mass > 0, columns.mass, 0.0)
         log_static(self.stream, world, self._layers)
+        self._contacts = ContactLayer.of(world)
+        if self._contacts is not None:
+            self._contacts.log_static(self.stream, world)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
@@ -88,7 +93,10 @@ class RerunRecorder:
         position, velocity = state.position.copy(), state.velocity.copy()
         layers, models, mass = self._layers, self._models, self._mass
         assert layers is not None  # begin() or the world's rebuild drew them
-        self._submit(lambda: self._write(frame, time, position, velocity, layers, models, mass))
+        contacts = self._contacts.snapshot(position) if self._contacts is not None else None
+        self._submit(
+            lambda: self._write(frame, time, position, velocity, layers, models, mass, contacts)
+        )
         self.frames_logged += 1
 
     def warn(self, text: str, level: str = "WARN") -> None:
@@ -134,11 +142,14 @@ class RerunRecorder:
         layers: Layers,
         models: list[Any],
         mass: np.ndarray,
+        contacts: ContactFrame | None = None,
     ) -> None:
         stream = self.stream
         stream.set_time(layout.FRAME, sequence=frame)
         stream.set_time(layout.SIM_TIME, duration=time)
         log_frame_layers(stream, position, layers)
+        if contacts is not None:
+            contacts.log(stream)
         kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
         potential = float(sum(model.potential_energy(position) for model in models))
         stream.log(layout.KINETIC, rr.Scalars(kinetic))

@@ -1,0 +1,114 @@
+"""What a recording draws of the ``constrain`` stage: planes, rods and cables, and two scalars.
+
+Planes are thin translucent boxes around the particles' extent (a plane is infinite; the box is
+what a viewer can show), rods grey lines, cables lines that are green while slack and orange
+while taut; ``/contacts/count`` and ``/contacts/max_penetration`` (m) come from the solver's
+latest step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import rerun as rr
+
+from motes.ecs.schedule import Stage
+from motes.ecs.world import World
+from motes.systems.constraints.solver import Links
+from motes.systems.constraints.system import gather_links, gather_planes
+from motes.systems.record import layout
+
+PLANE_COLOUR = [150, 150, 160, 70]
+ROD_COLOUR = 0xB4B4B4FF
+SLACK_COLOUR = 0x50C878FF
+TAUT_COLOUR = 0xFF8C28FF
+TAUT = 1.0 - 1e-9
+"""A cable is drawn taut from this fraction of its length on (the solver leaves it at its
+length to rounding)."""
+
+
+def constraint_system(world: World) -> object | None:
+    """The world's built-in contact solver, if it runs one."""
+    for system in world.schedule.stage(Stage.CONSTRAIN):
+        if getattr(system, "name", "") == "contacts":
+            return system
+    return None
+
+
+def plane_boxes(normal: np.ndarray, offset: np.ndarray, position: np.ndarray) -> rr.Boxes3D:
+    """One thin box per plane, centred on the particles' centroid projected onto it, spanning
+    1.5 times their extent (at least 2 m) in the plane: float64 (P, 3) unit normals, (P,) m."""
+    centroid = position.mean(axis=0) if position.shape[0] else np.zeros(3)
+    extent = float(np.ptp(position, axis=0).max()) if position.shape[0] > 1 else 0.0
+    half = max(0.75 * extent, 1.0)
+    centres = centroid - ((normal @ centroid) - offset)[:, None] * normal
+    # The rotation that takes +z to the normal: axis z x n, angle acos(n_z), as a quaternion.
+    axis = np.column_stack([-normal[:, 1], normal[:, 0], np.zeros(normal.shape[0])])
+    s = np.linalg.norm(axis, axis=1)
+    angle = np.arctan2(s, normal[:, 2])
+    axis = np.where(s[:, None] > 0.0, axis / np.where(s > 0.0, s, 1.0)[:, None], [1.0, 0.0, 0.0])
+    quaternions = np.column_stack([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)])
+    sizes = np.tile([half, half, 0.002], (normal.shape[0], 1))
+    return rr.Boxes3D(
+        centers=centres, half_sizes=sizes, quaternions=quaternions, colors=PLANE_COLOUR,
+        fill_mode="solid",
+    )  # fmt: skip
+
+
+@dataclass
+class ContactFrame:
+    """One frame's contact figures and link segments, copied on the simulating thread."""
+
+    count: int
+    max_penetration: float
+    rods: np.ndarray | None  # float32 (R, 2, 3), m
+    cables: np.ndarray | None  # float32 (C, 2, 3), m
+    taut: np.ndarray | None  # bool (C,)
+
+    def log(self, stream: rr.RecordingStream) -> None:
+        stream.log(layout.CONTACT_COUNT, rr.Scalars(float(self.count)))
+        stream.log(layout.MAX_PENETRATION, rr.Scalars(self.max_penetration))
+        if self.rods is not None and self.rods.shape[0]:
+            stream.log(layout.RODS, rr.LineStrips3D(self.rods, colors=ROD_COLOUR))
+        if self.cables is not None and self.taut is not None and self.cables.shape[0]:
+            colours = np.where(self.taut, TAUT_COLOUR, SLACK_COLOUR).astype(np.uint32)
+            stream.log(layout.CABLES, rr.LineStrips3D(self.cables, colors=colours))
+
+
+class ContactLayer:
+    """The drawing of a world's constraint solver (see the module docstring)."""
+
+    def __init__(self, system: object, links: Links) -> None:
+        self.system = system
+        self.links = links
+
+    @classmethod
+    def of(cls, world: World) -> ContactLayer | None:
+        """The layer of ``world``'s solver, gathered now (the recorder's rebuild calls it after
+        every structural change), or None without one."""
+        system = constraint_system(world)
+        return None if system is None else cls(system, gather_links(world)[0])
+
+    def log_static(self, stream: rr.RecordingStream, world: World) -> None:
+        planes = gather_planes(world)
+        if not planes.offset.shape[0]:
+            return
+        position = world.positions
+        stream.log(layout.PLANES, plane_boxes(planes.normal, planes.offset, position), static=True)
+
+    def snapshot(self, position: np.ndarray) -> ContactFrame:
+        """The latest step's figures and the links at ``position`` (float64 (N, 3), rows)."""
+        system = self.system
+        last = system.last  # type: ignore[attr-defined]
+        links = self.links
+        if not links.a.shape[0]:
+            return ContactFrame(last.contacts, last.max_penetration, None, None, None)
+        start = position[links.a]
+        end = np.where((links.b >= 0)[:, None], position[np.maximum(links.b, 0)], links.point)
+        segments = np.stack([start, end], axis=1).astype(np.float32)
+        cable = links.is_cable
+        taut = np.linalg.norm(start - end, axis=1)[cable] >= TAUT * links.length[cable]
+        return ContactFrame(
+            last.contacts, last.max_penetration, segments[~cable], segments[cable], taut
+        )

@@ -1,0 +1,155 @@
+"""Scene files with contacts: the new tables, their one-line errors, what a recording draws."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun.chunk as rrc
+
+from motes.components import Cable, ContactSettings, Plane, Radius, Rod
+from motes.ecs.cli.main import main
+from motes.ecs.errors import SceneError
+from motes.ecs.scene.build import build_world
+from motes.ecs.scene.pile import SCENE_FILE, scene_text
+from motes.ecs.scene.schema import parse_scene
+
+SCENE = textwrap.dedent(
+    """\
+    [world]
+    dt = 0.002
+    frames = 300
+
+    [contacts]
+    restitution = 0.3
+    friction = 0.5
+    restitution_threshold = 0.05
+    iterations = 2
+
+    [[particles]]
+    name = "ball"
+    position = [0.0, 0.0, 1.05]
+    mass = 0.1
+    radius = 0.05
+
+    [[particles]]
+    name = "post"
+    position = [1.0, 0.0, 2.0]
+    mass = inf
+
+    [[particles]]
+    name = "bob"
+    position = [1.0, 0.0, 1.0]
+    mass = 1.0
+
+    [[planes]]
+    name = "ground"
+    normal = [0.0, 0.0, 2.0]
+    offset = 0.0
+    restitution = 0.5
+    friction = 0.8
+
+    [[rods]]
+    a = "bob"
+    b = "post"
+
+    [[cables]]
+    a = "ball"
+    point = [0.0, 0.0, 3.0]
+    length = 3.0
+    restitution = 0.5
+    """
+)
+
+
+def test_the_tables_build_the_world():
+    world, ids = build_world(parse_scene(SCENE, "s.toml"))
+    assert world.contacts == ContactSettings(0.3, 0.5, 0.05, 2)
+    ((_, ground),) = world.query(Plane)
+    assert ground == Plane((0.0, 0.0, 1.0), 0.0, 0.5, 0.8)  # the normal normalised on load
+    ((_, rod),) = world.query(Rod)
+    assert (rod.a, rod.b, rod.length) == (ids[2], ids[1], 1.0)  # the distance in the file
+    ((_, cable),) = world.query(Cable)
+    assert (cable.point, cable.length, cable.restitution) == ((0.0, 0.0, 3.0), 3.0, 0.5)
+    assert world.component(int(ids[0]), Radius).metres == 0.05
+    assert not world.has(int(ids[1]), Radius)  # a point
+
+
+def replace(old: str, new: str) -> str:
+    assert old in SCENE
+    return SCENE.replace(old, new)
+
+
+BAD = [
+    (replace("normal = [0.0, 0.0, 2.0]", "normal = [0.0, 0.0, 0.0]"),
+     "s.toml: planes[0] (ground): normal: must be non-zero"),
+    (replace("restitution = 0.5\nfriction = 0.8", "restitution = 1.5\nfriction = 0.8"),
+     "s.toml: planes[0] (ground): restitution: must be in [0, 1], got 1.5"),
+    (replace("friction = 0.8", "friction = -0.1"),
+     "s.toml: planes[0] (ground): friction: must be >= 0, got -0.1"),
+    (replace('b = "post"', 'b = "post"\npoint = [0.0, 0.0, 0.0]'),
+     "s.toml: rods[0]: b: give exactly one of b and point"),
+    (replace('a = "bob"\nb = "post"', 'a = "bob"'),
+     "s.toml: rods[0]: b: give exactly one of b and point"),
+    (replace('a = "bob"\nb = "post"', 'a = "bob"\nb = "post"\nlength = 0.0'),
+     "s.toml: rods[0]: length: must be > 0, got 0.0"),
+    (replace('a = "bob"\nb = "post"', 'a = "post"\npoint = [0.0, 0.0, 0.0]'),
+     "s.toml: rods[0]: a: the rod joins an immovable particle"),
+    (replace("iterations = 2", "iterations = 0"),
+     "s.toml: [contacts]: iterations: must be >= 1, got 0"),
+    (replace("iterations = 2", "iterations = 2\nsweeps = 3"),
+     "s.toml: [contacts]: sweeps: unknown key"),
+    (replace('a = "ball"', 'a = "balloon"'),
+     "s.toml: cables[0]: a: unknown particle 'balloon'"),
+    (replace("radius = 0.05", "radius = -0.05"),
+     "s.toml: particles[0] (ball): radius: must be >= 0, got -0.05"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("text", "message"), BAD)
+def test_bad_entries_are_one_line_errors_naming_file_entry_and_field(text, message):
+    with pytest.raises(SceneError) as caught:
+        parse_scene(text, "s.toml")
+    assert str(caught.value).startswith(message)
+    assert "\n" not in str(caught.value)
+
+
+def test_a_bad_scene_exits_2_and_writes_nothing(tmp_path, capsys):
+    scene, out = tmp_path / "bad.toml", tmp_path / "bad.rrd"
+    scene.write_text(BAD[0][0])
+    assert main(["run", str(scene), "--out", str(out)]) == 2
+    assert not out.exists()
+    assert "bad.toml: planes[0] (ground): normal" in capsys.readouterr().err
+
+
+def test_the_box_scene_file_is_the_generators():
+    assert SCENE_FILE.read_text(encoding="utf-8") == scene_text()
+
+
+def entity(path, name: str) -> pa.Table | None:
+    chunks = [c for c in rrc.RrdReader(path).stream() if c.entity_path == name]
+    if not chunks:
+        return None
+    return pa.concat_tables(
+        [pa.Table.from_batches([c.to_record_batch()]) for c in chunks], promote_options="default"
+    )
+
+
+def test_recording_draws_spheres_planes_rods_cables_and_contact_scalars(tmp_path):
+    scene, out = tmp_path / "s.toml", tmp_path / "s.rrd"
+    scene.write_text(SCENE)
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    assert entity(out, "/world/planes") is not None
+    assert entity(out, "/world/rods") is not None and entity(out, "/world/cables") is not None
+    counts = entity(out, "/contacts/count")
+    penetration = entity(out, "/contacts/max_penetration")
+    assert counts is not None and penetration is not None
+    column = next(c for c in counts.column_names if "Scalars:scalars" in c)
+    values = np.concatenate([np.asarray(v).ravel() for v in counts[column].to_pylist() if v])
+    assert values.max() >= 1  # the ball lands on the ground within the run
+    particles = entity(out, "/world/particles")
+    radii_column = next(c for c in particles.column_names if "radii" in c)
+    radii = next(v for v in particles[radii_column].to_pylist() if v)
+    assert radii[0] == pytest.approx(0.05)  # the sphere true to size
