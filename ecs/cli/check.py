@@ -1,17 +1,21 @@
 """``motes check SCENE``: predict the largest stable dt before running (:mod:`motes.ecs.stability`).
 
 Exit status 0 when the scene's dt is within the prediction, 1 when it is above it, 2 bad input.
+With spheres it also reports the tunnelling limit (:mod:`motes.systems.constraints.tunnelling`)
+and warns on stderr when a sphere can cross another within a step.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from motes.ecs.cli.run import scene_with_overrides
 from motes.ecs.cli.status import Exit
 from motes.ecs.scene.build import build_world
 from motes.ecs.stability import estimate
+from motes.systems.constraints.tunnelling import tunnelling
 
 
 def check_command(args: argparse.Namespace) -> int:
@@ -19,10 +23,16 @@ def check_command(args: argparse.Namespace) -> int:
     scene, _ = scene_with_overrides(args)
     world, _ = build_world(scene)
     prediction = estimate(world, scene.settings.dt)
+    risk = tunnelling(world, scene.settings.dt)
     if args.json:
-        print(json.dumps({"scene": scene.name, **prediction.as_dict()}, sort_keys=True))
+        extra = {} if risk is None else {"tunnelling_ratio": risk.ratio}
+        print(json.dumps({"scene": scene.name, **prediction.as_dict(), **extra}, sort_keys=True))
     else:
         print(f"{scene.name}: {prediction.sentence()}")
         for name, omega in sorted(prediction.parts.items()):
             print(f"  {name}: omega <= {omega:.4g} rad/s")
+        if risk is not None:
+            print(f"  {risk.sentence()}")
+    if risk is not None and risk.ratio >= 1.0:
+        print(f"warning: {scene.source}: {risk.sentence()}; use a smaller dt", file=sys.stderr)
     return Exit.OK if prediction.stable else Exit.DIFFERS

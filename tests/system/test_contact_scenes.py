@@ -153,3 +153,16 @@ def test_recording_draws_spheres_planes_rods_cables_and_contact_scalars(tmp_path
     radii_column = next(c for c in particles.column_names if "radii" in c)
     radii = next(v for v in particles[radii_column].to_pylist() if v)
     assert radii[0] == pytest.approx(0.05)  # the sphere true to size
+
+
+def test_check_reports_the_tunnelling_limit_and_warns_above_it(capsys):
+    # bounce: balls of r = 0.1 m dropped from 1 m reach sqrt(2 g 1.0) = 4.43 m/s (the 1.1 m
+    # centre above a floor at 0, less r: 1.0 m of drop... the estimate takes the centre's drop
+    # to the floor plane, 1.1 m: 4.645 m/s). At dt = 0.05 s that is 0.23 m > 2 r = 0.2 m.
+    assert main(["check", "bounce", "--dt", "0.05"]) == 0
+    captured = capsys.readouterr()
+    assert "ratio 1.16, TUNNELLING POSSIBLE" in captured.out
+    assert "warning:" in captured.err and "use a smaller dt" in captured.err
+    assert main(["check", "bounce"]) == 0
+    captured = capsys.readouterr()
+    assert "no tunnelling" in captured.out and "warning" not in captured.err
