@@ -3,6 +3,8 @@
 
     python benchmarks/bench.py [--quick] [--json FILE] [--only NAME ...] [--repeats R]
 
+``--only contacts`` runs the contact scene against Warp's XPBD and pymunk (``contacts.py``).
+
 Scenes (see :mod:`scenes`): the hanging cloth at G = 32 and G = 100, 100,000 free particles, a
 1,000-particle chain, and pairwise gravity among 4,000 bodies. Backends: motes (its World API), the
 per-entity esper baseline, the numpy struct-of-arrays baseline, and the peers Warp (CPU) and pymunk
@@ -466,7 +468,7 @@ def to_json(
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark; exit status 1 if a float64 backend disagrees with motes."""
-    names = [*SCENES, "memory"]
+    names = [*SCENES, "memory", "contacts"]
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="fewer steps (well under a minute)")
     parser.add_argument("--json", metavar="FILE", type=Path, help="write every figure as JSON")
@@ -502,6 +504,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         scene = make()
         timings, schedules[name] = measure_scene(scene, args.quick, args.repeats)
         results[name] = (scene, timings)
+    if "contacts" in selected:  # the contact scene has its own script and table
+        import contacts
+
+        contacts.main(
+            ["--repeats", str(max(args.repeats, 5))] + (["--settle", "0.2"] if args.quick else [])
+        )
     memory = None
     if "memory" in selected:
         print(f"  memory: {MEMORY_STEPS} motes steps of cloth-32 under tracemalloc")

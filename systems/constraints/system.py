@@ -69,6 +69,8 @@ class Constraints(Constraint):
         self.scratch = Scratch()
         self.last: Diagnostics = NOTHING
         """What the latest step did (counts and the deepest overlap)."""
+        self.timings: dict[str, float] | None = None
+        """Set to a dict to have each step's phases' seconds added to it (benchmarks)."""
         self.governor: ThreadGovernor | None = None
         """Chooses one or two threads when the sides may run on two; tests pin it."""
         self._key: tuple[int, ...] | None = None
@@ -121,7 +123,7 @@ class Constraints(Constraint):
         self.last = solve(
             start.position, start.velocity, columns.state.position, columns.state.velocity,
             columns.inverse_mass, self.radius, self.order, self.planes, self.links, pairs,
-            float(dt), self.scratch, threads,
+            float(dt), self.scratch, threads, self.timings,
         )  # fmt: skip
         if governor is not None:
             governor.observe(perf_counter() - began)
