@@ -29,8 +29,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from motes.ecs.schedule import Stage
 from motes.ecs.scene.pile import box_world, half_width, lattice
+from motes.ecs.schedule import Stage
 
 RADIUS = 0.05
 FRICTION = 0.5
@@ -230,9 +230,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n| step | engine | particles | ms/frame median | min - max |")
     print("| --- | --- | --- | --- | --- |")
     for label, name, count, median, low, high in rows:
-        print(
-            f"| {label} | {name} | {count} | {1e3 * median:.2f} | {1e3 * low:.2f} - {1e3 * high:.2f} |"
-        )
+        spread = f"{1e3 * low:.2f} - {1e3 * high:.2f}"
+        print(f"| {label} | {name} | {count} | {1e3 * median:.2f} | {spread} |")
     if args.memory:
         memory(args.count, args.memory)
     return 0
