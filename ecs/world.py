@@ -580,7 +580,8 @@ class World(Composing):
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
             else:
-                structure.spawn_other(*batch, touched=touched)
+                entity, components = batch
+                structure.spawn_other(entity, components, touched)
         for action, entity, component in changes.edits:
             if structure.kind(entity) == GONE:
                 continue  # despawned in this batch

@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from motes.components import ContactSettings
 from motes.ecs.errors import SceneError
 
-if TYPE_CHECKING:
-    from motes.ecs.scene.schema import ParticleSpec, _Checker
+# The schema's checker and particle entries are passed in (the schema imports this module, so
+# naming their types here would be an import cycle).
+_Checker = Any
+ParticleSpec = Any
 
 CONTACT_KEYS = {"restitution", "friction", "restitution_threshold", "iterations"}
 PLANE_KEYS = {"name", "normal", "offset", "restitution", "friction"}

@@ -67,12 +67,13 @@ def box_world(
     return world
 
 
-BOX = {"side": 5, "layers": 5, "radius": 0.05}
+BOX_SIDE, BOX_LAYERS, BOX_RADIUS = 5, 5, 0.05
+"""The built-in scene's lattice and radius (m)."""
 
 
 def scene_text() -> str:
     """The built-in scene ``box``: 125 spheres settling in a box, with friction and restitution."""
-    side, layers, radius = BOX["side"], BOX["layers"], BOX["radius"]
+    side, layers, radius = BOX_SIDE, BOX_LAYERS, BOX_RADIUS
     half = half_width(side, radius)
     lines = [
         f"# box: a pile of {side * side * layers} spheres (r = {radius} m) settling in a box of "

@@ -17,7 +17,8 @@ from typing import Any
 from motes.components import ContactSettings
 from motes.ecs.errors import SceneError
 from motes.ecs.registry import integrators
-from motes.ecs.scene import contacts
+from motes.ecs.scene import contacts as contact_tables
+from motes.ecs.scene.contacts import BondSpec, PlaneSpec
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 
 WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every"}
@@ -109,9 +110,9 @@ class Scene:
     softening: float = 0.0
     name: str = field(default="scene")
     contacts: ContactSettings | None = None
-    planes: tuple[contacts.PlaneSpec, ...] = ()
-    rods: tuple[contacts.BondSpec, ...] = ()
-    cables: tuple[contacts.BondSpec, ...] = ()
+    planes: tuple[PlaneSpec, ...] = ()
+    rods: tuple[BondSpec, ...] = ()
+    cables: tuple[BondSpec, ...] = ()
 
     def with_settings(self, **changes: Any) -> Scene:
         """A copy whose settings have ``changes`` (validated like the file's)."""
@@ -177,9 +178,9 @@ class _Checker:
         )
         return Scene(
             self.source, text, settings, particles, springs, G, eps, name,
-            contacts.contact_settings(self, data), contacts.planes(self, data),
-            contacts.bonds(self, data, "rods", particles),
-            contacts.bonds(self, data, "cables", particles),
+            contact_tables.contact_settings(self, data), contact_tables.planes(self, data),
+            contact_tables.bonds(self, data, "rods", particles),
+            contact_tables.bonds(self, data, "cables", particles),
         )  # fmt: skip
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:

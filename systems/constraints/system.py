@@ -75,7 +75,7 @@ class Constraints(Constraint):
         """Chooses one or two threads when the sides may run on two; tests pin it."""
         self._key: tuple[int, ...] | None = None
         self.radius = np.zeros(0)
-        self.order = np.zeros(0, dtype=np.int64)
+        self.id_order = np.zeros(0, dtype=np.int64)
         self.planes: Planes = no_planes()
         self.links: Links = no_links()
         self.link_ids = np.zeros(0, dtype=np.int64)
@@ -95,7 +95,7 @@ class Constraints(Constraint):
         radius = np.zeros(n)
         radius[self.radii.rows] = self.radii.field("metres")
         self.radius = radius
-        self.order = np.ascontiguousarray(world.rows(live_ids(columns)), dtype=np.int64)
+        self.id_order = np.ascontiguousarray(world.rows(live_ids(columns)), dtype=np.int64)
         self.planes = gather_planes(world)
         self.links, self.link_ids = gather_links(world)
         spheres = int(np.count_nonzero(radius > 0.0))
@@ -122,7 +122,7 @@ class Constraints(Constraint):
         began = perf_counter()
         self.last = solve(
             start.position, start.velocity, columns.state.position, columns.state.velocity,
-            columns.inverse_mass, self.radius, self.order, self.planes, self.links, pairs,
+            columns.inverse_mass, self.radius, self.id_order, self.planes, self.links, pairs,
             float(dt), self.scratch, threads, self.timings,
         )  # fmt: skip
         if governor is not None:
