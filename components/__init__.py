@@ -1,5 +1,6 @@
 """motes components: plain data that entities carry. Units are SI, vectors float64 of shape (3,)."""
 
+from motes.components.contacts import Cable, ContactSettings, Plane, Radius, Rod
 from motes.components.emit import Emitter, Payload, Spark
 from motes.components.fluid import Buoyancy
 from motes.components.links import Anchor, Spring
@@ -18,6 +19,8 @@ from motes.components.particle import (
 __all__ = [
     "Anchor",
     "Buoyancy",
+    "Cable",
+    "ContactSettings",
     "Damping",
     "Drag",
     "Emitter",
@@ -27,7 +30,10 @@ __all__ = [
     "Mass",
     "Name",
     "Payload",
+    "Plane",
     "Position",
+    "Radius",
+    "Rod",
     "Spark",
     "Spring",
     "Velocity",

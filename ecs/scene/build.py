@@ -2,7 +2,8 @@
 
 The particles are spawned in one bulk call and their optional components added in one call per
 kind, in file order (which is entity-id order), so a scene of a million particles builds at
-numpy's speed; the springs follow in one call, then the emitters.
+numpy's speed; the springs follow in one call, then the planes, rods and cables, then the
+emitters.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from motes.components import Anchor, Buoyancy, Damping, Drag, Emitter, Name, Payload
+from motes.components import Anchor, Buoyancy, Damping, Drag, Emitter, Name, Payload, Radius
 from motes.ecs.errors import SceneError
 from motes.ecs.scene.schema import EmitterSpec, Scene
 from motes.ecs.world import World
@@ -29,6 +30,7 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
         integrator=settings.integrator,
         gravitational_constant=scene.gravitational_constant,
         softening=scene.softening,
+        contacts=scene.contacts,
     )
     if settings.tolerance is not None:
         world.add_system(AdaptiveTolerance(settings.tolerance))
@@ -43,6 +45,7 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
         )
         _add_optional(world, scene, ids)
         _connect(world, scene, ids)
+        add_constraints(world, scene, dict(zip(scene.particle_names(), ids.tolist(), strict=True)))
         for emitter in scene.emitters:
             world.spawn(_emitter(emitter), Name(emitter.name))
         world.columns  # noqa: B018  (build now, so that model errors surface before anything runs)
@@ -57,6 +60,10 @@ def _add_optional(world: World, scene: Scene, ids: np.ndarray) -> None:
     if damped.size:
         keep = np.array([specs[i].damping for i in damped.tolist()])
         world.add_many(ids[damped], Damping, {"keep_per_second": keep})
+    spheres = np.array([i for i, p in enumerate(specs) if p.radius > 0.0], dtype=np.int64)
+    if spheres.size:
+        radii = np.array([specs[i].radius for i in spheres.tolist()])
+        world.add_many(ids[spheres], Radius, {"metres": radii})
     for kind, key in OPTIONAL:
         have = [i for i, p in enumerate(specs) if getattr(p, key) is not None]
         if not have:
@@ -90,3 +97,17 @@ def _emitter(spec: EmitterSpec) -> Emitter:
         spec.position, spec.rate, spec.speed, spec.spread, spec.lifetime, spec.mass,
         direction=spec.direction, drag=drag, seed=spec.seed, payload=payload,
     )  # fmt: skip
+
+
+def add_constraints(world: World, scene: Scene, ids: dict[str, int]) -> None:
+    """The scene's planes, rods and cables (checked already), in file order."""
+    for plane in scene.planes:
+        world.plane(plane.normal, plane.offset, plane.restitution, plane.friction)
+    for rod in scene.rods:
+        b = None if rod.b is None else ids[rod.b]
+        world.rod(ids[rod.a], b, point=rod.point, length=rod.length)
+    for cable in scene.cables:
+        b = None if cable.b is None else ids[cable.b]
+        world.cable(
+            ids[cable.a], b, point=cable.point, length=cable.length, restitution=cable.restitution
+        )

@@ -14,14 +14,18 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from motes.components import ContactSettings
 from motes.ecs.errors import SceneError
 from motes.ecs.registry import integrators
+from motes.ecs.scene import contacts as contact_tables
+from motes.ecs.scene.contacts import BondSpec, PlaneSpec
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 
 WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every", "tolerance"}
 PAIRWISE_KEYS = {"G", "softening"}
 PARTICLE_KEYS = {
     "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
+    "radius",
 }  # fmt: skip
 SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee"}
 EMITTER_KEYS = {
@@ -29,7 +33,10 @@ EMITTER_KEYS = {
     "payload",
 }  # fmt: skip
 PAYLOAD_KEYS = {"count", "speed", "lifetime", "mass"}
-TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs", "emitters"}
+TOP_KEYS = {
+    "world", "pairwise_gravity", "particles", "springs", "emitters", "contacts", "planes", "rods",
+    "cables",
+}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -84,6 +91,7 @@ class ParticleSpec:
     anchor: dict[str, Any] | None = None
     buoyancy: dict[str, Any] | None = None
     drag: dict[str, float] | None = None
+    radius: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -137,6 +145,10 @@ class Scene:
     gravitational_constant: float = GRAVITATIONAL_CONSTANT
     softening: float = 0.0
     name: str = field(default="scene")
+    contacts: ContactSettings | None = None
+    planes: tuple[PlaneSpec, ...] = ()
+    rods: tuple[BondSpec, ...] = ()
+    cables: tuple[BondSpec, ...] = ()
 
     def with_settings(self, **changes: Any) -> Scene:
         """A copy whose settings have ``changes`` (validated like the file's)."""
@@ -214,7 +226,12 @@ class _Checker:
                 where = f"emitters[{i}] ({emitter.name})"
                 raise self.fail(where, "name", f"duplicate of {taken[emitter.name]}")
             emitters.append(emitter)
-        return Scene(self.source, text, settings, particles, springs, tuple(emitters), G, eps, name)
+        return Scene(
+            self.source, text, settings, particles, springs, tuple(emitters), G, eps, name,
+            contact_tables.contact_settings(self, data), contact_tables.planes(self, data),
+            contact_tables.bonds(self, data, "rods", particles),
+            contact_tables.bonds(self, data, "cables", particles),
+        )  # fmt: skip
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:
         self.keys(table, WORLD_KEYS, entry)
@@ -273,6 +290,7 @@ class _Checker:
             anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
             buoyancy=self.fields(entry, "buoyancy", where, BUOYANCY_FIELDS),
             drag=self.fields(entry, "drag", where, DRAG_FIELDS),
+            radius=self.number(entry, "radius", where, 0.0, minimum=0.0),
         )
 
     def fields(

@@ -24,6 +24,7 @@ from motes.components import Anchor, Emitter, Lifetime, Spark
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.record import layout
+from motes.systems.record.contacts import ContactFrame, ContactLayer
 from motes.systems.record.layers import Layers, log_frame_layers, log_static
 
 
@@ -46,6 +47,8 @@ class RerunRecorder:
         self._layers: Layers | None = None
         self._versions: tuple[int, ...] = ()
         self.dynamic = False
+        self._contacts: ContactLayer | None = None
+        self._contacts_version = -1
         self._threads: int | None = None  # the thread count to give back on close
 
     def __enter__(self) -> RerunRecorder:
@@ -81,6 +84,9 @@ class RerunRecorder:
         self._layers = Layers.of(world)
         self._versions = _versions(world)
         log_static(self.stream, world, self._layers, self.dynamic)
+        self._contacts, self._contacts_version = ContactLayer.of(world), world.version
+        if self._contacts is not None:
+            self._contacts.log_static(self.stream, world)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
@@ -102,9 +108,13 @@ class RerunRecorder:
         exact = self._dynamic_state(world, order, position, velocity) if self.dynamic else None
         layers = self._layers
         assert layers is not None  # begin() or the world's rebuild drew them
+        if self._contacts is not None and world.version != self._contacts_version:
+            # rows of rod and cable ends may have moved
+            self._contacts, self._contacts_version = ContactLayer.of(world), world.version
+        contacts = self._contacts.snapshot(position) if self._contacts is not None else None
         self._submit(
             lambda: self._write(frame, time, position, velocity, order, layers, kinetic,
-                                potential, exact)
+                                potential, exact, contacts)
         )  # fmt: skip
         self.frames_logged += 1
 
@@ -169,11 +179,14 @@ class RerunRecorder:
         kinetic: float,
         potential: float,
         exact: layout.DynamicState | None,
+        contacts: ContactFrame | None = None,
     ) -> None:
         stream = self.stream
         stream.set_time(layout.FRAME, sequence=frame)
         stream.set_time(layout.SIM_TIME, duration=time)
         log_frame_layers(stream, position, order, layers)
+        if contacts is not None:
+            contacts.log(stream)
         stream.log(layout.KINETIC, rr.Scalars(kinetic))
         stream.log(layout.POTENTIAL, rr.Scalars(potential))
         stream.log(layout.TOTAL, rr.Scalars(kinetic + potential))
