@@ -320,14 +320,19 @@ class World(Composing):
         with structure.in_esper():
             return esper.has_component(esper_id, component_type)
 
-    def label(self, entity: int) -> str:
-        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
+    def name(self, entity: int) -> str | None:
+        """The text of ``entity``'s :class:`Name`, or None when it has none."""
         name = self._structure.names.get(int(entity))
         if name is None and self._structure.kind(int(entity)) == OTHER:
             esper_id = self._structure.esper_id(int(entity))
             with self._structure.in_esper():
                 found = esper.try_component(esper_id, Name) if esper_id is not None else None
             name = found.text if found is not None else None
+        return name
+
+    def label(self, entity: int) -> str:
+        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
+        name = self.name(entity)
         return repr(name) if name is not None else f"entity {entity}"
 
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:

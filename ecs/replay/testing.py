@@ -12,8 +12,14 @@ Use it from pytest (or anything that reports ``AssertionError``)::
         testing.assert_energy_within(run, relative=1e-3)
         testing.assert_within_region(run, lower=(-10, -10, 0), upper=(10, 10, 20))
 
-A :class:`Trace` holds per-frame arrays: ``positions`` and ``velocities`` float64 (F, N, 3),
-``kinetic`` / ``potential`` / ``total`` energy float64 (F,), J, ``mass`` (N,), ``names``.
+A :class:`Trace` holds per-frame arrays: ``positions`` and ``velocities`` float64 (F, P, 3),
+``kinetic`` / ``potential`` / ``total`` energy float64 (F,), J, and per particle ``ids`` (P,),
+``mass`` (P,) and ``names``. It follows particles by entity id: column j is particle
+``ids[j]`` in every frame. In a world that changes (spawns, despawns, emitters, lifetimes) the
+columns are every particle live in any traced frame, ``alive`` (F, P) says which are live in
+which frame, and the others' positions and velocities are NaN (the region check skips them,
+the momentum sums leave them out); ``trace.index(ids)`` finds particles' columns. Memory is
+F x P x 48 bytes: trace a long-running fountain with ``every`` > 1.
 """
 
 from __future__ import annotations
@@ -21,11 +27,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from motes.ecs.replay.reader import Recording, read_recording
 from motes.ecs.replay.replay import ReplayResult, recorded_scene, replay
+from motes.ecs.replay.restart import restart
 from motes.ecs.scene import builtin
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import load_scene
@@ -61,6 +69,8 @@ class Trace:
     potential: np.ndarray
     mass: np.ndarray
     names: list[str]
+    ids: np.ndarray
+    alive: np.ndarray
 
     @property
     def total(self) -> np.ndarray:
@@ -68,7 +78,7 @@ class Trace:
         return self.kinetic + self.potential
 
     def rows(self, names: Sequence[str] | None) -> np.ndarray:
-        """Row indices of particles called ``names`` (all rows when None)."""
+        """Column indices of particles called ``names`` (all columns when None)."""
         if names is None:
             return np.arange(len(self.names))
         missing = [n for n in names if n not in self.names]
@@ -76,15 +86,29 @@ class Trace:
             raise KeyError(f"no particle named {missing[0]!r}")
         return np.array([self.names.index(n) for n in names], dtype=np.int64)
 
+    def index(self, ids: Any) -> np.ndarray:
+        """Column indices of the particles with entity ``ids`` (int64, same shape);
+        ``KeyError`` naming an id that is live in no traced frame."""
+        ids = np.asarray(ids, dtype=np.int64)
+        found = np.searchsorted(self.ids, ids)
+        known = np.zeros(ids.shape, dtype=bool)
+        inside = found < self.ids.shape[0]
+        known[inside] = self.ids[found[inside]] == ids[inside]
+        if not known.all():
+            missing = int(ids[~known].reshape(-1)[0])
+            raise KeyError(f"entity {missing} is live in no traced frame")
+        return found
 
-def trace(world: World, frames: int, dt: float, every: int = 1, names: Sequence[str] = ()) -> Trace:
+
+def trace(world: World, frames: int, dt: float, every: int = 1) -> Trace:
     """Step ``world`` ``frames`` times by ``dt`` s, keeping frame 0 and every ``every``-th frame."""
-    snapshots = [_snapshot(world)]
+    names: dict[int, str] = {}
+    snapshots = [_snapshot(world, names)]
     for done in range(1, frames + 1):
         world.step(dt)
         if done % every == 0:
-            snapshots.append(_snapshot(world))
-    return _trace_of(world, snapshots, names)
+            snapshots.append(_snapshot(world, names))
+    return _trace_of(snapshots, names)
 
 
 def trace_scene(scene: str | Path, frames: int | None = None, every: int = 1) -> Trace:
@@ -93,20 +117,27 @@ def trace_scene(scene: str | Path, frames: int | None = None, every: int = 1) ->
     world, _ = build_world(loaded)
     settings = loaded.settings
     count = settings.frames if frames is None else frames
-    return trace(world, count, settings.dt, every, loaded.particle_names())
+    return trace(world, count, settings.dt, every)
 
 
 def trace_recording(recording: Recording | str | Path) -> Trace:
-    """A :class:`Trace` of a recording's exact states, with energies from its scene's model."""
+    """A :class:`Trace` of a recording's exact states, with energies from its scene's model
+    (a changing world is rebuilt from the scene and restarted at each recorded frame)."""
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
     scene = recorded_scene(recording)
-    world, _ = build_world(scene)
+    names: dict[int, str] = {}
     snapshots = []
-    for i, frame in enumerate(recording.frames):
-        world.positions[:], world.velocities[:] = recording.exact_state(i)
-        snapshots.append((int(frame), float(recording.sim_time[i]), *_energies(world)))
-    return _trace_of(world, snapshots, scene.particle_names())
+    world, _ = build_world(scene)
+    for i, frame in enumerate(recording.frames.tolist()):
+        if recording.dynamic is not None:
+            world, _ = build_world(scene)
+            restart(world, recording.dynamic[i], frame)
+        else:
+            world.positions[:], world.velocities[:] = recording.exact_state(i)
+            world.frame, world.time = frame, float(recording.sim_time[i])
+        snapshots.append(_snapshot(world, names))
+    return _trace_of(snapshots, names)
 
 
 def assert_reproduces(recording: str | Path, from_frame: int | None = None) -> ReplayResult:
@@ -164,7 +195,7 @@ def assert_momentum_conserved(run: Trace, tolerance: float = 1e-9) -> None:
 def assert_angular_momentum_conserved(run: Trace, tolerance: float = 1e-9) -> None:
     """Fail if total angular momentum about the origin changes by more than ``tolerance``."""
     mass = _movable_mass(run)[None, :, None]
-    angular = (mass * np.cross(run.positions, run.velocities)).sum(axis=1)
+    angular = (mass * np.cross(_live(run.positions, run), _live(run.velocities, run))).sum(axis=1)
     _assert_conserved(run, angular, "angular momentum", tolerance)
 
 
@@ -182,27 +213,60 @@ def _movable_mass(run: Trace) -> np.ndarray:
     return np.where(np.isfinite(run.mass), run.mass, 0.0)
 
 
+def _live(values: np.ndarray, run: Trace) -> np.ndarray:
+    """``values`` (F, P, 3) with 0 for the particles not live in a frame."""
+    return np.where(run.alive[:, :, None], values, 0.0)
+
+
 def _momentum(run: Trace) -> np.ndarray:
-    return (_movable_mass(run)[None, :, None] * run.velocities).sum(axis=1)
+    return (_movable_mass(run)[None, :, None] * _live(run.velocities, run)).sum(axis=1)
 
 
-def _energies(world: World) -> tuple[np.ndarray, np.ndarray, float, float]:
-    return (
-        world.positions.copy(),
-        world.velocities.copy(),
-        world.kinetic_energy(),
+def _snapshot(world: World, names: dict[int, str]) -> _Snapshot:
+    """The world's live particles now; the names of those not seen before go into ``names``."""
+    ids = world.entity_ids
+    known = np.fromiter(names, dtype=np.int64, count=len(names))
+    for entity in ids[~np.isin(ids, known)].tolist():
+        name = world.name(entity)
+        names[entity] = name if name is not None else f"entity {entity}"
+    rows = world.live_rows()
+    columns = world.columns
+    return _Snapshot(
+        world.frame, world.time, ids, world.positions.copy(),
+        world.velocities.copy(), columns.mass[rows], world.kinetic_energy(),
         world.potential_energy(),
-    )
+    )  # fmt: skip
 
 
-def _snapshot(world: World) -> tuple:
-    return (world.frame, world.time, *_energies(world))
+@dataclass(frozen=True)
+class _Snapshot:
+    frame: int
+    time: float
+    ids: np.ndarray  # int64 (N,), ascending
+    position: np.ndarray  # float64 (N, 3), m
+    velocity: np.ndarray  # float64 (N, 3), m/s
+    mass: np.ndarray  # (N,), kg (inf: immovable)
+    kinetic: float
+    potential: float
 
 
-def _trace_of(world: World, snapshots: list[tuple], names: Sequence[str]) -> Trace:
-    frames, times, positions, velocities, kinetic, potential = zip(*snapshots, strict=True)
-    labels = list(names) or [world.label(int(e)) for e in world.particles]
+def _trace_of(snapshots: list[_Snapshot], names: dict[int, str]) -> Trace:
+    """Columns by id: the union of the frames' ids; NaN where a particle is not live."""
+    ids = np.unique(np.concatenate([s.ids for s in snapshots]))
+    count, width = len(snapshots), ids.shape[0]
+    positions = np.full((count, width, 3), np.nan)
+    velocities = np.full((count, width, 3), np.nan)
+    alive = np.zeros((count, width), dtype=bool)
+    mass = np.full(width, np.nan)
+    for f, snapshot in enumerate(snapshots):
+        columns = np.searchsorted(ids, snapshot.ids)
+        positions[f, columns] = snapshot.position
+        velocities[f, columns] = snapshot.velocity
+        alive[f, columns] = True
+        mass[columns] = snapshot.mass
+    labels = [names[entity] for entity in ids.tolist()]
     return Trace(
-        np.array(frames), np.array(times), np.array(positions), np.array(velocities),
-        np.array(kinetic), np.array(potential), world.columns.mass.copy(), labels,
+        np.array([s.frame for s in snapshots]), np.array([s.time for s in snapshots]),
+        positions, velocities, np.array([s.kinetic for s in snapshots]),
+        np.array([s.potential for s in snapshots]), mass, labels, ids, alive,
     )  # fmt: skip
