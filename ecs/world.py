@@ -658,18 +658,19 @@ class World(Composing):
 
     def _drop_bonds_to(self, ids: np.ndarray) -> None:
         """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_links_to`)."""
-        if not ids.size:
+        spawns = self._changes.spawns
+        if not ids.size or not any(isinstance(item, tuple) for item in spawns):
             return
         gone = set(ids.tolist())
         kept: list[Any] = []
-        for item in self._changes.spawns:
+        for item in spawns:
             if isinstance(item, tuple) and any(
                 isinstance(c, Rod | Cable) and gone.intersection(c.ends()) for c in item[1]
             ):
                 self._structure.store.ids.kind[item[0]] = GONE
                 continue
             kept.append(item)
-        self._changes.spawns[:] = kept
+        spawns[:] = kept
 
     def _compact_now(self) -> None:
         self.version += 1
