@@ -108,7 +108,9 @@ class Structure:
             self.store.remove(rows)
             touched.mass_rows.append(rows)
         # A particle takes its rods and cables along, like its springs.
-        bonds = {b for entity in particles.tolist() for b in self.bonds_of.get(entity, ())}
+        bonds: set[int] = set()
+        if self.bonds_of:
+            bonds = {b for entity in particles.tolist() for b in self.bonds_of.get(entity, ())}
         others = set(ids[kinds == OTHER].tolist()) | bonds
         touched.kinds |= bool(bonds)
         for entity in sorted(others):
