@@ -7,6 +7,8 @@ restart from any recorded frame draws what the unbroken run drew.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 EMISSION, PAYLOAD = 0, 1
@@ -46,7 +48,17 @@ def speeds(rng: np.random.Generator, count: int, low: float, high: float) -> np.
 
 def _basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors that make a right-handed orthonormal basis with ``axis``."""
-    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    x, y, z = axis.tolist()
+    return _basis_of(x, y, z)
+
+
+@functools.lru_cache(maxsize=256)
+def _basis_of(x: float, y: float, z: float) -> tuple[np.ndarray, np.ndarray]:
+    # Cached: an emitter's direction rarely changes, and np.cross costs more than the draws.
+    axis = np.array([x, y, z])
+    helper = np.array([0.0, 0.0, 1.0]) if abs(z) < 0.9 else np.array([1.0, 0.0, 0.0])
     e1 = np.cross(helper, axis)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(axis, e1)
+    e2 = np.cross(axis, e1)
+    e1.flags.writeable = e2.flags.writeable = False
+    return e1, e2
