@@ -20,9 +20,9 @@ from motes.components.base import Field, Parameters
 
 
 class Radius(Parameters):
-    """The radius of a particle's sphere, m (>= 0). Spheres (radius > 0) collide with each other,
-    with planes and with points; a particle without one, or with 0, is a point: it collides with
-    planes and spheres, not with other points."""
+    """The radius of a particle's sphere, m (>= 0). Spheres (radius > 0) collide with each other
+    and with planes; a particle without one, or with 0, is a point: it meets planes (and rods and
+    cables hold it), not spheres or other points."""
 
     FIELDS: ClassVar[dict[str, Field]] = {"metres": Field(np.float64, unit="m", minimum=0.0)}
     __slots__ = ()
