@@ -21,7 +21,7 @@ def rebound_speed(approach_int, approach_start, restitution, threshold):
     approach speeds after integration and at the start of the step, 0 at or below the
     threshold. It does not depend on what the position pass fed back, and the smaller speed
     never exceeds the impact speed of the free flight, so a rebound gains no energy whatever
-    the integrator (NOTES.md)."""
+    the integrator (docs/physics.md, "Why these choices")."""
     approach = min(approach_int, approach_start)
     if restitution > 0.0 and approach > threshold:
         return restitution * approach
@@ -137,9 +137,8 @@ def _sweep_pairs(t, start, stop, pa, pb, x, x0, inverse_mass, radius, friction, 
 def velocity_pairs(group, counts, pa, pb, x, x0, v, v0, v_int, inverse_mass, radius,
                    restitution, friction, threshold, active, jn, jt, first):  # fmt: skip
     """Velocity pass over the pair candidates of ``group`` (part 0's, then part 1's); returns
-    the deepest
-    penetration (m) among all of them at the final positions (0 if none) and the number of
-    active contacts.
+    the deepest penetration (m) among all of them at the final positions (0 if none) and the
+    number of active contacts.
 
     Active contacts: the relative normal velocity is set to the rebound target (which also takes
     out the pop-out velocity the feedback gave pre-existing overlap), then kinetic friction
