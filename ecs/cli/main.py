@@ -11,6 +11,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from motes.ecs.cli.live import add_live_options
 from motes.ecs.cli.pool_options import add_pool_options
 from motes.ecs.cli.status import Exit
 from motes.ecs.errors import MotesError
@@ -30,7 +31,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--dt", type=float, help="time step in s (overrides the scene)")
     run.add_argument("--integrator", help="integrator name (overrides the scene)")
     run.add_argument("--record-every", type=int, help="record frame 0 and every K-th after")
+    run.add_argument(
+        "--keyframe-every",
+        type=int,
+        metavar="K",
+        help="the exact state on every K-th recorded frame",
+    )
+    run.add_argument(
+        "--layers", type=layer_list, metavar="LIST",
+        help="what to record, comma-separated: points,springs,energy,state (state always)",
+    )  # fmt: skip
     run.add_argument("--no-record", action="store_true", help="simulate without recording")
+    add_live_options(run)
     run.add_argument(
         "--tolerance", type=float, help="dopri5's per-step tolerance, m (overrides the scene)"
     )
@@ -89,6 +101,11 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--web-port", type=int, default=9090, help="HTTP port for --web")
     view.add_argument("--print-command", action="store_true", help="print the viewer command only")
     return parser
+
+
+def layer_list(text: str) -> list[str]:
+    """``--layers a,b``: the names, stripped (checked against the scene schema's layers)."""
+    return [name.strip() for name in text.split(",") if name.strip()]
 
 
 def dispatch(args: argparse.Namespace) -> int:

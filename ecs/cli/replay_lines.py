@@ -7,7 +7,8 @@ from motes.ecs.replay.replay import ReplayResult
 
 def result_line(path: str, result: ReplayResult) -> str:
     """One line: identical or where it first differs, and what was compared."""
-    span = f"frames {result.first_frame}..{result.last_frame}"
+    span = f"frames {result.first_frame}..{result.last_frame}; the exact state of "
+    span += f"{result.keyframes} keyframes, the float32 points of all"
     largest = f"largest deviation {result.max_deviation:.3g}"
     summary = f"compared {result.frames_compared} frames ({span}); {largest}"
     if result.identical:

@@ -22,7 +22,9 @@ from typing import Any
 
 import rerun as rr
 
+from motes.ecs.cli import live
 from motes.ecs.cli.explain import report as explain_report
+from motes.ecs.cli.layer_cost import layer_report
 from motes.ecs.cli.progress import Progress
 from motes.ecs.cli.status import Exit
 from motes.ecs.errors import BlowUpError, SceneError
@@ -31,7 +33,6 @@ from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import Scene, load_scene
 from motes.ecs.stability import estimate
 from motes.ecs.world import World
-from motes.systems.record.layers import default_blueprint
 from motes.systems.record.recorder import RerunRecorder
 
 REPLAYS_DIR = Path("replays")
@@ -45,21 +46,39 @@ def run_command(args: argparse.Namespace) -> int:
     """Carry out ``motes run`` for parsed ``args``; return the exit status."""
     scene, overrides = scene_with_overrides(args)
     out = None if args.no_record else output_path(args.out, scene)
+    watch = live.watch_from(args)
     world, _ = build_world(scene)
     settings = effective_settings(scene, overrides)
     if args.explain:
         probe, _ = build_world(scene)
         print(explain_report(scene.name, probe, scene.settings.dt))
+        print(layer_report(probe, scene))
     warning = stability_warning(world, scene)
-    if out is None:
+    if out is None and watch is None:
         return simulate(world, scene, None, None)
-    recording = AtomicRecording(out, scene, settings)
-    recorder = RerunRecorder(recording.stream, scene.settings.record_every)
-    world.add_system(recorder)
-    recorder.begin(world, scene.text, settings)
-    if warning:
-        recorder.warn(warning)
-    return simulate(world, scene, recorder, recording)
+    if watch is not None:
+        live.start(watch, args.grpc_port)
+    try:
+        recording: AtomicRecording | live.LiveRecording
+        if out is not None:
+            recording = AtomicRecording(out, scene, settings, watch.sinks() if watch else None)
+        else:
+            assert watch is not None
+            recording = live.LiveRecording(scene.text + repr(sorted(settings.items())), watch)
+        s = scene.settings
+        recorder = RerunRecorder(
+            recording.stream, s.record_every, s.keyframe_every, s.record_layers
+        )
+        world.add_system(recorder)
+        recorder.begin(world, scene.text, settings)
+        if warning:
+            recorder.warn(warning)
+        status = simulate(world, scene, recorder, recording)
+    except BaseException:
+        live.stop(watch)
+        raise
+    live.finish(watch)
+    return status
 
 
 def stability_warning(world: World, scene: Scene) -> str | None:
@@ -89,6 +108,8 @@ def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any
         "integrator": args.integrator,
         "record_every": args.record_every,
         "tolerance": getattr(args, "tolerance", None),
+        "keyframe_every": getattr(args, "keyframe_every", None),
+        "record_layers": getattr(args, "layers", None),
     }
     overrides = {k: v for k, v in overrides.items() if v is not None}
     return scene.with_settings(**overrides), overrides
@@ -98,7 +119,7 @@ def simulate(
     world: World,
     scene: Scene,
     recorder: RerunRecorder | None,
-    recording: AtomicRecording | None,
+    recording: AtomicRecording | live.LiveRecording | None,
 ) -> int:
     """Step ``world`` through the scene's frames; report, keep the recording, return the status."""
     frames, dt = scene.settings.frames, scene.settings.dt
@@ -136,7 +157,7 @@ def simulate(
     print(
         f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s "
         f"({rate:.0f} frames/s)"
-        + (f"; recorded {logged} frames to {recording.out}" if recording else "")
+        + (f"; recorded {logged} frames to {recording.out or 'the viewer'}" if recording else "")
     )
     return Exit.OK
 
@@ -166,6 +187,8 @@ def effective_settings(scene: Scene, overrides: dict[str, Any]) -> dict[str, Any
         "integrator": s.integrator,
         "record_every": s.record_every,
         "tolerance": s.tolerance,
+        "keyframe_every": s.keyframe_every,
+        "record_layers": list(s.record_layers),
         "gravity": list(s.gravity),
         "overrides": overrides,
     }
@@ -203,14 +226,19 @@ def signals_blocked() -> Iterator[None]:
 class AtomicRecording:
     """A Rerun file stream written to a temporary file and renamed to ``out`` on :meth:`commit`."""
 
-    def __init__(self, out: Path, scene: Scene, settings: dict[str, Any]) -> None:
+    def __init__(
+        self, out: Path, scene: Scene, settings: dict[str, Any], sinks: list[Any] | None = None
+    ) -> None:
         self.out = out
         self.temporary = out.with_name(f".{out.name}.{os.getpid()}.tmp")
         key = scene.text + repr(sorted(settings.items()))
         recording_id = uuid.uuid5(uuid.NAMESPACE_URL, "motes:" + key)
         self.stream = rr.RecordingStream("motes", recording_id=recording_id, send_properties=False)
         self.stream.set_log_time_enabled(False)
-        self.stream.save(self.temporary, default_blueprint=default_blueprint())
+        if sinks:  # also watched live (motes.ecs.cli.live)
+            self.stream.set_sinks(rr.FileSink(str(self.temporary)), *sinks)
+        else:
+            self.stream.save(self.temporary)  # the recorder sends the blueprint
         self.committed = False
 
     def commit(self) -> None:

@@ -18,12 +18,15 @@ from motes.ecs.errors import MotesError
 from motes.systems.record.layout import (
     DYNAMIC_FIELD,
     FRAME,
+    IDS,
+    IDS_FIELD,
     PARTICLES,
     SCENE,
     SETTINGS,
     SIM_TIME,
     STATE,
     STATE_FIELD,
+    TOTAL,
     DynamicState,
     unpack_states,
 )
@@ -35,16 +38,21 @@ class RecordingError(MotesError):
 
 @dataclass
 class Recording:
-    """The frames of a recording, sorted by frame number (F recorded frames, N particles).
+    """The frames of a recording, sorted by frame number (F recorded frames, K keyframes, N
+    particles).
 
     ``frames``: int64 (F,). ``sim_time``: float64 (F,), s. ``points``: float32, m, the viewer's
-    positions: (F, N, 3) for a world that never changes, else a list of (N_f, 3) arrays.
-    ``position`` / ``velocity``: float64 (F, N, 3), the exact state of a world that never
-    changes (absent from recordings that carry none); ``dynamic``: per frame, the exact state of
-    a changing world (see :class:`~motes.systems.record.layout.DynamicState`), else None.
-    ``scene_text``: the static scene TOML, or None. ``settings``: the effective settings, or {}.
-    ``state_time``: float64 (F,), s, the exact simulated time of each frame (None when not
-    recorded). ``static_text``: every static text document, by entity path.
+    positions: (F, N, 3) for a world that never changes, else a list of (N_f, 3) arrays (empty
+    when the points were not recorded). ``ids``: per frame, the live particles' ids (int64) of a
+    changing world, else None. ``keyframes``: int64 (K,), the indices into ``frames`` of the
+    frames that carry the exact state (every frame in a format-1 recording). ``position`` /
+    ``velocity``: float64 (K, N, 3), that exact state for a world that never changes (None for
+    recordings that carry none); ``dynamic``: per keyframe, the exact state of a changing world
+    (see :class:`~motes.systems.record.layout.DynamicState`), else None. ``state_time``:
+    float64 (K,), s, the exact simulated time of each keyframe. ``scene_text``: the static
+    scene TOML, or None. ``settings``: the effective settings, or {}; ``format``: the format
+    version (1 or 2, see :data:`~motes.systems.record.layout.FORMAT_VERSION`).
+    ``static_text``: every static text document, by entity path.
     """
 
     path: str
@@ -58,13 +66,33 @@ class Recording:
     static_text: dict[str, str] = field(default_factory=dict)
     state_time: np.ndarray | None = None
     dynamic: list[DynamicState] | None = None
+    keyframes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    ids: list[np.ndarray] | None = None
+
+    @property
+    def format(self) -> int:
+        return int(self.settings.get("format", 1))
+
+    def keyframe(self, index: int) -> int:
+        """Which keyframe recorded frame ``index`` is (an index into ``position``, ``dynamic``
+        and ``state_time``); :class:`RecordingError` if it carries no exact state."""
+        at = int(np.searchsorted(self.keyframes, index))
+        if at == self.keyframes.shape[0] or self.keyframes[at] != index:
+            frame = int(self.frames[index])
+            raise RecordingError(f"{self.path}: frame {frame} is not a keyframe (no exact state)")
+        return at
+
+    def is_keyframe(self, index: int) -> bool:
+        at = int(np.searchsorted(self.keyframes, index))
+        return at < self.keyframes.shape[0] and int(self.keyframes[at]) == index
 
     def exact_state(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """Positions (m) and velocities (m/s), float64 (N, 3), of the ``index``-th recorded
-        frame; :class:`RecordingError` if the recording holds no exact state."""
+        frame; :class:`RecordingError` if the recording holds no exact state for it."""
         if self.position is None or self.velocity is None:
             raise RecordingError(f"{self.path}: holds no exact state ({STATE} is missing)")
-        return self.position[index], self.velocity[index]
+        k = self.keyframe(index)
+        return self.position[k], self.velocity[k]
 
     def frame_index(self, frame: int) -> int:
         """Index into the arrays of recorded frame number ``frame``; ``KeyError`` if absent."""
@@ -72,6 +100,17 @@ class Recording:
         if not hits.size:
             raise KeyError(f"frame {frame} is not in {self.path}")
         return int(hits[0])
+
+    def keyframe_at_or_before(self, frame: int) -> int:
+        """Index into ``frames`` of the latest keyframe at or before frame number ``frame``;
+        :class:`RecordingError` when there is none or ``frame`` is past the last frame."""
+        if not self.keyframes.size or frame < int(self.frames[self.keyframes[0]]):
+            raise RecordingError(f"{self.path}: no keyframe at or before frame {frame}")
+        if frame > int(self.frames[-1]):
+            last = int(self.frames[-1])
+            raise RecordingError(f"{self.path}: frame {frame} is past the last frame, {last}")
+        at = int(np.searchsorted(self.frames[self.keyframes], frame, side="right")) - 1
+        return int(self.keyframes[at])
 
 
 def read_recording(path: str | Path) -> Recording:
@@ -92,35 +131,66 @@ def read_recording(path: str | Path) -> Recording:
                 static_text[chunk.entity_path] = batch.column("TextDocument:text")[0].as_py()[0]
         elif FRAME in batch.schema.names:
             per_frame.setdefault(chunk.entity_path, []).append(batch)
-    if PARTICLES not in per_frame:
+    if not {PARTICLES, STATE} & set(per_frame):
         raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
+    settings_text = static_text.get(SETTINGS)
+    settings = json.loads(settings_text) if settings_text else {}
+    frames, sim_time, points, ids = _picture(path, per_frame)
+    position = velocity = state_time = dynamic = None
+    keyframes = np.zeros(0, dtype=np.int64)
+    if STATE in per_frame:
+        count = points.shape[1] if isinstance(points, np.ndarray) and points.size else -1
+        state_frames, position, velocity, state_time, dynamic = _exact(
+            path, per_frame[STATE], count
+        )
+        keyframes = np.searchsorted(frames, state_frames)
+        inside = keyframes < frames.shape[0]
+        if not (inside.all() and np.array_equal(frames[keyframes], state_frames)):
+            raise RecordingError(f"{path}: {STATE} holds frames that {PARTICLES} does not")
+        if int(settings.get("format", 1)) < 2 and keyframes.shape[0] != frames.shape[0]:
+            raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
+    return Recording(
+        str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
+        static_text, state_time, dynamic, keyframes, ids,
+    )  # fmt: skip
+
+
+def _picture(
+    path: Path, per_frame: dict[str, list[pa.RecordBatch]]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | list[np.ndarray], list[np.ndarray] | None]:
+    """Recorded frames, their sim_time (s), float32 points and (changing worlds) ids.
+
+    The frames are those of the points, or, when the points were not recorded, of the energy
+    (or, failing that, of the exact state)."""
     try:
-        frames, sim_time, points = _points(per_frame[PARTICLES])
+        if PARTICLES in per_frame:
+            frames, sim_time, points = _points(per_frame[PARTICLES])
+        else:
+            source = per_frame[TOTAL] if TOTAL in per_frame else per_frame[STATE]
+            frames, sim_time = _timelines(_sorted_table(source))
+            points = []
+        ids = _ids(per_frame[IDS], frames) if IDS in per_frame else None
     except (KeyError, ValueError, pa.ArrowException) as error:
         raise RecordingError(
             f"{path}: {PARTICLES} is not laid out as motes writes it ({error})"
         ) from None
-    position = velocity = state_time = dynamic = None
-    if STATE in per_frame:
-        try:
-            if DYNAMIC_FIELD in per_frame[STATE][0].schema.names:
-                state_frames, dynamic = _dynamic(per_frame[STATE])
-                state_time = np.array([d.time for d in dynamic])
-            else:
-                count = points.shape[1] if isinstance(points, np.ndarray) else -1
-                state_frames, position, velocity, state_time = _state(per_frame[STATE], count)
-        except (KeyError, ValueError, pa.ArrowException) as error:
-            raise RecordingError(
-                f"{path}: {STATE} is not laid out as motes writes it ({error})"
-            ) from None
-        if not np.array_equal(state_frames, frames):
-            raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
-    settings_text = static_text.get(SETTINGS)
-    settings = json.loads(settings_text) if settings_text else {}
-    return Recording(
-        str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
-        static_text, state_time, dynamic,
-    )  # fmt: skip
+    return frames, sim_time, points, ids
+
+
+def _exact(
+    path: Path, batches: list[pa.RecordBatch], count: int
+) -> tuple[np.ndarray, Any, Any, np.ndarray, list[DynamicState] | None]:
+    """The keyframes' frame numbers, exact positions, velocities, times and dynamic states."""
+    try:
+        if DYNAMIC_FIELD in batches[0].schema.names:
+            state_frames, dynamic = _dynamic(batches)
+            return state_frames, None, None, np.array([d.time for d in dynamic]), dynamic
+        state_frames, position, velocity, state_time = _state(batches, count)
+        return state_frames, position, velocity, state_time, None
+    except (KeyError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: {STATE} is not laid out as motes writes it ({error})"
+        ) from None
 
 
 def _sorted_table(batches: list[pa.RecordBatch]) -> pa.Table:
@@ -137,15 +207,21 @@ def _flat(column: pa.ChunkedArray) -> np.ndarray:
     return array.to_numpy(zero_copy_only=False)
 
 
-def _points(
-    batches: list[pa.RecordBatch],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | list[np.ndarray]]:
-    table = _sorted_table(batches)
+def _timelines(table: pa.Table) -> tuple[np.ndarray, np.ndarray]:
+    """The ``frame`` numbers (int64) and ``sim_time`` (s, float64) of a sorted table's rows."""
     frames = table.column(FRAME).to_numpy().astype(np.int64)
     if SIM_TIME in table.column_names:
         nanoseconds = table.column(SIM_TIME).cast(pa.int64()).to_numpy()
     else:
         nanoseconds = np.zeros(len(frames), dtype=np.int64)
+    return frames, nanoseconds.astype(np.float64) * 1e-9
+
+
+def _points(
+    batches: list[pa.RecordBatch],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | list[np.ndarray]]:
+    table = _sorted_table(batches)
+    frames, sim_time = _timelines(table)
     column = table.column("Points3D:positions").combine_chunks()
     points = _flat(table.column("Points3D:positions")).astype(np.float32).reshape(-1, 3)
     lengths = np.diff(column.offsets.to_numpy())
@@ -154,7 +230,20 @@ def _points(
         per_frame = points.reshape(len(frames), int(lengths[0]), 3)
     else:
         per_frame = np.split(points, np.cumsum(lengths)[:-1])
-    return frames, nanoseconds.astype(np.float64) * 1e-9, per_frame
+    return frames, sim_time, per_frame
+
+
+def _ids(batches: list[pa.RecordBatch], frames: np.ndarray) -> list[np.ndarray]:
+    """Per recorded frame, the ids (int64) beside the points; a frame without any (no particle
+    was live: Rerun drops an empty batch) gets none."""
+    table = _sorted_table(batches)
+    logged = table.column(FRAME).to_numpy().astype(np.int64)
+    column = table.column(IDS_FIELD).combine_chunks()
+    values = _flat(table.column(IDS_FIELD)).astype(np.int64)
+    rows = np.split(values, np.cumsum(np.diff(column.offsets.to_numpy()))[:-1])
+    found = dict(zip(logged.tolist(), rows, strict=True))
+    empty = np.zeros(0, dtype=np.int64)
+    return [found.get(frame, empty) for frame in frames.tolist()]
 
 
 def _dynamic(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, list[DynamicState]]:

@@ -33,13 +33,15 @@ class Mismatch:
 
 @dataclass(frozen=True)
 class ReplayResult:
-    """Frames compared, the largest absolute deviation (m or m/s) and the first mismatch."""
+    """Frames compared (``keyframes`` of them on the exact state, all on the float32 points),
+    the span, the largest absolute deviation (m or m/s) and the first mismatch."""
 
     frames_compared: int
     first_frame: int
     last_frame: int
     max_deviation: float
     mismatch: Mismatch | None
+    keyframes: int = 0
 
     @property
     def identical(self) -> bool:
@@ -47,7 +49,11 @@ class ReplayResult:
 
 
 def recorded_scene(recording: Recording) -> Scene:
-    """The scene of ``recording`` with the settings it was run with."""
+    """The scene of ``recording`` with the settings it was run with; :class:`RecordingError`
+    saying why when it cannot be re-simulated."""
+    why = recording.settings.get("not_replayable")
+    if recording.scene_text is None and why:
+        raise RecordingError(f"{recording.path}: cannot be re-simulated: {why}")
     if recording.scene_text is None:
         raise RecordingError(f"{recording.path}: holds no scene (/scene is missing)")
     if recording.position is None and recording.dynamic is None:
@@ -60,78 +66,102 @@ def recorded_scene(recording: Recording) -> Scene:
 
 
 def replay(recording: Recording | str | Path, from_frame: int | None = None) -> ReplayResult:
-    """Re-simulate ``recording`` (from frame 0 or from ``from_frame``) and compare its frames."""
+    """Re-simulate ``recording`` from its first frame, or from the keyframe at or before
+    ``from_frame``, and compare every recorded frame: the float32 points of each, the exact
+    state of each keyframe, bit for bit."""
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
     scene = recorded_scene(recording)
     world, _ = build_world(scene)
-    start = 0 if from_frame is None else from_frame
-    index = recording.frame_index(start)
-    if from_frame is not None and recording.dynamic is not None:
-        restart(world, recording.dynamic[index], start)
-    elif from_frame is not None:
-        world.positions[:], world.velocities[:] = recording.exact_state(index)
-        world.frame = start
-        if recording.state_time is not None:
-            world.time = float(recording.state_time[index])
+    index = 0 if from_frame is None else recording.keyframe_at_or_before(from_frame)
+    if index or int(recording.frames[0]) != 0:
+        restart_at(world, recording, index)
+    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.next_id:
+        world.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
     names = scene.particle_names()
-    dt, largest, compared = scene.settings.dt, 0.0, 0
+    dt, largest, compared, keyframes = scene.settings.dt, 0.0, 0, 0
+    start = int(recording.frames[index])
     for i in range(index, len(recording.frames)):
         world.run(int(recording.frames[i]) - world.frame, dt)
         deviation, mismatch = compare_frame(world, recording, i, names)
         largest, compared = max(largest, deviation), compared + 1
+        keyframes += recording.is_keyframe(i)
         if mismatch is not None:
-            return ReplayResult(compared, start, int(recording.frames[i]), largest, mismatch)
-    return ReplayResult(compared, start, int(recording.frames[-1]), largest, None)
+            frame = int(recording.frames[i])
+            return ReplayResult(compared, start, frame, largest, mismatch, keyframes)
+    return ReplayResult(compared, start, int(recording.frames[-1]), largest, None, keyframes)
+
+
+def restart_at(world: World, recording: Recording, index: int) -> None:
+    """Put ``world`` (just built from the recording's scene) at keyframe ``index``."""
+    frame = int(recording.frames[index])
+    k = recording.keyframe(index)
+    if recording.dynamic is not None:
+        restart(world, recording.dynamic[k], frame)
+        return
+    world.positions[:], world.velocities[:] = recording.exact_state(index)
+    world.frame = frame
+    if recording.state_time is not None:
+        world.time = float(recording.state_time[k])
 
 
 def compare_frame(
     world: World, recording: Recording, index: int, names: list[str]
 ) -> tuple[float, Mismatch | None]:
-    """Largest deviation at recorded frame ``index`` and the first differing particle, if any."""
-    if recording.dynamic is not None:
-        return compare_dynamic(world, recording, index, names)
+    """Largest deviation at recorded frame ``index`` and the first differing particle, if any:
+    the live ids (a changing world), the float32 points, then (a keyframe) the exact state."""
+    frame = int(recording.frames[index])
+    ids = world.entity_ids
+    if recording.ids is not None and not np.array_equal(ids, recording.ids[index]):
+        extra = np.setxor1d(ids, recording.ids[index])
+        first = int(extra[0]) if extra.size else -1
+        return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
+    label = (lambda row: names[row]) if recording.dynamic is None else (
+        lambda row: world.label(int(ids[row]))
+    )  # fmt: skip
     deviation = 0.0
-    position, velocity = recording.exact_state(index)
+    if len(recording.points):
+        drawn = world.positions.astype(np.float32)
+        deviation, mismatch = _differs(drawn, recording.points[index], "position (float32)")
+        if mismatch is not None:
+            row, amount, quantity = mismatch
+            return deviation, Mismatch(frame, row, label(row), quantity, amount)
+    if not recording.is_keyframe(index):
+        return deviation, None
+    k = recording.keyframe(index)
+    if recording.dynamic is not None:
+        state = recording.dynamic[k]
+        if not np.array_equal(ids, state.ids):
+            extra = np.setxor1d(ids, state.ids)
+            first = int(extra[0]) if extra.size else -1
+            return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
+        position, velocity = state.position, state.velocity
+    else:
+        position, velocity = recording.exact_state(index)
     for quantity, live, recorded in (
         ("position", world.positions, position),
         ("velocity", world.velocities, velocity),
     ):
-        difference = np.abs(live - recorded)
-        differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))
-        deviation = max(deviation, float(np.nanmax(difference)) if difference.size else 0.0)
-        if differs.any():
-            row = int(np.flatnonzero(differs.any(axis=1))[0])
-            amount = float(np.nanmax(difference[row]))
-            frame = int(recording.frames[index])
-            return deviation, Mismatch(frame, row, names[row], quantity, amount)
+        largest, mismatch = _differs(live, recorded, quantity)
+        deviation = max(deviation, largest)
+        if mismatch is not None:
+            row, amount, what = mismatch
+            return deviation, Mismatch(frame, row, label(row), what, amount)
     return deviation, None
 
 
-def compare_dynamic(
-    world: World, recording: Recording, index: int, names: list[str]
-) -> tuple[float, Mismatch | None]:
-    """:func:`compare_frame` for a changing world: the same live ids, then the same state."""
-    assert recording.dynamic is not None
-    state = recording.dynamic[index]
-    frame = int(recording.frames[index])
-    ids = world.entity_ids
-    if not np.array_equal(ids, state.ids):
-        extra = np.setxor1d(ids, state.ids)
-        first = int(extra[0]) if extra.size else -1
-        return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
-    deviation = 0.0
-    for quantity, live, recorded in (
-        ("position", world.positions, state.position),
-        ("velocity", world.velocities, state.velocity),
-    ):
-        differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))
-        difference = np.abs(live - recorded)
-        deviation = max(deviation, float(np.nanmax(difference)) if difference.size else 0.0)
-        if differs.any():
-            row = int(np.flatnonzero(differs.any(axis=1))[0])
-            label = world.label(int(ids[row]))
-            return deviation, Mismatch(
-                frame, row, label, quantity, float(np.nanmax(difference[row]))
-            )
-    return deviation, None
+def _differs(
+    live: np.ndarray, recorded: np.ndarray, quantity: str
+) -> tuple[float, tuple[int, float, str] | None]:
+    """The largest |live - recorded| and, if any value differs (NaN equal to NaN), the first
+    row that does, its largest difference and ``quantity``."""
+    if live.shape != recorded.shape:
+        return np.inf, (-1, np.inf, f"{quantity}: {live.shape[0]} particles, recorded "
+                                    f"{recorded.shape[0]}")  # fmt: skip
+    difference = np.abs(live.astype(np.float64) - recorded.astype(np.float64))
+    largest = float(np.nanmax(difference)) if difference.size else 0.0
+    differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))
+    if not differs.any():
+        return largest, None
+    row = int(np.flatnonzero(differs.any(axis=1))[0])
+    return largest, (row, float(np.nanmax(difference[row])), quantity)

@@ -18,17 +18,25 @@ from motes.ecs.errors import SceneError
 from motes.ecs.registry import integrators
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 
-WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every", "tolerance"}
+WORLD_KEYS = {
+    "dt", "frames", "integrator", "gravity", "record_every", "tolerance", "keyframe_every",
+    "record_layers",
+}  # fmt: skip
+RECORD_LAYERS = ("points", "springs", "energy", "state")
+"""What ``record_layers`` may name (the recorder's layers; ``state`` is always recorded)."""
 PAIRWISE_KEYS = {"G", "softening"}
 PARTICLE_KEYS = {
     "name", "position", "velocity", "mass", "damping", "gravitating", "anchor", "buoyancy", "drag",
+    "id",
 }  # fmt: skip
-SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee"}
+SPRING_KEYS = {"a", "b", "stiffness", "rest_length", "bungee", "id"}
 EMITTER_KEYS = {
     "name", "position", "direction", "rate", "speed", "spread", "lifetime", "mass", "drag", "seed",
-    "payload",
+    "payload", "id",
 }  # fmt: skip
 PAYLOAD_KEYS = {"count", "speed", "lifetime", "mass"}
+MAX_ID = 2**24
+"""The largest entity id a scene may give (a world holds a table entry per id up to it)."""
 TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs", "emitters"}
 
 
@@ -60,8 +68,10 @@ DRAG_FIELDS = {"k1": Field("number", 0.0, minimum=0.0), "k2": Field("number", 0.
 
 @dataclass(frozen=True)
 class Settings:
-    """The ``[world]`` table: dt (s), frames, integrator name, gravity (m/s^2), record_every, and
-    tolerance (an adaptive integrator's per-step tolerance, m; None: its default)."""
+    """The ``[world]`` table: dt (s), frames, integrator name, gravity (m/s^2), record_every,
+    tolerance (an adaptive integrator's per-step tolerance, m; None: its default),
+    keyframe_every (the exact state on every k-th recorded frame) and record_layers (the
+    layers a recording holds)."""
 
     dt: float = 0.01
     frames: int = 1000
@@ -69,6 +79,8 @@ class Settings:
     gravity: tuple[float, float, float] = DEFAULT_GRAVITY
     record_every: int = 1
     tolerance: float | None = None
+    keyframe_every: int = 10
+    record_layers: tuple[str, ...] = RECORD_LAYERS
 
 
 @dataclass(frozen=True)
@@ -84,6 +96,7 @@ class ParticleSpec:
     anchor: dict[str, Any] | None = None
     buoyancy: dict[str, Any] | None = None
     drag: dict[str, float] | None = None
+    id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -95,6 +108,7 @@ class SpringSpec:
     stiffness: float
     rest_length: float
     bungee: bool = False
+    id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -122,6 +136,7 @@ class EmitterSpec:
     drag: dict[str, float] | None = None
     seed: int = 0
     payload: PayloadSpec | None = None
+    id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -146,6 +161,15 @@ class Scene:
 
     def particle_names(self) -> list[str]:
         return [p.name for p in self.particles]
+
+    @property
+    def ids(self) -> bool:
+        """Whether the entries carry the entity ids to give them (``to_scene`` of a world whose
+        ids are not in scene order); then every entry carries one."""
+        entries: tuple[ParticleSpec | SpringSpec | EmitterSpec, ...] = (
+            *self.particles, *self.springs, *self.emitters,
+        )  # fmt: skip
+        return any(e.id is not None for e in entries)
 
     @property
     def changes(self) -> bool:
@@ -214,7 +238,37 @@ class _Checker:
                 where = f"emitters[{i}] ({emitter.name})"
                 raise self.fail(where, "name", f"duplicate of {taken[emitter.name]}")
             emitters.append(emitter)
+        self.entity_ids(particles, springs, emitters)
         return Scene(self.source, text, settings, particles, springs, tuple(emitters), G, eps, name)
+
+    def entity_ids(self, *groups: Any) -> None:
+        """``id`` keys: on every entry or on none, each an integer >= 1 given once."""
+        kinds = ("particles", "springs", "emitters")
+        entries = [(f"{kind}[{i}]", e) for kind, g in zip(kinds, groups, strict=True)
+                   for i, e in enumerate(g)]  # fmt: skip
+        given = [(where, e.id) for where, e in entries if e.id is not None]
+        if not given:
+            return
+        if len(given) != len(entries):
+            where = next(w for w, e in entries if e.id is None)
+            raise self.fail(where, "id", "missing: ids are given on every entry or on none")
+        seen: dict[int, str] = {}
+        for where, entity in given:
+            if entity in seen:
+                raise self.fail(where, "id", f"{entity} is also the id of {seen[entity]}")
+            seen[entity] = where
+        particle_ids = [p.id for p in groups[0]]
+        for i in range(1, len(particle_ids)):  # rows follow ids: file order must too
+            if particle_ids[i] <= particle_ids[i - 1]:
+                raise self.fail(f"particles[{i}]", "id", "particle ids must increase in file order")
+
+    def entry_id(self, entry: dict[str, Any], where: str) -> int | None:
+        if "id" not in entry:
+            return None
+        entity = self.integer(entry, "id", where, 1, minimum=1)
+        if entity > MAX_ID:  # a world's id table is dense: 9 bytes per id ever made
+            raise self.fail(where, "id", f"must be <= {MAX_ID}, got {entity}")
+        return entity
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:
         self.keys(table, WORLD_KEYS, entry)
@@ -229,7 +283,28 @@ class _Checker:
                 entry, "integrator", f"unknown integrator {integrator!r} (known: {known})"
             )
         gravity = self.vector(table, "gravity", entry, defaults.gravity)
-        return Settings(dt, frames, integrator, gravity, record_every, self.tolerance(table, entry))
+        keyframe_every = self.integer(
+            table, "keyframe_every", entry, defaults.keyframe_every, minimum=1
+        )
+        return Settings(
+            dt, frames, integrator, gravity, record_every, self.tolerance(table, entry),
+            keyframe_every, self.layers(table, entry),
+        )  # fmt: skip
+
+    def layers(self, table: dict[str, Any], entry: str) -> tuple[str, ...]:
+        """``record_layers``: a list of :data:`RECORD_LAYERS` names, in that order once each."""
+        value = table.get("record_layers", list(RECORD_LAYERS))
+        if isinstance(value, tuple):
+            value = list(value)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self.fail(entry, "record_layers", f"must be a list of layer names, got {value!r}")
+        unknown = [v for v in value if v not in RECORD_LAYERS]
+        if unknown:
+            known = ", ".join(RECORD_LAYERS)
+            raise self.fail(
+                entry, "record_layers", f"unknown layer {unknown[0]!r} (known: {known})"
+            )
+        return tuple(layer for layer in RECORD_LAYERS if layer in value)
 
     def tolerance(self, table: dict[str, Any], entry: str) -> float | None:
         """``tolerance``: > 0 (inf allowed: one fixed step), only with an adaptive integrator."""
@@ -273,6 +348,7 @@ class _Checker:
             anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
             buoyancy=self.fields(entry, "buoyancy", where, BUOYANCY_FIELDS),
             drag=self.fields(entry, "drag", where, DRAG_FIELDS),
+            id=self.entry_id(entry, where),
         )
 
     def fields(
@@ -317,6 +393,7 @@ class _Checker:
             stiffness=self.number(entry, "stiffness", where, None, minimum=0.0),
             rest_length=self.number(entry, "rest_length", where, None, minimum=0.0),
             bungee=self.boolean(entry, "bungee", where, False),
+            id=self.entry_id(entry, where),
         )
 
     def emitter(self, entry: Any, where: str) -> EmitterSpec:
@@ -346,6 +423,7 @@ class _Checker:
             drag=self.fields(entry, "drag", where, DRAG_FIELDS),
             seed=self.seed(entry, where),
             payload=None if payload is None else self.payload(payload, f"{where} payload"),
+            id=self.entry_id(entry, where),
         )
 
     def seed(self, entry: dict[str, Any], where: str) -> int:

@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from motes.ecs.errors import MotesError
-from motes.ecs.replay.reader import RecordingError, read_recording
+from motes.ecs.replay.reader import read_recording
 from motes.ecs.replay.replay import ReplayResult, replay
 from motes.ecs.study.pool import Call, Chain, Pool, Progress, drive
 
@@ -27,10 +27,7 @@ class ReplayOutcome:
 def replay_file(path: str, from_frame: int | None) -> ReplayOutcome:
     """Task: replay ``path`` (from ``from_frame``, if given); a bad file is an outcome."""
     try:
-        recording = read_recording(path)
-        if from_frame is not None and from_frame not in set(recording.frames.tolist()):
-            raise RecordingError(f"{path}: --from {from_frame}: no such recorded frame")
-        return ReplayOutcome(path, replay(recording, from_frame))
+        return ReplayOutcome(path, replay(read_recording(path), from_frame))
     except MotesError as error:
         return ReplayOutcome(path, None, str(error))
 

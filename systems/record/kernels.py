@@ -1,7 +1,9 @@
-"""Compiled helpers of the recorder: spring segments and strain colours in one pass.
+"""The recorder's compiled pass over one frame: gather, strain colour and energy at once.
 
-numpy's fancy indexing and ``linalg.norm`` would make several temporary (S, 3) arrays a frame;
-one compiled pass makes none.
+One pass over the particles and one over the links, writing straight into the chunk buffers the
+frame is logged from, makes no temporary array: numpy's fancy indexing and ``linalg.norm`` would
+make several (S, 3) arrays a frame. The kernels release the GIL, so the simulation thread runs
+on while the recorder's worker draws.
 """
 
 from __future__ import annotations
@@ -10,35 +12,72 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
-def segments_and_colours(start, end, rest_length, full_strain, pairs, colours):
-    """Fill ``pairs`` (float32 (S, 2, 3)) from ``start``/``end`` rows and ``colours`` (uint32 (S,)).
+@njit(cache=True, nogil=True, inline="always")
+def strain_colour(strain, full_strain):
+    """Packed RGBA (uint32) of a relative strain: grey at rest, towards red when stretched and
+    blue when compressed, full colour at ``full_strain`` (> 0) and beyond."""
+    t = min(max(strain / full_strain, -1.0), 1.0)
+    grey = 200.0 * (1.0 - abs(t))
+    red = min(grey + 255.0 * t, 255.0) if t > 0 else grey
+    blue = min(grey - 255.0 * t, 255.0) if t < 0 else grey
+    return (
+        (np.uint32(red) << 24) | (np.uint32(grey) << 16) | (np.uint32(blue) << 8) | np.uint32(255)
+    )
 
-    ``start`` and ``end``: float64 (S, 3), m, the two ends of each link.
-    Colour: grey at rest, towards red when stretched, blue when compressed, saturating at a
-    relative strain of ``full_strain``.
+
+@njit(cache=True, nogil=True)
+def draw_links(position, start, end, point, rest, stiffness, bungee, full_strain, pairs, colours):
+    """Segments, colours and elastic energy of links from ``start`` rows to ``end`` rows, or to
+    the fixed ``point`` (L, 3) where ``end`` is negative (anchors).
+
+    ``position``: float64 (rows, 3), m. ``rest``, ``stiffness``: float64 (L,), m and N/m (0 for
+    links whose model is not a Hooke spring: drawn, no energy); ``bungee``: bool (L,).
+    Writes ``pairs`` (float32 (L, 2, 3), m) and ``colours`` (uint32 (L,)); returns the energy
+    sum k (|d| - l)^2 / 2 (J), a bungee counting only while stretched, as the force models do.
     """
+    energy = 0.0
     for s in range(start.shape[0]):
-        dx = start[s, 0] - end[s, 0]
-        dy = start[s, 1] - end[s, 1]
-        dz = start[s, 2] - end[s, 2]
-        for k in range(3):
-            pairs[s, 0, k] = start[s, k]
-            pairs[s, 1, k] = end[s, k]
+        i = start[s]
+        j = end[s]
+        ax, ay, az = position[i, 0], position[i, 1], position[i, 2]
+        if j >= 0:
+            bx, by, bz = position[j, 0], position[j, 1], position[j, 2]
+        else:
+            bx, by, bz = point[s, 0], point[s, 1], point[s, 2]
+        pairs[s, 0, 0], pairs[s, 0, 1], pairs[s, 0, 2] = ax, ay, az
+        pairs[s, 1, 0], pairs[s, 1, 1], pairs[s, 1, 2] = bx, by, bz
+        dx, dy, dz = ax - bx, ay - by, az - bz
         length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        strain = (length - rest_length[s]) / max(rest_length[s], 1e-9)
-        t = min(max(strain / full_strain, -1.0), 1.0)
-        grey = 200.0 * (1.0 - abs(t))
-        red = min(grey + 255.0 * t, 255.0) if t > 0 else grey
-        blue = min(grey - 255.0 * t, 255.0) if t < 0 else grey
-        colours[s] = (np.uint32(red) << 24) | (np.uint32(grey) << 16) | (np.uint32(blue) << 8) | 255
+        stretch = length - rest[s]
+        colours[s] = strain_colour(stretch / max(rest[s], 1e-9), full_strain)
+        if not (bungee[s] and stretch < 0.0):
+            energy += 0.5 * stiffness[s] * stretch * stretch
+    return energy
 
 
 @njit(cache=True, nogil=True)
-def gather_rows(position, rows, out):
-    """out[i] = position[rows[i]] for (N, 3) float64 ``position``."""
-    for i in range(rows.shape[0]):
-        r = rows[i]
-        out[i, 0] = position[r, 0]
-        out[i, 1] = position[r, 1]
-        out[i, 2] = position[r, 2]
+def draw_particles(position, velocity, mass, order, gravity, points, bounds):
+    """Points in drawing order, kinetic energy and uniform gravity's potential energy.
+
+    ``position``, ``velocity``: float64 (rows, 3), m and m/s; ``mass``: float64 (rows,), kg
+    (inf: immovable, no energy); ``order``: int64 (N,), the rows to draw; ``gravity``: float64
+    (3,), m/s^2 (zeros when the world has no uniform gravity). Writes ``points`` (float32
+    (N, 3), m), widens ``bounds`` (float64 (2, 3): lower and upper corner, m) to hold them, and
+    returns (sum m |v|^2 / 2, -sum m g.p), J.
+    """
+    kinetic = 0.0
+    potential = 0.0
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    for k in range(order.shape[0]):
+        r = order[k]
+        px, py, pz = position[r, 0], position[r, 1], position[r, 2]
+        points[k, 0], points[k, 1], points[k, 2] = px, py, pz
+        bounds[0, 0], bounds[1, 0] = min(bounds[0, 0], px), max(bounds[1, 0], px)
+        bounds[0, 1], bounds[1, 1] = min(bounds[0, 1], py), max(bounds[1, 1], py)
+        bounds[0, 2], bounds[1, 2] = min(bounds[0, 2], pz), max(bounds[1, 2], pz)
+        m = mass[r]
+        if np.isfinite(m):
+            vx, vy, vz = velocity[r, 0], velocity[r, 1], velocity[r, 2]
+            kinetic += 0.5 * m * (vx * vx + vy * vy + vz * vz)
+            potential -= m * (gx * px + gy * py + gz * pz)
+    return kinetic, potential

@@ -1,93 +1,42 @@
-"""What a recorded frame shows: Rerun archetypes built from a state snapshot and the world's model.
+"""What a recording shows that does not change every frame: particle sizes and colours, anchor
+points, liquid surfaces, the strain scale of the link colours, the legend.
 
-Arrays go to Rerun as ready-made Arrow arrays: the SDK's own conversion of line strips builds
-them in a Python loop over the strips, the Arrow route in a few array operations, which is what
-keeps recording cheap next to simulating (benchmarks/recording_cost.py).
+Colours (packed RGBA): movable particles light blue, immovable ones white and drawn larger,
+gravitating ones orange, anchor points green; links grey at rest, red stretched, blue
+compressed, fully so from the strain :func:`strain_scale` picks for the world.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 import pyarrow as pa
 import rerun as rr
-import rerun.blueprint as rrb
-from rerun.components import LineStrip3DBatch, Position3DBatch
 
-from motes.components import Buoyancy, Gravitating
-from motes.ecs.contracts import Links
+from motes.components import Buoyancy, Emitter, Gravitating
 from motes.ecs.world import World
 from motes.systems.record import layout
-from motes.systems.record.kernels import gather_rows, segments_and_colours
+from motes.systems.record.columns import POINT
+from motes.systems.record.figure import Figure, LinkSet
 
-STRAIN_FOR_FULL_COLOUR = 0.05
-"""Relative strain (L - l) / l drawn fully red (tension) or fully blue (compression)."""
-
-
-def arrow_type_of(batch: LineStrip3DBatch | Position3DBatch) -> pa.DataType:
-    """The Arrow type rerun-sdk gives a component batch, read from a small one it built."""
-    return batch.as_arrow_array().type
-
-
-_STRIP_TYPE = arrow_type_of(LineStrip3DBatch([[(0.0, 0.0, 0.0), (1.0, 1.0, 1.0)]]))
-_STRIP_POINT_TYPE = _STRIP_TYPE.value_type
-_POINT_TYPE = arrow_type_of(Position3DBatch([(0.0, 0.0, 0.0)]))
-
-
-def default_blueprint() -> rrb.Blueprint:
-    """The layout a recording opens with: the 3D world beside the energy plot."""
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Spatial3DView(origin=layout.WORLD, name="world"),
-            rrb.TimeSeriesView(origin=layout.ENERGY, name="energy (J)"),
-            column_shares=[3, 2],
-        ),
-        collapse_panels=True,
-    )
+MOVABLE = 0x8CC8FFFF
+IMMOVABLE = 0xF0F0F0FF
+GRAVITATING = 0xFFA030FF
+ANCHOR = (60, 220, 110)
+IMMOVABLE_SCALE = 1.6
+"""Immovable particles are drawn this much larger than their mass alone would make them."""
+STRAIN_RANGE = (0.01, 0.5)
+"""The strain of full colour is kept within these bounds (1 % to 50 %)."""
 
 
 def points_array(position: np.ndarray) -> pa.Array:
     """(N, 3) float positions as the Arrow array of ``Points3D`` positions (float32, a copy)."""
     flat = pa.array(np.ascontiguousarray(position, dtype=np.float32).reshape(-1))
-    return pa.FixedSizeListArray.from_arrays(flat, type=_POINT_TYPE)
+    return pa.FixedSizeListArray.from_arrays(flat, type=POINT)
 
 
-@dataclass
-class Layers:
-    """The model-derived geometry of a world that recordings draw, gathered once per rebuild:
-    the links between two particles (springs) and to fixed points (anchors)."""
-
-    pairs: Links
-    anchored: Links
-
-    @classmethod
-    def of(cls, world: World) -> Layers:
-        links = [m.links() for m in world.force_models()]
-        found = [link for link in links if link is not None]
-        return cls(
-            pairs=_joined([link for link in found if link.end_rows is not None]),
-            anchored=_joined([link for link in found if link.end_rows is None]),
-        )
-
-
-def _joined(links: list[Links]) -> Links:
-    """One :class:`Links` of several (pairs, or anchored ones), in the models' order."""
-    rows = [link.start_rows for link in links] or [np.zeros(0, np.int64)]
-    rest = [link.rest_length for link in links] or [np.zeros(0)]
-    ends = [link.end_rows for link in links if link.end_rows is not None]
-    points = [link.points for link in links if link.points is not None]
-    return Links(
-        np.concatenate(rows),
-        np.concatenate(ends) if ends else None,
-        np.concatenate(points) if points else np.zeros((0, 3)),
-        np.concatenate(rest),
-    )
-
-
-def log_static(
-    stream: rr.RecordingStream, world: World, layers: Layers, dynamic: bool = False
-) -> None:
+def log_static(stream: rr.RecordingStream, world: World, figure: Figure, dynamic: bool) -> None:
     """View coordinates, particle sizes and colours, anchor points and liquid surfaces.
 
     A changing world's particles come and go, so they share one size and colour."""
@@ -96,12 +45,12 @@ def log_static(
     if dynamic:
         radii, colours = radii[:1] if radii.size else np.array([0.01], np.float32), colours[:1]
     stream.log(layout.PARTICLES, rr.Points3D.from_fields(radii=radii, colors=colours), static=True)
-    anchored = layers.anchored
-    if anchored.start_rows.size:
-        assert anchored.points is not None
+    anchors = figure.anchors
+    if anchors.count:
+        radius = float(np.median(radii)) * 1.2 if radii.size else 0.01
         stream.log(
             layout.ANCHOR_POINTS,
-            rr.Points3D(points_array(anchored.points), colors=[255, 200, 0], radii=radii.min()),
+            rr.Points3D(points_array(anchors.point), colors=[ANCHOR], radii=radius),
             static=True,
         )
     surfaces = liquid_surfaces(world)
@@ -114,50 +63,13 @@ def log_static(
         )
 
 
-def log_frame_layers(
-    stream: rr.RecordingStream, position: np.ndarray, order: np.ndarray, layers: Layers
-) -> None:
-    """Particles, springs and anchor springs of one frame (time already set on ``stream``).
-
-    ``position``: the rows' positions (N rows, m); ``order``: the live rows in entity-id order,
-    the order the particles are drawn in; the links name rows."""
-    stream.log(layout.PARTICLES, rr.Points3D(points_array(position[order])))
-    pairs, anchored = layers.pairs, layers.anchored
-    if pairs.start_rows.size:
-        assert pairs.end_rows is not None
-        start = np.empty((pairs.start_rows.size, 3))
-        end = np.empty_like(start)
-        gather_rows(position, pairs.start_rows, start)
-        gather_rows(position, pairs.end_rows, end)
-        strips, colours = link_strips(start, end, pairs.rest_length)
-        stream.log(layout.SPRINGS, rr.LineStrips3D(strips, colors=colours))
-    if anchored.start_rows.size:
-        assert anchored.points is not None
-        end = np.empty((anchored.start_rows.size, 3))
-        gather_rows(position, anchored.start_rows, end)
-        strips, colours = link_strips(anchored.points, end, anchored.rest_length)
-        stream.log(layout.ANCHOR_SPRINGS, rr.LineStrips3D(strips, colors=colours))
-
-
-def link_strips(start: np.ndarray, end: np.ndarray, rest: np.ndarray) -> tuple[pa.Array, pa.Array]:
-    """Two-point strips from ``start`` to ``end`` ((S, 3), m) and their strain colours."""
-    count = start.shape[0]
-    pairs = np.empty((count, 2, 3), dtype=np.float32)
-    colours = np.empty(count, dtype=np.uint32)
-    segments_and_colours(start, end, rest, STRAIN_FOR_FULL_COLOUR, pairs, colours)
-    offsets = pa.array(np.arange(0, 2 * count + 1, 2, dtype=np.int32))
-    points = pa.FixedSizeListArray.from_arrays(pa.array(pairs.reshape(-1)), type=_STRIP_POINT_TYPE)
-    strips = pa.ListArray.from_arrays(offsets, points, type=_STRIP_TYPE)
-    return strips, pa.array(colours, type=pa.uint32())
-
-
 def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the live particles, in
     entity-id order.
 
     A buoyant particle is drawn as the sphere of its volume; others scale with the cube root of
-    their mass relative to the median, from a base of 1% of the scene's extent. Immovable
-    particles are dark grey, gravitating ones orange, the rest light blue.
+    their mass relative to the median, from a base of 1% of the scene's extent; immovable ones
+    are :data:`IMMOVABLE_SCALE` times the base. Colours: see the module docstring.
     """
     columns = world.columns
     rows = world.rows(world.entity_ids)
@@ -170,12 +82,12 @@ def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
     scale = np.cbrt(np.where(finite, mass, median) / median)
-    radii = base * np.clip(scale, 0.5, 2.0)
+    radii = np.where(finite, base * np.clip(scale, 0.5, 2.0), base * IMMOVABLE_SCALE)
     buoys = world.table(Buoyancy)
     radii[order[buoys.rows]] = np.cbrt(3.0 * buoys.field("volume") / (4.0 * np.pi))
-    colours = np.full(rows.shape[0], 0x8CC8FFFF, dtype=np.uint32)
-    colours[~finite] = 0x505050FF
-    colours[order[world.table(Gravitating).rows]] = 0xFFA030FF
+    colours = np.full(rows.shape[0], MOVABLE, dtype=np.uint32)
+    colours[~finite] = IMMOVABLE
+    colours[order[world.table(Gravitating).rows]] = GRAVITATING
     return radii.astype(np.float32), colours
 
 
@@ -194,3 +106,91 @@ def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
         centres.append([*(0.5 * (lo + hi)), height])
         half_sizes.append([*(0.5 * (hi - lo) + margin), 0.0])
     return np.array(centres), np.array(half_sizes)
+
+
+def scene_bounds(world: World, figure: Figure, particles: bool = True) -> np.ndarray | None:
+    """Lower and upper corner (m, float64 (2, 3)) of the live particles (unless not
+    ``particles``), the anchor points and the emitters; None when there is none of them."""
+    parts = [figure.anchors.point]
+    if particles:
+        parts.append(world.columns.state.position[figure.order])
+    parts.append(np.array([e.position for _, e in world.query(Emitter)]).reshape(-1, 3))
+    points = np.concatenate(parts)
+    if not points.shape[0]:
+        return None
+    return np.array([points.min(axis=0), points.max(axis=0)])
+
+
+def strains(links: LinkSet, position: np.ndarray) -> np.ndarray:
+    """Relative strains (|d| - l) / l of ``links`` at ``position`` (rows, m), float64 (L,)."""
+    start = position[links.start]
+    end = np.where((links.end >= 0)[:, None], position[np.maximum(links.end, 0)], links.point)
+    length = np.linalg.norm(start - end, axis=1)
+    return (length - links.rest) / np.maximum(links.rest, 1e-9)
+
+
+def strain_scale(world: World, figure: Figure) -> float:
+    """The relative strain drawn in full colour, from the world's own strains, on a 1-2-5 step.
+
+    The larger of twice the 95th percentile of the strains now (a loaded structure starts
+    stretched) and the strain the links tied to fixed things would take holding every movable
+    particle's weight (a structure at rest length sags to about that), within
+    :data:`STRAIN_RANGE`; 5 % for a world without either.
+    """
+    links = [s for s in (figure.springs, figure.anchors) if s.count]
+    if not links:
+        return 0.05
+    position = world.columns.state.position
+    now = np.abs(np.concatenate([strains(s, position) for s in links]))
+    candidates = [2.0 * float(np.percentile(now, 95))] if now.size else []
+    load = _load_strain(world, figure)
+    if load is not None:
+        candidates.append(load)
+    chosen = max(candidates) if candidates and max(candidates) > 0 else 0.05
+    return _nice(float(np.clip(chosen, *STRAIN_RANGE)))
+
+
+def _load_strain(world: World, figure: Figure) -> float | None:
+    """Total movable weight (N) over the stiffness times rest length of the links with a fixed
+    end (an immovable particle or an anchor point): their strain if they shared the load."""
+    mass = figure.mass
+    movable = np.isfinite(mass)
+    weight = float(np.sum(mass[figure.order][movable[figure.order]])) * float(
+        np.linalg.norm(figure.gravity)
+    )
+    springs, anchors = figure.springs, figure.anchors
+    tied = ~movable[springs.start] | ~movable[np.maximum(springs.end, 0)]
+    k_l = np.concatenate(
+        [(springs.stiffness * springs.rest)[tied], anchors.stiffness * anchors.rest]
+    )
+    k_l = k_l[k_l > 0]
+    if weight <= 0 or not k_l.size:
+        return None
+    return weight / (k_l.size * float(np.median(k_l)))
+
+
+def _nice(value: float) -> float:
+    """The smallest of 1, 2, 5 times a power of ten that is >= ``value`` (> 0)."""
+    power = 10.0 ** math.floor(math.log10(value))
+    for step in (1.0, 2.0, 5.0, 10.0):
+        if value <= step * power * (1 + 1e-9):
+            return step * power
+    return 10.0 * power
+
+
+def legend(full_strain: float, dynamic: bool) -> str:
+    """The note the blueprint shows beside the 3D view: what the colours mean."""
+    percent = f"{100 * full_strain:g} %"
+    lines = [
+        "### What the colours mean",
+        "",
+        f"- **springs and anchor springs**: grey at rest length; **red** stretched, **blue** "
+        f"compressed, in full colour from a strain (L - l) / l of **±{percent}** on.",
+        "- **particles**: light blue movable, **white and larger** immovable (mass inf), "
+        "orange gravitating (pairwise gravity).",
+        "- **green points**: the fixed ends of anchors.",
+        "- **energy**: kinetic, potential and total (J) at each recorded frame.",
+    ]
+    if dynamic:
+        lines.append("- particles come and go: all are drawn alike; `/world/ids` names them.")
+    return "\n".join(lines)

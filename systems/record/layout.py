@@ -23,6 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+FORMAT_VERSION = 2
+"""The recording format this release writes, in the settings' ``format``: 2 carries the exact
+state on keyframes only (frame 0, every ``keyframe_every``-th recorded frame, the last); 1 (no
+``format`` key) carried it on every recorded frame. The reader reads both."""
+
 FRAME = "frame"
 SIM_TIME = "sim_time"
 

@@ -1,11 +1,17 @@
 """The recording system: logs frame 0 and every k-th frame of a world to a Rerun stream, in the
-layout of :mod:`motes.systems.record.layout`.
+layout of :mod:`motes.systems.record.layout`, with the exact state on keyframes.
 
-Logging runs on a worker thread fed with copies of the state, so it overlaps the simulation on a
-second core; a bounded queue makes the simulation wait rather than pile up snapshots. While a
-recorder runs, the kernels of the thread that began it use one thread fewer (results do not
-depend on the thread count), so that the simulation and the logging do not fight over the cores;
+Per recorded frame the simulation thread only copies the state into a slot of a ring
+(:mod:`motes.systems.record.snapshot`); a worker thread draws it with compiled kernels and logs
+it in chunks of several frames (:mod:`motes.systems.record.writer`). When the worker falls
+behind, the simulation waits for a free slot rather than hold more memory. While a recorder
+runs, the kernels of the thread that began it use one thread fewer (results do not depend on the
+thread count), so that the simulation and the logging do not fight over the cores;
 :meth:`RerunRecorder.close` gives the thread count back.
+
+Keyframes carry the exact float64 state: frame 0, every ``keyframe_every``-th recorded frame
+after it, and the last frame recorded before :meth:`~RerunRecorder.close` (the run's end, a
+blow-up or an interruption alike), so a replay can check and restart from the end.
 """
 
 from __future__ import annotations
@@ -13,40 +19,80 @@ from __future__ import annotations
 import json
 import queue
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numba
 import numpy as np
 import rerun as rr
 
-from motes.components import Anchor, Emitter, Lifetime, Spark
+from motes.components import Emitter, Lifetime
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
-from motes.systems.record import layout
-from motes.systems.record.layers import Layers, log_frame_layers, log_static
+from motes.systems.record import blueprint, layout
+from motes.systems.record.columns import nanoseconds
+from motes.systems.record.figure import Figure, structure_key
+from motes.systems.record.layers import legend, log_static, scene_bounds, strain_scale
+from motes.systems.record.snapshot import Live, Ring, Snapshot
+from motes.systems.record.writer import LAYERS, FrameWriter, Strain
+
+DEFAULT_KEYFRAME_EVERY = 10
+"""Exact state on every 10th recorded frame: it costs about as much as the picture of a frame,
+so a tenth of it adds a tenth (benchmarks/recording_cost.py)."""
+
+
+def checked_layers(layers: Iterable[str]) -> frozenset[str]:
+    """The layers to record: ``layers`` (names of :data:`LAYERS`) plus ``state``, which a replay
+    needs; ``ValueError`` naming an unknown one."""
+    chosen = frozenset(layers)
+    unknown = sorted(chosen - set(LAYERS))
+    if unknown:
+        raise ValueError(f"unknown layer {unknown[0]!r} (known: {', '.join(LAYERS)})")
+    return chosen | {"state"}
 
 
 class RerunRecorder:
-    """Record stage system. Call :meth:`begin` once, then step the world, then :meth:`close`."""
+    """Record stage system. Call :meth:`begin` once, then step the world, then :meth:`close`.
+
+    ``every``: record frame 0 and every ``every``-th frame after it; ``keyframe_every``: the
+    exact state on every such recorded frame (1: all); ``layers``: of :data:`LAYERS`;
+    ``changing``: record ids and the dynamic exact state (None: when the world has lifetimes or
+    emitters at :meth:`begin`).
+    """
 
     name = "rerun-recorder"
     stage = Stage.RECORD
     order = 0
 
-    def __init__(self, stream: rr.RecordingStream, every: int = 1, queue_size: int = 8) -> None:
+    def __init__(
+        self,
+        stream: rr.RecordingStream,
+        every: int = 1,
+        keyframe_every: int = DEFAULT_KEYFRAME_EVERY,
+        layers: Iterable[str] = LAYERS,
+        changing: bool | None = None,
+    ) -> None:
         if every < 1:
             raise ValueError(f"record every must be >= 1, got {every}")
+        if keyframe_every < 1:
+            raise ValueError(f"keyframe every must be >= 1, got {keyframe_every}")
         self.stream = stream
         self.every = every
+        self.keyframe_every = keyframe_every
+        self.layers = checked_layers(layers)
+        self.dynamic = bool(changing)
+        self._changing = changing
         self.frames_logged = 0
-        self._jobs: queue.Queue[Callable[[], None] | None] = queue.Queue(maxsize=queue_size)
+        self.last_frame: int | None = None
+        self.writer: FrameWriter | None = None
+        self._figure: Figure | None = None
+        self._key: tuple[int, ...] = ()
+        self._ring: Ring | None = None
+        self._jobs: queue.Queue[Snapshot | Callable[[], None] | None] = queue.Queue()
         self._error: BaseException | None = None
         self._worker: threading.Thread | None = None
-        self._layers: Layers | None = None
-        self._versions: tuple[int, ...] = ()
-        self.dynamic = False
         self._threads: int | None = None  # the thread count to give back on close
+        self._fixed_bounds: np.ndarray | None = None  # of anchor points and emitters
 
     def __enter__(self) -> RerunRecorder:
         return self
@@ -54,93 +100,100 @@ class RerunRecorder:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def begin(self, world: World, scene_text: str, settings: dict[str, Any]) -> None:
-        """Log the static scene, settings and geometry, then the current state as a frame.
-
-        A world with lifetimes or emitters is recorded as a changing one: the live particles'
-        ids beside their positions, and the dynamic exact state (see
-        :mod:`motes.systems.record.layout`).
-        """
+    def begin(self, world: World, scene_text: str | None, settings: dict[str, Any]) -> None:
+        """Log the static scene (when there is one), the settings, the geometry, the legend and
+        the blueprint, then the current state as a keyframe."""
         stream = self.stream
-        stream.log(layout.SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True)
-        text = json.dumps(settings, sort_keys=True)
-        stream.log(layout.SETTINGS, rr.TextDocument(text, media_type="text/plain"), static=True)
+        if scene_text is not None:
+            stream.log(
+                layout.SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True
+            )
+        self.log_settings(settings)
         world.columns  # noqa: B018  (builds the world, which calls rebuild() on its systems)
-        self.dynamic = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
-        if self._layers is None:  # not added to the world: draw it as it is now
-            self.rebuild(world)
+        if self._changing is None:
+            self.dynamic = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
+        figure = self._refresh(world)
+        strain = strain_scale(world, figure)
+        self.writer = FrameWriter(stream, self.layers, Strain(strain))
+        log_static(stream, world, figure, self.dynamic)
+        self._fixed_bounds = scene_bounds(world, figure, particles=False)
+        blueprint.log_legend(stream, legend(strain, self.dynamic))
+        if "energy" in self.layers:
+            blueprint.log_series_styles(stream)
+        self._ring = Ring.for_rows(world.columns.count)
         # numba's thread count belongs to the calling thread; close() gives it back.
         self._threads = numba.get_num_threads()
         numba.set_num_threads(max(1, self._threads - 1))
         self._worker = threading.Thread(target=self._work, name="motes-recorder", daemon=True)
         self._worker.start()
         self.log_frame(world)
+        self._send_blueprint(scene_bounds(world, figure))
+
+    def log_settings(self, settings: dict[str, Any]) -> None:
+        """Log (again: the last one logged counts) the settings, with the recording's format."""
+        full = {
+            **settings, "format": layout.FORMAT_VERSION, "keyframe_every": self.keyframe_every,
+            "record_every": self.every, "layers": sorted(self.layers),
+        }  # fmt: skip
+        text = json.dumps(full, sort_keys=True)
+        self.stream.log(
+            layout.SETTINGS, rr.TextDocument(text, media_type="text/plain"), static=True
+        )
 
     def rebuild(self, world: World) -> None:
         """Refresh what is drawn after the world's model changed (called by the world)."""
-        self._layers = Layers.of(world)
-        self._versions = _versions(world)
-        log_static(self.stream, world, self._layers, self.dynamic)
+        if self.writer is not None:
+            log_static(self.stream, world, self._refresh(world), self.dynamic)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
             self.log_frame(world)
 
     def log_frame(self, world: World) -> None:
-        """Copy what the frame shows (the rows' state, the energies, the live particles' order)
-        and queue the logging of it at the world's frame and time."""
-        if _versions(world) != self._versions:  # springs or anchors came or went
-            self._layers, self._versions = Layers.of(world), _versions(world)
-        columns = world.columns
-        state = columns.state
-        frame, time = world.frame, world.time
-        position, velocity = state.position.copy(), state.velocity.copy()
-        order = world.live_rows()
-        mass = np.where(columns.inverse_mass > 0, columns.mass, 0.0)
-        kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
-        potential = world.potential_energy()
-        exact = self._dynamic_state(world, order, position, velocity) if self.dynamic else None
-        layers = self._layers
-        assert layers is not None  # begin() or the world's rebuild drew them
-        self._submit(
-            lambda: self._write(frame, time, position, velocity, order, layers, kinetic,
-                                potential, exact)
-        )  # fmt: skip
+        """Copy the frame's state into a free slot of the ring (waiting for one) and queue it."""
+        if self._error is not None:
+            self.close()
+        assert self._ring is not None, "begin() first"
+        figure = self._refresh(world)
+        slot = self._ring.take(world)
+        slot.keyframe = self.frames_logged % self.keyframe_every == 0
+        slot.figure = figure
+        slot.other_energy = figure.other_energy(slot.state()[0]) if figure.others else 0.0
+        slot.live = Live.of(world) if self.dynamic else None
+        self._jobs.put(slot)
         self.frames_logged += 1
-
-    def _dynamic_state(
-        self, world: World, order: np.ndarray, position: np.ndarray, velocity: np.ndarray
-    ) -> layout.DynamicState:
-        sparks = world.table(Spark)
-        slots = sparks.slot_of_row[order]
-        made = slots >= 0
-        emitter = np.zeros(order.shape[0], dtype=np.int64)
-        generation = np.zeros(order.shape[0], dtype=np.int64)
-        emitter[made] = sparks.field("emitter")[slots[made]]
-        generation[made] = sparks.field("generation")[slots[made]]
-        return layout.DynamicState(
-            ids=world.columns.entity_ids[order].copy(), position=position[order],
-            velocity=velocity[order], born=world.born[order].copy(), emitter=emitter,
-            generation=generation, next_id=world.next_id, time=world.time,
-        )  # fmt: skip
+        self.last_frame = world.frame
 
     def warn(self, text: str, level: str = "WARN") -> None:
         """Queue a ``TextLog`` line at the latest frame logged."""
-        self._submit(lambda: self.stream.log(layout.LOG, rr.TextLog(text, level=level)))
+        frame = self.last_frame
+        self._submit(lambda: self._log_text(text, level, frame))
 
     def close(self) -> None:
-        """Wait for every queued frame to be logged, give back the thread count taken by
-        :meth:`begin`, and re-raise a worker error."""
+        """Log the last frame's exact state if it is no keyframe yet, wait for every queued
+        frame to be logged, send the blueprint framing every frame drawn, give back the thread
+        count taken by :meth:`begin`, and re-raise a worker error."""
         if self._worker is not None:
             self._jobs.put(None)
             self._worker.join()
             self._worker = None
+            writer = self.writer
+            if self._error is None and writer is not None and writer.frames_written:
+                self._send_blueprint(writer.bounds, self._fixed_bounds)
         if self._threads is not None:
             numba.set_num_threads(self._threads)
             self._threads = None
         if self._error is not None:
             error, self._error = self._error, None
             raise error
+
+    # --- the worker ----------------------------------------------------------------------------
+
+    def _refresh(self, world: World) -> Figure:
+        key = structure_key(world)
+        if self._figure is None or key != self._key:
+            self._figure, self._key = Figure.of(world), key
+        return self._figure
 
     def _submit(self, job: Callable[[], None]) -> None:
         if self._error is not None:
@@ -151,43 +204,47 @@ class RerunRecorder:
             self._jobs.put(job)
 
     def _work(self) -> None:
+        """Log queued snapshots and jobs in order. The latest snapshot is held (not given back
+        to the ring) until the next arrives: at the end it becomes a keyframe if it is not one."""
+        writer, ring = self.writer, self._ring
+        assert writer is not None and ring is not None
+        latest: Snapshot | None = None
         while (job := self._jobs.get()) is not None:
-            if self._error is None:
-                try:
+            try:
+                if self._error is not None:
+                    pass  # drain: the simulation thread re-raises the error
+                elif isinstance(job, Snapshot):
+                    writer.write(job)
+                else:
+                    writer.flush()  # a text line goes after the frames before it
                     job()
-                except BaseException as error:  # handed to the simulating thread
-                    self._error = error
+            except BaseException as error:  # handed to the simulating thread
+                self._error = error
+            if isinstance(job, Snapshot):
+                if latest is not None:
+                    ring.give_back(latest)
+                latest = job
+        try:
+            if self._error is None and latest is not None and not latest.keyframe:
+                writer.write(latest, keyframe_only=True)
+            if self._error is None:
+                writer.flush()
+        except BaseException as error:
+            self._error = error
 
-    def _write(
-        self,
-        frame: int,
-        time: float,
-        position: np.ndarray,
-        velocity: np.ndarray,
-        order: np.ndarray,
-        layers: Layers,
-        kinetic: float,
-        potential: float,
-        exact: layout.DynamicState | None,
-    ) -> None:
-        stream = self.stream
-        stream.set_time(layout.FRAME, sequence=frame)
-        stream.set_time(layout.SIM_TIME, duration=time)
-        log_frame_layers(stream, position, order, layers)
-        stream.log(layout.KINETIC, rr.Scalars(kinetic))
-        stream.log(layout.POTENTIAL, rr.Scalars(potential))
-        stream.log(layout.TOTAL, rr.Scalars(kinetic + potential))
-        values: dict[str, Any]  # AnyValues' keywords are its fields
-        if exact is None:
-            values = {layout.STATE_FIELD: layout.pack_state(position, velocity, time)}
-        else:
-            values = {layout.DYNAMIC_FIELD: exact.pack()}
-            if exact.ids.size:  # Rerun drops an empty batch (with a warning)
-                ids: dict[str, Any] = {layout.IDS_FIELD: exact.ids}
-                stream.log(layout.IDS, rr.AnyValues(**ids))
-        stream.log(layout.STATE, rr.AnyValues(**values))
+    def _log_text(self, text: str, level: str, frame: int | None) -> None:
+        if frame is not None:
+            self.stream.set_time(layout.FRAME, sequence=frame)
+        self.stream.log(layout.LOG, rr.TextLog(text, level=level))
+
+    def _send_blueprint(self, bounds: np.ndarray | None, also: np.ndarray | None = None) -> None:
+        """Send the blueprint framing ``bounds`` and ``also`` ((2, 3) lower and upper corners, m;
+        None or non-finite ones are left out)."""
+        boxes = [b for b in (bounds, also) if b is not None and np.all(np.isfinite(b))]
+        framed = None
+        if boxes:
+            framed = np.array([np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)])
+        blueprint.send(self.stream, blueprint.default_blueprint(framed, "energy" in self.layers))
 
 
-def _versions(world: World) -> tuple[int, ...]:
-    """What the drawn links depend on: the spring table's and the anchor table's versions."""
-    return world.links.version, world.table(Anchor).version, world.columns.count
+__all__ = ["DEFAULT_KEYFRAME_EVERY", "LAYERS", "RerunRecorder", "checked_layers", "nanoseconds"]

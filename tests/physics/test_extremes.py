@@ -342,7 +342,8 @@ def test_scene_a_billion_metres_out_records_its_exact_state(tmp_path):
     assert abs(extension - 9.807 / 100.0) < 1e-3
     # ...while the viewer's float32 points are only good to half their 64 m spacing.
     assert recording.points.dtype == np.float32
-    assert np.abs(recording.points.astype(np.float64) - recording.position).max() <= 32.0
+    drawn = recording.points[recording.keyframes].astype(np.float64)
+    assert np.abs(drawn - recording.position).max() <= 32.0
 
 
 # --- degenerate geometry -------------------------------------------------------------------------

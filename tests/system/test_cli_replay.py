@@ -21,10 +21,10 @@ MOTES = [sys.executable, "-m", "motes"]
 
 @pytest.fixture()
 def recording(tmp_path):
+    """The bridge, frames 0..200 every 20th, the exact state on frames 0, 100 and 200."""
     out = tmp_path / "bridge.rrd"
-    assert (
-        main(["run", "bridge", "--out", str(out), "--frames", "200", "--record-every", "20"]) == 0
-    )
+    args = ["--frames", "200", "--record-every", "20", "--keyframe-every", "5"]
+    assert main(["run", "bridge", "--out", str(out), *args]) == 0
     return out
 
 
@@ -33,33 +33,62 @@ def test_replay_of_an_unchanged_engine_is_identical(recording, capsys):
     assert main(["replay", str(recording)]) == 0
     out = capsys.readouterr().out
     assert "identical" in out and "compared 11 frames" in out and "largest deviation 0" in out
+    assert "the exact state of 3 keyframes" in out
 
 
-def test_replay_names_the_first_differing_frame_and_particle(tmp_path, capsys, monkeypatch):
-    recording = tmp_path / "every.rrd"
-    assert (
-        main(["run", "bridge", "--out", str(recording), "--frames", "5", "--record-every", "1"])
-        == 0
-    )
+def nudge_plank_3(monkeypatch, newtons: float) -> None:
     original = Springs.accumulate
 
     def nudged(self, position, velocity, force):
         original(self, position, velocity, force)
-        force[3, 2] += 1e-9  # a change far below anything visible: plank-3
+        force[3, 2] += newtons  # plank-3
 
     monkeypatch.setattr(Springs, "accumulate", nudged)
+
+
+@pytest.mark.parametrize(
+    ("keyframe_every", "frame", "particle"),
+    [(1, 1, "'plank-3' (row 3)"), (10, 5, "'plank-1' (row 1)")],
+)
+def test_replay_names_the_first_differing_frame_and_particle(
+    tmp_path, capsys, monkeypatch, keyframe_every, frame, particle
+):
+    """1e-9 N moves plank-3 by ~1e-13 m, far below float32's resolution: the float64 state of
+    the next keyframe catches it: frame 1 with --keyframe-every 1; else frame 5, the last, by
+    when the springs have carried the change to plank-1 (the first row that differs)."""
+    recording = tmp_path / "every.rrd"
+    args = ["--frames", "5", "--record-every", "1", "--keyframe-every", str(keyframe_every)]
+    assert main(["run", "bridge", "--out", str(recording), *args]) == 0
+    nudge_plank_3(monkeypatch, 1e-9)
     capsys.readouterr()
     assert main(["replay", str(recording)]) == 1
     out = capsys.readouterr().out
-    assert "differs: first at frame 1, particle 'plank-3' (row 3): position" in out
+    assert f"differs: first at frame {frame}, particle {particle}: position off" in out
 
 
-def test_replay_from_a_frame_restarts_bit_for_bit(recording, capsys):
+def test_replay_catches_a_visible_change_between_keyframes(tmp_path, capsys, monkeypatch):
+    """1 N moves plank-3 by ~1e-5 m in a step (float32 spacing near 1 m: 6e-8 m): the float32
+    points of frame 1, no keyframe, differ."""
+    recording = tmp_path / "every.rrd"
+    args = ["--frames", "5", "--record-every", "1", "--keyframe-every", "10"]
+    assert main(["run", "bridge", "--out", str(recording), *args]) == 0
+    nudge_plank_3(monkeypatch, 1.0)
     capsys.readouterr()
-    assert main(["replay", str(recording), "--from", "100"]) == 0
-    assert "compared 6 frames (frames 100..200)" in capsys.readouterr().out
-    assert main(["replay", str(recording), "--from", "101"]) == 2
-    assert "no such recorded frame" in capsys.readouterr().err
+    assert main(["replay", str(recording)]) == 1
+    out = capsys.readouterr().out
+    assert "differs: first at frame 1, particle 'plank-3' (row 3): position (float32) off" in out
+
+
+def test_replay_from_a_frame_restarts_from_the_keyframe_at_or_before_it(recording, capsys):
+    capsys.readouterr()
+    for asked in ("100", "101", "199"):
+        assert main(["replay", str(recording), "--from", asked]) == 0
+        out = capsys.readouterr().out
+        assert "compared 6 frames (frames 100..200; the exact state of 2 keyframes" in out
+    assert main(["replay", str(recording), "--from", "99"]) == 0
+    assert "compared 11 frames (frames 0..200" in capsys.readouterr().out
+    assert main(["replay", str(recording), "--from", "201"]) == 2
+    assert "frame 201 is past the last frame, 200" in capsys.readouterr().err
 
 
 def test_replay_of_unreadable_or_sceneless_files_exits_2(tmp_path, capsys):

@@ -84,7 +84,8 @@ def test_run_writes_recording_with_contract_layout(tmp_path, capsys):
     assert np.array_equal(recording.points[0], first)
     assert recording.scene_text == SCENE
     assert recording.settings["integrator"] == "semi-implicit-euler"
-    assert np.array_equal(recording.points, recording.position.astype(np.float32))
+    keyframes = recording.points[recording.keyframes]
+    assert np.array_equal(keyframes, recording.position.astype(np.float32))
 
 
 def test_same_scene_gives_bit_identical_positions(tmp_path, capsys):

@@ -64,8 +64,13 @@ def recorded(tmp_path):
     return out
 
 
-def entity_columns(path, entity: str) -> pa.Table:
-    chunks = [c for c in rrc.RrdReader(path).stream() if c.entity_path == entity]
+def entity_columns(path, entity: str, static: bool | None = None) -> pa.Table:
+    """Every chunk of ``entity`` as one table (only the static or the temporal ones if told)."""
+    chunks = [
+        c
+        for c in rrc.RrdReader(path).stream()
+        if c.entity_path == entity and static in (None, c.is_static)
+    ]
     tables = [pa.Table.from_batches([c.to_record_batch()]) for c in chunks]
     return pa.concat_tables(tables, promote_options="default")
 
@@ -99,20 +104,24 @@ def test_anchors_liquid_and_view_are_drawn(recorded):
 def test_energies_are_recorded_and_match_the_world(recorded, tmp_path):
     world, _ = build_world(parse_scene(LINKS, "links"))
     expected = world.kinetic_energy() + world.potential_energy()
-    total = entity_columns(recorded, "/energy/total")
+    total = entity_columns(recorded, "/energy/total", static=False)
     frames = total.column("frame").to_numpy()
     values = np.array([v[0] for v in total.column("Scalars:scalars").to_pylist()])
     assert values[np.argmin(frames)] == pytest.approx(expected, rel=1e-12)
-    kinetic = entity_columns(recorded, "/energy/kinetic").column("Scalars:scalars").to_pylist()
+    kinetic = entity_columns(recorded, "/energy/kinetic", static=False)
+    kinetic = kinetic.column("Scalars:scalars").to_pylist()
     assert len(kinetic) == 3
 
 
 def test_exact_state_and_settings_are_recorded(recorded):
     recording = read_recording(recorded)
     assert recording.frames.tolist() == [0, 10, 20]
-    assert recording.position.dtype == np.float64 and recording.position.shape == (3, 3, 3)
+    # Keyframes (every 10th recorded frame by default, and the last): frames 0 and 20.
+    assert recording.keyframes.tolist() == [0, 2]
+    assert recording.position.dtype == np.float64 and recording.position.shape == (2, 3, 3)
     assert recording.state_time[-1] == pytest.approx(0.02, rel=1e-12)
     assert recording.settings["dt"] == 0.001 and recording.settings["record_every"] == 10
+    assert recording.settings["format"] == 2 and recording.settings["keyframe_every"] == 10
 
 
 def test_a_default_blueprint_is_saved(recorded):
