@@ -16,6 +16,10 @@ import numpy as np
 
 from motes.components.base import Field, Parameters
 
+UNIT_TOLERANCE = 4 * float(np.finfo(np.float64).eps)
+"""A direction this close to unit length is taken as normalised already (dividing a normalised
+vector by its computed length changes a third of them by an ulp)."""
+
 
 class Payload(Parameters):
     """A burst when a spark expires: ``count`` (>= 1) children where the spark was, each with the
@@ -91,6 +95,8 @@ class Emitter(Parameters):
         norm = float(np.linalg.norm(np.asarray(direction, dtype=np.float64)))
         if not (math.isfinite(norm) and norm > 0.0):
             raise ValueError(f"emitter direction must be a non-zero vector, got {direction!r}")
+        if abs(norm - 1.0) <= UNIT_TOLERANCE:
+            norm = 1.0  # a unit vector is kept as given: written out and read back, same bits
         if isinstance(seed, bool) or int(seed) != seed:
             raise ValueError(f"emitter seed must be an integer, got {seed!r}")
         self._init(

@@ -15,6 +15,9 @@ from typing import Any, TypeVar
 from motes.ecs.contracts import Integrator
 
 ENTRY_POINT_GROUP = "motes.systems"
+FRONT_END_GROUP = "motes.front_ends"
+"""Entry points that register what :class:`~motes.ecs.world.World` hands to the front-ends
+(``record``, ``to_scene``, ``from_scene``): the core names them, a front-end provides them."""
 
 AutoSystem = Any
 """A class with ``name``, ``stage``, ``order``, a ``wanted(world)`` classmethod and an
@@ -23,6 +26,8 @@ AutoSystem = Any
 _SYSTEMS: dict[str, AutoSystem] = {}
 _INTEGRATORS: dict[str, type[Integrator]] = {}
 _loaded = False
+_FRONT_ENDS: dict[str, Any] = {}
+_front_ends_loaded = False
 
 S = TypeVar("S")
 I = TypeVar("I", bound=type[Integrator])  # noqa: E741
@@ -48,6 +53,28 @@ def load_plugins() -> None:
     _loaded = True
     for point in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda p: p.name):
         point.load()
+
+
+def register_front_end(name: str, function: Any) -> None:
+    """Provide the front-end function a world method delegates to (``record``, ...)."""
+    _FRONT_ENDS[name] = function
+
+
+def front_end(name: str) -> Any:
+    """The function registered as ``name`` by a ``motes.front_ends`` entry point (loaded once,
+    on first use); ``LookupError`` if none provides it."""
+    global _front_ends_loaded
+    if not _front_ends_loaded:
+        _front_ends_loaded = True
+        for point in sorted(entry_points(group=FRONT_END_GROUP), key=lambda p: p.name):
+            point.load()
+    try:
+        return _FRONT_ENDS[name]
+    except KeyError:
+        raise LookupError(
+            f"no front-end provides {name!r} (is motes installed? its front-ends register "
+            f"through the {FRONT_END_GROUP!r} entry point)"
+        ) from None
 
 
 def systems() -> dict[str, AutoSystem]:

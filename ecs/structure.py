@@ -256,6 +256,10 @@ class Structure:
     def motes_id(self, esper_entity: int) -> int:
         return self._motes_of[esper_entity]
 
+    def esper_entities(self) -> list[int]:
+        """The esper ids in use, ascending."""
+        return sorted(self._motes_of)
+
     def _add_esper(self, entity: int, components: list[Any]) -> None:
         with self.in_esper():
             found = self._esper_of.get(entity)

@@ -29,7 +29,7 @@ from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.handles import link_slot, particle_row
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
-from motes.ecs.registry import integrator_class, systems
+from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
 from motes.ecs.storage import Columns, State
 from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, PENDING
@@ -165,6 +165,11 @@ class World(Composing):
                 self._model_dirty = True
                 return system
         raise KeyError(name)
+
+    @property
+    def user_systems(self) -> tuple[Any, ...]:
+        """The systems given to :meth:`add_system`, in the order given."""
+        return tuple(self._user_systems)
 
     # --- reading -------------------------------------------------------------------------------
 
@@ -320,6 +325,23 @@ class World(Composing):
             pairs = [(structure.motes_id(e), c) for e, c in found]
             return sorted(pairs, key=lambda pair: pair[0])
         return [(entity, self.component(entity, component_type)) for entity in ids]
+
+    def parameter_types(self) -> list[type]:
+        """The per-particle parameter component types some live particle has (their tables)."""
+        self._flush()
+        return [kind for kind, table in self._structure.tables.items() if table.count]
+
+    def esper_components(self) -> list[tuple[int, tuple[Any, ...]]]:
+        """(entity, components) of every entity whose components live in esper (entities that
+        are neither particles nor springs, and particles' user components), by id."""
+        self._flush()
+        structure = self._structure
+        with structure.in_esper():
+            found: list[tuple[int, tuple[Any, ...]]] = [
+                (structure.motes_id(e), tuple(esper.components_for_entity(e)))
+                for e in structure.esper_entities()
+            ]
+        return sorted(found, key=lambda pair: pair[0])
 
     def table(self, component_type: type[Parameters]) -> RowTable:
         """The table of a per-particle parameter component type (for systems)."""
@@ -506,6 +528,42 @@ class World(Composing):
         for cost in costs:
             cost.seconds /= frames
         return costs, total
+
+    # --- scenes and recordings (provided by the front-ends: motes.ecs.registry.front_end) ------
+
+    def record(
+        self,
+        path: str,
+        every: int = 1,
+        keyframe_every: int = 10,
+        layers: Iterable[str] = ("points", "springs", "energy", "state"),
+        live: bool | str = False,
+    ) -> Any:
+        """A context manager recording this world to ``path`` (.rrd) while its block steps it::
+
+            with world.record("replays/mine.rrd", every=10):
+                world.run(600, 1 / 600)
+
+        Frame 0 (the current state) and every ``every``-th frame after; the exact state on every
+        ``keyframe_every``-th recorded frame and the last; ``layers`` as ``motes run --layers``;
+        ``live``: True to stream to a spawned viewer too, or a viewer's ``rerun+http://`` URL.
+        The recording embeds :meth:`to_scene`'s scene, so ``motes replay`` re-simulates it (see
+        :mod:`motes.ecs.replay.session`). It yields the :class:`RerunRecorder` system."""
+        return front_end("record")(self, path, every, keyframe_every, layers, live)
+
+    def to_scene(self, dt: float | None = None, frames: int | None = None) -> str:
+        """The TOML text of a scene of this world's current state and parameters, exact: the
+        world :meth:`from_scene` builds from it steps bit for bit as this one. ``dt`` (s) and
+        ``frames`` fill its ``[world]`` table. Raises an error naming what a scene cannot
+        express (user systems, user components, live sparks' lifetimes)."""
+        text: str = front_end("to_scene")(self, dt, frames)
+        return text
+
+    @classmethod
+    def from_scene(cls, source: Any) -> World:
+        """The world of a scene file's path, a built-in scene's name, or a scene's TOML text."""
+        world: World = front_end("from_scene")(source)
+        return world
 
     # --- energy --------------------------------------------------------------------------------
 

@@ -7,13 +7,14 @@ numpy's speed; the springs follow in one call, then the emitters.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from motes.components import Anchor, Buoyancy, Damping, Drag, Emitter, Name, Payload
 from motes.ecs.errors import SceneError
-from motes.ecs.scene.schema import EmitterSpec, Scene
+from motes.ecs.scene.schema import EmitterSpec, ParticleSpec, Scene, SpringSpec
 from motes.ecs.world import World
 from motes.systems.integrators.tolerance import AdaptiveTolerance
 
@@ -32,23 +33,66 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
     )
     if settings.tolerance is not None:
         world.add_system(AdaptiveTolerance(settings.tolerance))
-    specs = scene.particles
     try:
-        ids = world.spawn_particles(
-            np.array([p.position for p in specs], dtype=np.float64).reshape(-1, 3),
-            np.array([p.velocity for p in specs], dtype=np.float64).reshape(-1, 3),
-            np.array([p.mass for p in specs], dtype=np.float64),
-            gravitating=np.array([p.gravitating for p in specs], dtype=bool),
-            names=[p.name for p in specs],
-        )
-        _add_optional(world, scene, ids)
-        _connect(world, scene, ids)
-        for emitter in scene.emitters:
-            world.spawn(_emitter(emitter), Name(emitter.name))
+        if scene.ids:
+            ids = build_with_ids(world, scene)
+            _add_optional(world, scene, ids)
+        else:
+            ids = _spawn(world, scene.particles)
+            _add_optional(world, scene, ids)
+            _connect(world, scene, ids)
+            for emitter in scene.emitters:
+                world.spawn(_emitter(emitter), Name(emitter.name))
         world.columns  # noqa: B018  (build now, so that model errors surface before anything runs)
     except ValueError as error:
         raise SceneError(f"{scene.source}: {error}") from None
     return world, ids
+
+
+def _spawn(world: World, specs: Sequence[ParticleSpec]) -> np.ndarray:
+    """Spawn ``specs`` in one call; their ids (handed out in order)."""
+    return world.spawn_particles(
+        np.array([p.position for p in specs], dtype=np.float64).reshape(-1, 3),
+        np.array([p.velocity for p in specs], dtype=np.float64).reshape(-1, 3),
+        np.array([p.mass for p in specs], dtype=np.float64),
+        gravitating=np.array([p.gravitating for p in specs], dtype=bool),
+        names=[p.name for p in specs],
+    )
+
+
+def build_with_ids(world: World, scene: Scene) -> np.ndarray:
+    """Spawn a scene whose entries carry ids, each with its own: entities in id order, a run of
+    consecutive ids of one kind in one call, the ids between runs passed over."""
+    entries = sorted(
+        [(p.id or 0, 0, i) for i, p in enumerate(scene.particles)]
+        + [(s.id or 0, 1, i) for i, s in enumerate(scene.springs)]
+        + [(e.id or 0, 2, i) for i, e in enumerate(scene.emitters)]
+    )  # the schema checked that every entry has one
+    index = {p.name: i for i, p in enumerate(scene.particles)}
+    ids = np.zeros(len(scene.particles), dtype=np.int64)
+    start = 0
+    while start < len(entries):
+        first, kind, _ = entries[start]
+        end = start + 1
+        while (
+            end < len(entries)
+            and entries[end][1] == kind
+            and entries[end][0] == first + end - start
+        ):
+            end += 1
+        run = [i for _, _, i in entries[start:end]]
+        if first > world.next_id:
+            world.skip_ids(first)
+        if kind == 0:
+            ids[run] = _spawn(world, [scene.particles[i] for i in run])
+        elif kind == 1:
+            springs = [scene.springs[i] for i in run]
+            _connect_springs(world, springs, ids, index)
+        else:
+            for i in run:
+                world.spawn(_emitter(scene.emitters[i]), Name(scene.emitters[i].name))
+        start = end
+    return ids
 
 
 def _add_optional(world: World, scene: Scene, ids: np.ndarray) -> None:
@@ -67,16 +111,21 @@ def _add_optional(world: World, scene: Scene, ids: np.ndarray) -> None:
 
 
 def _connect(world: World, scene: Scene, ids: np.ndarray) -> None:
-    if not scene.springs:
-        return
-    index = {p.name: i for i, p in enumerate(scene.particles)}
-    a = np.array([index[s.a] for s in scene.springs], dtype=np.int64)
-    b = np.array([index[s.b] for s in scene.springs], dtype=np.int64)
+    if scene.springs:
+        index = {p.name: i for i, p in enumerate(scene.particles)}
+        _connect_springs(world, scene.springs, ids, index)
+
+
+def _connect_springs(
+    world: World, springs: Sequence[SpringSpec], ids: np.ndarray, index: dict[str, int]
+) -> None:
+    a = np.array([index[s.a] for s in springs], dtype=np.int64)
+    b = np.array([index[s.b] for s in springs], dtype=np.int64)
     world.connect_many(
         ids[a], ids[b],
-        np.array([s.stiffness for s in scene.springs]),
-        np.array([s.rest_length for s in scene.springs]),
-        np.array([s.bungee for s in scene.springs]),
+        np.array([s.stiffness for s in springs]),
+        np.array([s.rest_length for s in springs]),
+        np.array([s.bungee for s in springs]),
     )  # fmt: skip
 
 
