@@ -127,8 +127,10 @@ def read_recording(path: str | Path) -> Recording:
     for chunk in chunks:
         batch = chunk.to_record_batch()
         if chunk.is_static:
-            if "TextDocument:text" in batch.schema.names:
-                static_text[chunk.entity_path] = batch.column("TextDocument:text")[0].as_py()[0]
+            if "TextDocument:text" in batch.schema.names and batch.num_rows:
+                # Logged again, a static text may share a chunk with its earlier rows: the last
+                # row (rows go in the order they were logged) is the one that counts.
+                static_text[chunk.entity_path] = batch.column("TextDocument:text")[-1].as_py()[0]
         elif FRAME in batch.schema.names:
             per_frame.setdefault(chunk.entity_path, []).append(batch)
     if not {PARTICLES, STATE} & set(per_frame):

@@ -52,7 +52,7 @@ def recorded_scene(recording: Recording) -> Scene:
     """The scene of ``recording`` with the settings it was run with; :class:`RecordingError`
     saying why when it cannot be re-simulated."""
     why = recording.settings.get("not_replayable")
-    if recording.scene_text is None and why:
+    if why:
         raise RecordingError(f"{recording.path}: cannot be re-simulated: {why}")
     if recording.scene_text is None:
         raise RecordingError(f"{recording.path}: holds no scene (/scene is missing)")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import textwrap
 
 import numpy as np
@@ -149,6 +150,6 @@ def test_progress_shows_on_a_terminal_only():
         progress.last -= 1.0  # as if the last report were a second ago
         progress.update(50)
         progress.finish()
-    assert "frame 50/100" in screen.getvalue() and "frames/s" in screen.getvalue()
-    assert "s left" in screen.getvalue()
+    shown = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # colours and cursor
+    assert re.search(r"frame +50/100", shown) and "50%" in shown and "frames/s" in shown and "s left" in shown
     assert pipe.getvalue() == ""
