@@ -14,14 +14,15 @@ import rerun.blueprint as rrb
 
 from motes.systems.record import layout
 
-LOOK_FROM = np.array([0.35, -1.0, 0.45]) / np.linalg.norm([0.35, -1.0, 0.45])
+LOOK_FROM = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
 """Direction from the target to the eye: in front (-y), a little right (+x) and above (+z)."""
-DISTANCE = 1.9
-"""Eye distance in radii of the bounding sphere: the sphere fits a 60-degree view with margin."""
+DISTANCE = 2.4
+"""Eye distance in radii of the bounding sphere: a sphere fits a 55-degree view from 2.2 radii;
+the rest is margin (checked by eye in the web viewer)."""
 SERIES = {
     layout.KINETIC: ("kinetic", [230, 90, 60]),
     layout.POTENTIAL: ("potential", [70, 140, 240]),
-    layout.TOTAL: ("total", [240, 240, 240]),
+    layout.TOTAL: ("total", [60, 170, 90]),
 }
 """Each energy series' name and colour."""
 LEGEND = "/legend"

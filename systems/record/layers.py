@@ -1,7 +1,7 @@
 """What a recording shows that does not change every frame: particle sizes and colours, anchor
 points, liquid surfaces, the strain scale of the link colours, the legend.
 
-Colours (packed RGBA): movable particles light blue, immovable ones white and drawn larger,
+Colours (packed RGBA): movable particles light blue, immovable ones slate grey and larger,
 gravitating ones orange, anchor points green; links grey at rest, red stretched, blue
 compressed, fully so from the strain :func:`strain_scale` picks for the world.
 """
@@ -21,7 +21,7 @@ from motes.systems.record.columns import POINT
 from motes.systems.record.figure import Figure, LinkSet
 
 MOVABLE = 0x8CC8FFFF
-IMMOVABLE = 0xF0F0F0FF
+IMMOVABLE = 0x5A5F6EFF
 GRAVITATING = 0xFFA030FF
 ANCHOR = (60, 220, 110)
 IMMOVABLE_SCALE = 1.6
@@ -130,7 +130,8 @@ def strains(links: LinkSet, position: np.ndarray) -> np.ndarray:
 
 
 def strain_scale(world: World, figure: Figure) -> float:
-    """The relative strain drawn in full colour, from the world's own strains, on a 1-2-5 step.
+    """The relative strain drawn in full colour, from the world's own strains, at the nearest
+    1-2-5 step.
 
     The larger of twice the 95th percentile of the strains now (a loaded structure starts
     stretched) and the strain the links tied to fixed things would take holding every movable
@@ -170,27 +171,33 @@ def _load_strain(world: World, figure: Figure) -> float | None:
 
 
 def _nice(value: float) -> float:
-    """The smallest of 1, 2, 5 times a power of ten that is >= ``value`` (> 0)."""
+    """The nearest (on a log scale) of 1, 2 and 5 times a power of ten to ``value`` (> 0)."""
     power = 10.0 ** math.floor(math.log10(value))
-    for step in (1.0, 2.0, 5.0, 10.0):
-        if value <= step * power * (1 + 1e-9):
-            return step * power
-    return 10.0 * power
+    steps = np.array([1.0, 2.0, 5.0, 10.0]) * power
+    return float(steps[np.argmin(np.abs(np.log(steps / value)))])
 
 
-def legend(full_strain: float, dynamic: bool) -> str:
-    """The note the blueprint shows beside the 3D view: what the colours mean."""
+def legend(world: World, figure: Figure, full_strain: float, dynamic: bool) -> str:
+    """The note the blueprint shows beside the 3D view: what the colours of this world mean."""
     percent = f"{100 * full_strain:g} %"
-    lines = [
-        "### What the colours mean",
-        "",
-        f"- **springs and anchor springs**: grey at rest length; **red** stretched, **blue** "
-        f"compressed, in full colour from a strain (L - l) / l of **±{percent}** on.",
-        "- **particles**: light blue movable, **white and larger** immovable (mass inf), "
-        "orange gravitating (pairwise gravity).",
-        "- **green points**: the fixed ends of anchors.",
-        "- **energy**: kinetic, potential and total (J) at each recorded frame.",
-    ]
+    lines = ["### What the colours mean", ""]
+    if figure.springs.count or figure.anchors.count:
+        lines.append(
+            f"- **springs**: grey at rest length; **red** stretched, **blue** compressed, in full "
+            f"colour from a strain (L - l) / l of **±{percent}** on."
+        )
+    immovable = not np.all(np.isfinite(figure.mass[figure.order]))
+    kinds = ["light blue: movable"]
+    if immovable:
+        kinds.append("**slate grey and larger**: immovable (mass inf)")
+    if world.table(Gravitating).count:
+        kinds.append("orange: gravitating (pairwise gravity)")
+    lines.append("- **particles**: " + "; ".join(kinds) + ".")
+    if figure.anchors.count:
+        lines.append("- **green points**: the fixed ends of anchors.")
+    if world.table(Buoyancy).count:
+        lines.append("- **translucent blue boxes**: liquid surfaces.")
     if dynamic:
         lines.append("- particles come and go: all are drawn alike; `/world/ids` names them.")
+    lines.append("- **energy**: kinetic, potential and total (J) at each recorded frame.")
     return "\n".join(lines)

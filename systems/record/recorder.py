@@ -117,7 +117,7 @@ class RerunRecorder:
         self.writer = FrameWriter(stream, self.layers, Strain(strain))
         log_static(stream, world, figure, self.dynamic)
         self._fixed_bounds = scene_bounds(world, figure, particles=False)
-        blueprint.log_legend(stream, legend(strain, self.dynamic))
+        blueprint.log_legend(stream, legend(world, figure, strain, self.dynamic))
         if "energy" in self.layers:
             blueprint.log_series_styles(stream)
         self._ring = Ring.for_rows(world.columns.count)
