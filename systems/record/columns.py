@@ -14,6 +14,7 @@ buffer's memory only when Rerun lets go of it (so the memory is recycled, never 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from itertools import accumulate
 from typing import Any
 
 import numpy as np
@@ -95,9 +96,8 @@ class Values:
             points = pa.FixedSizeListArray.from_arrays(flat, type=STRIP.value_type)
             offsets = np.arange(0, 2 * (self.used // 6) + 1, 2, dtype=np.int32)
             flat = pa.ListArray.from_arrays(pa.array(offsets), points, type=STRIP)
-        offsets = np.zeros(len(self.lengths) + 1, dtype=np.int32)
-        np.cumsum(self.lengths, out=offsets[1:])
-        return pa.ListArray.from_arrays(pa.array(offsets), flat)
+        offsets = pa.array(list(accumulate(self.lengths, initial=0)), pa.int32())
+        return pa.ListArray.from_arrays(offsets, flat)
 
 
 @dataclass

@@ -38,6 +38,15 @@ class LinkSet:
     bungee: np.ndarray
 
     @property
+    def inverse_rest(self) -> np.ndarray:
+        """1 / rest length (1/m), from at least 1e-9 m: strain = stretch * this."""
+        inverse = getattr(self, "_inverse", None)
+        if inverse is None:
+            inverse = 1.0 / np.maximum(self.rest, 1e-9)
+            object.__setattr__(self, "_inverse", inverse)
+        return inverse
+
+    @property
     def count(self) -> int:
         return int(self.start.shape[0])
 

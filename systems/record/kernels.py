@@ -12,28 +12,19 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, nogil=True, inline="always")
-def strain_colour(strain, full_strain):
-    """Packed RGBA (uint32) of a relative strain: grey at rest, towards red when stretched and
-    blue when compressed, full colour at ``full_strain`` (> 0) and beyond."""
-    t = min(max(strain / full_strain, -1.0), 1.0)
-    grey = 200.0 * (1.0 - abs(t))
-    red = min(grey + 255.0 * t, 255.0) if t > 0 else grey
-    blue = min(grey - 255.0 * t, 255.0) if t < 0 else grey
-    return (
-        (np.uint32(red) << 24) | (np.uint32(grey) << 16) | (np.uint32(blue) << 8) | np.uint32(255)
-    )
-
-
 @njit(cache=True, nogil=True)
-def draw_links(position, start, end, point, rest, stiffness, bungee, full_strain, pairs, colours):
+def draw_links(position, start, end, point, rest, inverse_rest, stiffness, bungee, per_full,
+               pairs, colours):  # fmt: skip
     """Segments, colours and elastic energy of links from ``start`` rows to ``end`` rows, or to
     the fixed ``point`` (L, 3) where ``end`` is negative (anchors).
 
-    ``position``: float64 (rows, 3), m. ``rest``, ``stiffness``: float64 (L,), m and N/m (0 for
-    links whose model is not a Hooke spring: drawn, no energy); ``bungee``: bool (L,).
-    Writes ``pairs`` (float32 (L, 2, 3), m) and ``colours`` (uint32 (L,)); returns the energy
-    sum k (|d| - l)^2 / 2 (J), a bungee counting only while stretched, as the force models do.
+    ``position``: float64 (rows, 3), m. ``rest``: float64 (L,), m, and ``inverse_rest`` its
+    inverse (1/m, from at least 1e-9 m); ``stiffness``: float64 (L,), N/m (0 for links whose
+    model is not a Hooke spring: drawn, no energy); ``bungee``: bool (L,); ``per_full``: 1 over
+    the strain drawn in full colour. Writes ``pairs`` (float32 (L, 2, 3), m) and ``colours``
+    (uint32 RGBA (L,)): grey at rest, towards red stretched and blue compressed, full from
+    that strain on. Returns the energy sum k (|d| - l)^2 / 2 (J), a bungee counting only while
+    stretched, as the force models do.
     """
     energy = 0.0
     for s in range(start.shape[0]):
@@ -47,9 +38,20 @@ def draw_links(position, start, end, point, rest, stiffness, bungee, full_strain
         pairs[s, 0, 0], pairs[s, 0, 1], pairs[s, 0, 2] = ax, ay, az
         pairs[s, 1, 0], pairs[s, 1, 1], pairs[s, 1, 2] = bx, by, bz
         dx, dy, dz = ax - bx, ay - by, az - bz
-        length = np.sqrt(dx * dx + dy * dy + dz * dz)
-        stretch = length - rest[s]
-        colours[s] = strain_colour(stretch / max(rest[s], 1e-9), full_strain)
+        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest[s]
+        t = min(max(stretch * inverse_rest[s] * per_full, -1.0), 1.0)
+        grey = 200.0 - 200.0 * abs(t)
+        red, blue = grey, grey
+        if t > 0:
+            red = min(grey + 255.0 * t, 255.0)
+        else:
+            blue = min(grey - 255.0 * t, 255.0)
+        colours[s] = (
+            (np.uint32(red) << 24)
+            | (np.uint32(grey) << 16)
+            | (np.uint32(blue) << 8)
+            | np.uint32(255)
+        )
         if not (bungee[s] and stretch < 0.0):
             energy += 0.5 * stiffness[s] * stretch * stretch
     return energy

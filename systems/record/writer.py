@@ -153,8 +153,8 @@ class FrameWriter:
             colours = self.scratch("colours", (count,), np.uint32)
         return float(
             draw_links(
-                position, links.start, links.end, links.point, links.rest, links.stiffness,
-                links.bungee, self.strain.full, pairs, colours,
+                position, links.start, links.end, links.point, links.rest, links.inverse_rest,
+                links.stiffness, links.bungee, 1.0 / self.strain.full, pairs, colours,
             )
         )  # fmt: skip
 
