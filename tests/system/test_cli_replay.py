@@ -140,6 +140,7 @@ def test_interrupted_run_keeps_a_valid_recording(tmp_path, sig, status):
     assert verify.returncode == 0
     recorded = read_recording(out)
     assert len(recorded.frames) >= 2
+    assert recorded.keyframes[-1] == len(recorded.frames) - 1  # the stop ends on a keyframe
     assert not list(tmp_path.glob(".*.tmp"))
 
 

@@ -151,5 +151,54 @@ def test_progress_shows_on_a_terminal_only():
         progress.update(50)
         progress.finish()
     shown = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # colours and cursor
-    assert re.search(r"frame +50/100", shown) and "50%" in shown and "frames/s" in shown and "s left" in shown
+    assert (
+        re.search(r"frame +50/100", shown)
+        and "50%" in shown
+        and "frames/s" in shown
+        and "s left" in shown
+    )
     assert pipe.getvalue() == ""
+
+
+def test_energy_series_have_names_and_distinct_colours(recorded):
+    styles = {}
+    for path in ("/energy/kinetic", "/energy/potential", "/energy/total"):
+        table = entity_columns(recorded, path, static=True)
+        styles[table.column("SeriesLines:names")[0].as_py()[0]] = table.column(
+            "SeriesLines:colors"
+        )[0].as_py()[0]
+    assert set(styles) == {"kinetic", "potential", "total"}
+    assert len(set(styles.values())) == 3
+
+
+def test_the_legend_says_what_full_colour_means(recorded):
+    text = read_recording(recorded).static_text["/legend"]
+    assert "±50 %" in text  # the scene's own strains: 100 % and -50 % at frame 0
+    assert "green points" in text and "immovable" in text and "liquid" in text
+
+
+def test_layers_can_be_left_out_but_never_the_exact_state(tmp_path, capsys):
+    scene, out = tmp_path / "links.toml", tmp_path / "points.rrd"
+    scene.write_text(LINKS)
+    assert main(["run", str(scene), "--out", str(out), "--layers", "points"]) == 0
+    paths = {c.entity_path for c in rrc.RrdReader(out).stream() if not c.is_static}
+    assert "/world/particles" in paths and "/world/state" in paths
+    assert not paths & {"/world/springs", "/world/anchors/springs", "/energy/total"}
+    recording = read_recording(out)
+    assert recording.settings["layers"] == ["points", "state"]
+    assert main(["replay", str(out)]) == 0
+    assert main(["run", str(scene), "--out", str(out), "--layers", "points,wind"]) == 2
+    assert "unknown layer 'wind'" in capsys.readouterr().err
+
+
+def test_explain_lists_what_each_layer_costs(tmp_path, capsys):
+    scene = tmp_path / "links.toml"
+    scene.write_text(LINKS)
+    assert main(["run", str(scene), "--explain", "--no-record", "--layers", "points"]) == 0
+    out = capsys.readouterr().out
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
+    assert "KB" in lines["points"] and "ms" in lines["points"]
+    assert "not recorded" in lines["springs"] and "not recorded" not in lines["points"]
+    assert "on each keyframe, 1 in 10" in lines["state"]
+    # 3 particles: 36 B of float32 points; 6 N + 1 float64 of state every 10th frame.
+    assert "0.0 KB" in lines["points"] and "0.2 KB on each keyframe" in lines["state"]

@@ -1,0 +1,113 @@
+"""The recorder's parts: the kernels against numpy and the force models, the ring's bound, the
+strain scale and the camera."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from motes.components import Mass, Position
+from motes.ecs import World
+from motes.ecs.scene.build import build_world
+from motes.ecs.scene.builtin import scene_path
+from motes.ecs.scene.schema import load_scene
+from motes.systems.record.blueprint import DISTANCE, eye
+from motes.systems.record.figure import Figure
+from motes.systems.record.kernels import draw_links, draw_particles
+from motes.systems.record.layers import strain_scale, strains
+from motes.systems.record.snapshot import Ring
+
+
+def scene_world(name: str, steps: int = 0) -> World:
+    world, _ = build_world(load_scene(scene_path(name)))
+    world.run(steps, 0.001)
+    return world
+
+
+def drawn_links(world: World, per_full: float = 20.0):
+    springs = Figure.of(world).springs
+    position = world.columns.state.position
+    pairs = np.empty((springs.count, 2, 3), np.float32)
+    colours = np.empty(springs.count, np.uint32)
+    energy = draw_links(
+        position, springs.start, springs.end, springs.point, springs.rest,
+        springs.inverse_rest, springs.stiffness, springs.bungee, per_full, pairs, colours,
+    )  # fmt: skip
+    return springs, position, pairs, colours, energy
+
+
+def test_the_link_kernel_matches_numpy_and_the_spring_model():
+    world = scene_world("cloth", steps=200)
+    springs, position, pairs, colours, energy = drawn_links(world)
+    assert np.array_equal(pairs[:, 0], position[springs.start].astype(np.float32))
+    assert np.array_equal(pairs[:, 1], position[springs.end].astype(np.float32))
+    # The same sum in the same order as the force model's: the same bits.
+    (model,) = [m for m in world.force_models() if m.name == "springs"]
+    assert energy == model.potential_energy(position)
+    t = np.clip(strains(springs, position) * 20.0, -1.0, 1.0)
+    grey = 200.0 - 200.0 * np.abs(t)
+    red = np.where(t > 0, np.minimum(grey + 255.0 * t, 255.0), grey).astype(np.uint32)
+    blue = np.where(t <= 0, np.minimum(grey - 255.0 * t, 255.0), grey).astype(np.uint32)
+    expected = np.stack([red, grey.astype(np.uint32), blue], axis=1).astype(np.int64)
+    drawn = np.stack([(colours >> 24) & 255, (colours >> 16) & 255, (colours >> 8) & 255], 1)
+    assert np.all(colours & 255 == 255)
+    # The kernel multiplies by 1 / l where numpy divides by l: a strain one ulp apart can fall
+    # on the other side of a whole channel value, so a channel may be one unit off, no more.
+    assert np.abs(drawn.astype(np.int64) - expected).max() <= 1
+
+
+def test_the_particle_kernel_gives_the_points_and_the_energies():
+    world = scene_world("cloth", steps=200)
+    columns = world.columns
+    order = world.live_rows()
+    points = np.empty((order.shape[0], 3), np.float32)
+    bounds = np.array([[np.inf] * 3, [-np.inf] * 3])
+    kinetic, gravity = draw_particles(
+        columns.state.position, columns.state.velocity, columns.mass, order, world.gravity,
+        points, bounds,
+    )  # fmt: skip
+    assert np.array_equal(points, world.positions.astype(np.float32))
+    assert kinetic == pytest.approx(world.kinetic_energy(), rel=1e-12)
+    (model,) = [m for m in world.force_models() if m.name == "uniform-gravity"]
+    assert gravity == pytest.approx(model.potential_energy(columns.state.position), rel=1e-12)
+    assert np.array_equal(bounds, [world.positions.min(0), world.positions.max(0)])
+
+
+def test_the_ring_makes_the_simulation_wait_for_a_free_slot():
+    world = World()
+    world.spawn(Position(0.0, 0.0, 0.0), Mass(1.0))
+    ring = Ring(3)
+    held = [ring.take(world) for _ in range(3)]
+    got: list[object] = []
+    waiting = threading.Thread(target=lambda: got.append(ring.take(world)))
+    waiting.start()
+    waiting.join(timeout=0.3)
+    assert waiting.is_alive() and not got  # all three in use: it waits
+    ring.give_back(held[0])
+    waiting.join(timeout=10)
+    assert got == [held[0]]
+
+
+def test_the_strain_scale_comes_from_the_world_s_own_strains():
+    # The bridge starts loaded at 5.3 % strain: twice that, at the nearest 1-2-5 step.
+    bridge = scene_world("bridge")
+    assert strain_scale(bridge, Figure.of(bridge)) == pytest.approx(0.1)
+    # The cloth starts at rest length: the strain its pinned springs take holding its weight.
+    cloth = scene_world("cloth")
+    assert strain_scale(cloth, Figure.of(cloth)) == pytest.approx(0.05)
+    plain = World()
+    plain.spawn(Position(0.0, 0.0, 0.0), Mass(1.0))
+    assert strain_scale(plain, Figure.of(plain)) == 0.05  # nothing to scale by
+
+
+def test_the_eye_frames_the_bounds():
+    bounds = np.array([[-1.0, 0.0, -2.0], [3.0, 2.0, 0.0]])
+    controls = eye(bounds)
+    position = np.array(controls.position.as_arrow_array().to_pylist()[0])
+    target = np.array(controls.look_target.as_arrow_array().to_pylist()[0])
+    assert np.allclose(target, [1.0, 1.0, -1.0])
+    radius = 0.5 * np.linalg.norm(bounds[1] - bounds[0])
+    assert np.linalg.norm(position - target) == pytest.approx(DISTANCE * radius)
+    assert position[1] < target[1] and position[2] > target[2]  # in front, above
