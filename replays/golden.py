@@ -32,6 +32,9 @@ SHORTENED = {
     "projectile": (200, 10),
 }
 """Scene name -> (frames, record_every) of its golden run; unlisted scenes run (300, 15)."""
+KEYFRAME_EVERY = 5
+"""The exact state on every 5th recorded frame: keyframes in the middle of even the shortest
+golden run (11 recorded frames), for the restart tests."""
 
 
 def regenerate(names: list[str]) -> int:
@@ -41,6 +44,7 @@ def regenerate(names: list[str]) -> int:
     for name in names:
         frames, every = SHORTENED.get(name, (300, 15))
         args = ["run", name, "--out", str(GOLDEN_DIR / f"{name}.rrd")]
+        args += ["--keyframe-every", str(KEYFRAME_EVERY)]
         status |= motes([*args, "--frames", str(frames), "--record-every", str(every)])
     return status
 

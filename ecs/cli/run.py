@@ -67,8 +67,9 @@ def run_command(args: argparse.Namespace) -> int:
             recording = live.LiveRecording(scene.text + repr(sorted(settings.items())), watch)
         s = scene.settings
         recorder = RerunRecorder(
-            recording.stream, s.record_every, s.keyframe_every, s.record_layers
-        )
+            recording.stream, s.record_every, s.keyframe_every, s.record_layers,
+            live=watch is not None,
+        )  # fmt: skip
         world.add_system(recorder)
         recorder.begin(world, scene.text, settings)
         if warning:

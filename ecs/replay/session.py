@@ -74,7 +74,7 @@ def record(
         text, settings = None, {"scene": out.stem, "source": "code", "not_replayable": str(error)}
     stream = _stream(str(temporary), text or repr(settings), live)
     recorder = CodeRecorder(stream, settings, every=every, keyframe_every=keyframe_every,
-                            layers=layers)  # fmt: skip
+                            layers=layers, live=bool(live))  # fmt: skip
     world.add_system(recorder)
     try:
         recorder.begin(world, text, {**settings, "dt": world.last_dt or None})

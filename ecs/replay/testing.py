@@ -97,15 +97,17 @@ def trace_scene(scene: str | Path, frames: int | None = None, every: int = 1) ->
 
 
 def trace_recording(recording: Recording | str | Path) -> Trace:
-    """A :class:`Trace` of a recording's exact states, with energies from its scene's model."""
+    """A :class:`Trace` of a recording's exact states (its keyframes: every recorded frame of a
+    format-1 recording), with energies from its scene's model."""
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
     scene = recorded_scene(recording)
     world, _ = build_world(scene)
     snapshots = []
-    for i, frame in enumerate(recording.frames):
+    for i in recording.keyframes.tolist():
         world.positions[:], world.velocities[:] = recording.exact_state(i)
-        snapshots.append((int(frame), float(recording.sim_time[i]), *_energies(world)))
+        frame, time = int(recording.frames[i]), float(recording.sim_time[i])
+        snapshots.append((frame, time, *_energies(world)))
     return _trace_of(world, snapshots, scene.particle_names())
 
 

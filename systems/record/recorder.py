@@ -57,7 +57,8 @@ class RerunRecorder:
     ``every``: record frame 0 and every ``every``-th frame after it; ``keyframe_every``: the
     exact state on every such recorded frame (1: all); ``layers``: of :data:`LAYERS`;
     ``changing``: record ids and the dynamic exact state (None: when the world has lifetimes or
-    emitters at :meth:`begin`).
+    emitters at :meth:`begin`); ``live``: a viewer watches while it runs, so the blueprint is
+    sent at :meth:`begin` as well as at :meth:`close` (each costs about 50 KB of file).
     """
 
     name = "rerun-recorder"
@@ -71,6 +72,7 @@ class RerunRecorder:
         keyframe_every: int = DEFAULT_KEYFRAME_EVERY,
         layers: Iterable[str] = LAYERS,
         changing: bool | None = None,
+        live: bool = False,
     ) -> None:
         if every < 1:
             raise ValueError(f"record every must be >= 1, got {every}")
@@ -82,6 +84,7 @@ class RerunRecorder:
         self.layers = checked_layers(layers)
         self.dynamic = bool(changing)
         self._changing = changing
+        self.live = live
         self.frames_logged = 0
         self.last_frame: int | None = None
         self.writer: FrameWriter | None = None
@@ -127,7 +130,8 @@ class RerunRecorder:
         self._worker = threading.Thread(target=self._work, name="motes-recorder", daemon=True)
         self._worker.start()
         self.log_frame(world)
-        self._send_blueprint(scene_bounds(world, figure))
+        if self.live:  # a file gets its blueprint at close(), framing every frame drawn
+            self._send_blueprint(scene_bounds(world, figure))
 
     def log_settings(self, settings: dict[str, Any]) -> None:
         """Log (again: the last one logged counts) the settings, with the recording's format."""

@@ -35,8 +35,9 @@ from motes.systems.record.figure import LinkSet
 from motes.systems.record.kernels import draw_links, draw_particles
 from motes.systems.record.snapshot import Snapshot
 
-CHUNK_FRAMES = 10
-"""Frames per chunk at most: a tenth of Rerun's per-chunk cost goes to each."""
+CHUNK_FRAMES = 256
+"""Frames per chunk at most: small frames share a chunk's fixed cost (about 2 KB of file and
+a send) with many others; large ones meet :data:`CHUNK_BYTES` after a few."""
 CHUNK_BYTES = 4 * 2**20
 """Bytes per chunk at most (one frame more than fits is never held back): Rerun's cost per
 frame grows two- to threefold above about 5 MB a chunk."""

@@ -131,3 +131,13 @@ def test_sim_time_is_rounded_to_whole_nanoseconds():
     assert nanoseconds(0.3) == 300_000_000
     assert nanoseconds(0.1 + 0.2) == 300_000_000
     assert nanoseconds(1 / 600 * 7) == 11_666_667
+
+
+def test_a_trace_of_a_recording_holds_its_keyframes(golden_dir):
+    for path in (golden_dir / "cloth.rrd", FORMAT1 / "bridge.rrd"):
+        recording = read_recording(path)
+        run = testing.trace_recording(recording)
+        keyframes = recording.frames[recording.keyframes]
+        assert np.array_equal(run.frames, keyframes)
+        assert np.array_equal(run.positions, recording.position)
+        assert np.all(np.isfinite(run.total))

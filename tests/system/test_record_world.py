@@ -12,8 +12,8 @@ from motes.components import Anchor, Buoyancy, Emitter, Lifetime, Mass, Name, Po
 from motes.ecs import Stage, World
 from motes.ecs.cli.main import main
 from motes.ecs.replay.reader import read_recording
-from motes.ecs.scene.builtin import list_scenes, scene_path
 from motes.ecs.scene.build import build_world
+from motes.ecs.scene.builtin import list_scenes, scene_path
 from motes.ecs.scene.schema import load_scene
 from motes.ecs.scene.write import InexpressibleError
 

@@ -36,8 +36,10 @@ def test_golden_recording_is_reproduced_bit_for_bit(name, golden_dir):
 def test_restart_from_a_recorded_frame_equals_the_unbroken_run(name, golden_dir):
     path = golden_dir / f"{name}.rrd"
     recording = testing.load_recording(path)
-    middle = int(recording.frames[len(recording.frames) // 2])
-    result = testing.assert_reproduces(path, from_frame=middle)
+    keyframes = recording.frames[recording.keyframes]
+    assert len(keyframes) >= 3
+    middle = int(keyframes[len(keyframes) // 2])
+    result = testing.assert_reproduces(path, from_frame=middle + 1)  # the keyframe before
     assert result.first_frame == middle and result.last_frame == recording.frames[-1]
 
 
