@@ -7,8 +7,9 @@ world a scene cannot express (user systems, user components), or stepped with va
 still recorded; its settings say why it cannot be re-simulated, and ``motes replay`` says so
 (exit 2).
 
-The file is written beside ``path`` under a hidden name and moved into place when recording
-ends, also when the block raises (a blow-up keeps every frame recorded before it).
+The file is written beside ``path`` (its folder made if need be) under a hidden name and moved
+into place when recording ends, also when the block raises (a blow-up keeps every frame recorded
+before it).
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def record(
     out = Path(path)
     if out.suffix != ".rrd":
         raise ValueError(f"{out}: a Rerun recording must end in .rrd")
+    out.parent.mkdir(parents=True, exist_ok=True)
     temporary = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
         text: str | None = scene_text(world)

@@ -7,12 +7,13 @@ flat buffers that the recorder's kernels write into directly, and hands them to 
 arrays without a copy.
 
 Rerun keeps the arrays it is given until it has written them, so a buffer, once sent, is never
-written again: every chunk takes fresh buffers from pyarrow's memory pool, which gets back a
-buffer's memory only when Rerun lets go of it (so the memory is recycled, never reused early).
+written again while Rerun holds it: every chunk takes buffers from a :class:`Recycler`, which
+hands a buffer out again only once nothing but itself refers to it.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from itertools import accumulate
 from typing import Any
@@ -58,19 +59,59 @@ def any_value(name: str) -> ComponentDescriptor:
     return ComponentDescriptor(name)
 
 
+class Recycler:
+    """Buffers handed to Rerun, taken again only once nothing else refers to them (at most
+    ``keep_bytes`` of them are kept: the resident memory the recorder holds on to).
+
+    Rerun releases an array it was given when it has written it; until then its reference keeps
+    the buffer's count up, so a buffer whose only reference is this pool's is free for a new
+    chunk. Reusing memory spares the zeroing of fresh pages, which otherwise costs about as much
+    as drawing the frame (perf, benchmarks/recording_cost.py).
+    """
+
+    def __init__(self, keep_bytes: int = 64 * 2**20) -> None:
+        self.keep_bytes = keep_bytes
+        self.buffers: list[np.ndarray] = []
+
+    def take(self, count: int, dtype: Any) -> np.ndarray:
+        """A writable array of ``count`` ``dtype`` values: a free buffer's, else a new one."""
+        dtype = np.dtype(dtype)
+        buffers = self.buffers
+        for i in range(len(buffers)):
+            fits = buffers[i].dtype == dtype and buffers[i].shape[0] >= count
+            # Two references mean free: this list's and getrefcount's own argument.
+            if fits and sys.getrefcount(buffers[i]) == 2:
+                buffer = buffers.pop(i)
+                buffers.append(buffer)  # the most recently used last
+                return buffer[:count]
+        buffer = np.empty(max(count, 1), dtype=dtype)
+        self.buffers.append(buffer)
+        held = sum(b.nbytes for b in self.buffers)
+        while held > self.keep_bytes and len(self.buffers) > 1:  # forget the least recent
+            held -= self.buffers.pop(0).nbytes
+        return buffer[:count]
+
+
+BUFFERS = Recycler()
+
+
 def fresh(count: int, dtype: Any) -> np.ndarray:
-    """A writable numpy array of ``count`` ``dtype`` values in memory from pyarrow's pool."""
-    dtype = np.dtype(dtype)
-    buffer = pa.allocate_buffer(max(count, 1) * dtype.itemsize)
-    return np.frombuffer(buffer, dtype=dtype, count=count)
+    """A writable array of ``count`` ``dtype`` values that no one else refers to."""
+    return BUFFERS.take(count, dtype)
+
+
+HINT_BYTES = 8 * 2**20
+"""A component's buffer starts at most this large (it grows if a chunk needs more)."""
 
 
 class Values:
     """One component's values over the rows of a chunk: a flat buffer and each row's length."""
 
     def __init__(self, kind: Kind, capacity: int) -> None:
+        """``capacity``: the items the chunk is expected to hold (a hint, within 8 MB)."""
         self.kind = kind
-        self.buffer = fresh(capacity * kind.width, kind.dtype)
+        item = kind.width * np.dtype(kind.dtype).itemsize
+        self.buffer = fresh(min(capacity, max(1, HINT_BYTES // item)) * kind.width, kind.dtype)
         self.used = 0  # values written
         self.lengths: list[int] = []  # items per row
 
@@ -78,7 +119,7 @@ class Values:
         """The next row's ``items`` items to write into: (items,) or (items, width) values."""
         width = self.kind.width
         need = self.used + items * width
-        if need > self.buffer.shape[0]:  # a changing world grew: a bigger fresh buffer
+        if need > self.buffer.shape[0]:  # beyond the hint: a bigger buffer, the rows copied
             grown = fresh(max(need, 2 * self.buffer.shape[0]), self.kind.dtype)
             grown[: self.used] = self.buffer[: self.used]
             self.buffer = grown

@@ -16,7 +16,7 @@ from motes.ecs.replay import testing
 from motes.ecs.replay.reader import read_recording
 from motes.ecs.replay.replay import replay
 from motes.systems.record import layout
-from motes.systems.record.columns import FLOATS, POINTS, POSITIONS, SCALARS, Chunk, nanoseconds
+from motes.systems.record.columns import POINTS, POSITIONS, Chunk, nanoseconds
 
 FORMAT1 = Path(__file__).resolve().parents[1] / "fixtures" / "format1"
 """Recordings written by the release before keyframes (format 1: the exact state on every
@@ -99,31 +99,46 @@ def test_overwriting_the_state_right_after_logging_leaves_the_file_as_logged(tmp
     assert np.array_equal(recording.position, expected.astype(np.float64))
 
 
-def test_a_sent_chunk_buffer_is_never_written_again(tmp_path):
+def test_a_buffer_is_recycled_only_once_nothing_else_refers_to_it():
+    from motes.systems.record.columns import Recycler
+
+    pool = Recycler()
+    held = pool.take(1000, np.float32)  # what Rerun's reference to a sent array amounts to
+    again = pool.take(1000, np.float32)
+    shared = np.shares_memory(again, held)  # (plain locals: pytest's asserts keep operands)
+    assert not shared and len(pool.buffers) == 2  # still referred to: a new buffer
+    addresses = {b.__array_interface__["data"][0] for b in pool.buffers}
+    del held, again  # Rerun let go of both
+    reused = pool.take(500, np.float32)
+    assert reused.__array_interface__["data"][0] in addresses  # free again: taken, no new one
+    assert len(pool.buffers) == 2
+
+
+def test_overwriting_a_recycled_buffer_at_once_leaves_the_file_as_logged(tmp_path):
     """Rerun holds on to the arrays it is given until it writes them (overwriting one corrupts
-    the frames already logged): after a send, the next rows go to a fresh buffer."""
+    the frames already logged): every buffer a chunk is handed is written at once, with values
+    the file must not show."""
     path = tmp_path / "chunks.rrd"
     stream = rr.RecordingStream("motes-test")
     stream.save(path)
     chunk = Chunk()
-    for frame in range(6):
+    for frame in range(60):
         views = chunk.row(layout.PARTICLES, frame, frame, {POSITIONS: (POINTS, 4, 12)})
-        views[POSITIONS][:] = frame
+        views[POSITIONS][:] = -1.0  # whatever a reused buffer is handed with...
+        views[POSITIONS][:] = frame  # ...the frame's own values
         if frame % 3 == 2:
-            sent = chunk.entities[layout.PARTICLES].values[POSITIONS].buffer
             chunk.send(stream)
-            after = chunk.row(layout.PARTICLES, 99, 99, {POSITIONS: (POINTS, 4, 12)})
-            assert not np.shares_memory(after[POSITIONS], sent)
-            after[POSITIONS][:] = -1.0  # written right after the send
+            spare = chunk.row(layout.PARTICLES, 99, 99, {POSITIONS: (POINTS, 4, 12)})
+            spare[POSITIONS][:] = -1.0  # the next buffer, written right after the send
             chunk.entities.clear()  # and dropped unsent
-    chunk.row(layout.TOTAL, 0, 0, {SCALARS: (FLOATS, 1, 1)})[SCALARS][:] = 0.0
-    chunk.send(stream)
     stream.flush()
     stream.disconnect()
     read = [c for c in rrc.RrdReader(path).stream() if c.entity_path == layout.PARTICLES]
     table = pa.concat_tables([pa.Table.from_batches([c.to_record_batch()]) for c in read])
+    frames = table.column("frame").to_numpy()
     flat = np.array(table.column("Points3D:positions").to_pylist(), dtype=np.float32)
-    assert np.array_equal(flat, np.repeat(np.arange(6, dtype=np.float32), 12).reshape(6, 4, 3))
+    assert sorted(frames.tolist()) == list(range(60))
+    assert np.array_equal(flat, np.repeat(frames.astype(np.float32), 12).reshape(60, 4, 3))
 
 
 def test_sim_time_is_rounded_to_whole_nanoseconds():

@@ -10,9 +10,13 @@ import numpy as np
 README = Path(__file__).resolve().parents[2] / "README.md"
 
 
-def test_composing_example_runs_and_does_what_it_says(capsys):
+def test_composing_example_runs_and_does_what_it_says(capsys, tmp_path, monkeypatch):
+    from motes.ecs import World
+    from motes.ecs.cli.main import main
+
     text = README.read_text(encoding="utf-8")
     block = re.search(r"## Composing a world in code\n\n```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)  # it records replays/mine.rrd
     namespace: dict = {}
     exec(compile(block, str(README), "exec"), namespace)
     world = namespace["world"]
@@ -20,6 +24,9 @@ def test_composing_example_runs_and_does_what_it_says(capsys):
     assert world.positions[0].tolist() == [0.0, 0.0, 2.0]  # the immovable post
     assert np.all(np.isfinite(world.positions))
     assert "Position(" in capsys.readouterr().out
+    assert main(["replay", "replays/mine.rrd"]) == 0  # as the comment says
+    copy = World.from_scene(namespace["scene"])
+    assert copy.positions.tobytes() == world.positions.tobytes()
 
 
 def test_readme_commands_name_real_subcommands():
