@@ -16,9 +16,11 @@ from motes.systems.record import layout
 
 LOOK_FROM = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
 """Direction from the target to the eye: in front (-y), a little right (+x) and above (+z)."""
-DISTANCE = 2.4
-"""Eye distance in radii of the bounding sphere: a sphere fits a 55-degree view from 2.2 radii;
-the rest is margin (checked by eye in the web viewer)."""
+FIELD_OF_VIEW = np.radians(50.0)
+"""The view angle the eye is placed for, narrower than the viewer's own (about 55 degrees
+vertically, more across), so every corner of the bounds shows with a margin."""
+MARGIN = 1.1
+"""The eye stands this much farther than the bounds' corners just fitting would need."""
 SERIES = {
     layout.KINETIC: ("kinetic", [230, 90, 60]),
     layout.POTENTIAL: ("potential", [70, 140, 240]),
@@ -30,14 +32,28 @@ LEGEND = "/legend"
 
 
 def eye(bounds: np.ndarray) -> rrb.EyeControls3D:
-    """An orbital eye framing ``bounds`` (float64 (2, 3): lower and upper corner, m)."""
+    """An orbital eye framing ``bounds`` (float64 (2, 3): lower and upper corner, m): looking at
+    their centre along :data:`LOOK_FROM`, from the distance at which all eight corners fit
+    :data:`FIELD_OF_VIEW`, times :data:`MARGIN`."""
     lower, upper = bounds
     target = 0.5 * (lower + upper)
-    radius = max(0.5 * float(np.linalg.norm(upper - lower)), 0.05)
-    position = target + DISTANCE * radius * LOOK_FROM
     return rrb.EyeControls3D(
-        kind=rrb.Eye3DKind.Orbital, position=position, look_target=target, eye_up=[0.0, 0.0, 1.0]
-    )
+        kind=rrb.Eye3DKind.Orbital, position=target + distance(bounds) * LOOK_FROM,
+        look_target=target, eye_up=[0.0, 0.0, 1.0],
+    )  # fmt: skip
+
+
+def distance(bounds: np.ndarray) -> float:
+    """How far (m) from the centre of ``bounds`` along :data:`LOOK_FROM` the eye must stand."""
+    lower, upper = bounds
+    corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    offsets = lower + corners * (upper - lower) - 0.5 * (lower + upper)
+    right = np.cross(-LOOK_FROM, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, -LOOK_FROM)
+    spread = np.maximum(np.abs(offsets @ right), np.abs(offsets @ up))
+    needed = offsets @ LOOK_FROM + spread / np.tan(0.5 * FIELD_OF_VIEW)
+    return MARGIN * max(float(needed.max()), 0.1)
 
 
 def default_blueprint(bounds: np.ndarray | None = None, energy: bool = True) -> rrb.Blueprint:

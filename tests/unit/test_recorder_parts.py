@@ -13,7 +13,7 @@ from motes.ecs import World
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.builtin import scene_path
 from motes.ecs.scene.schema import load_scene
-from motes.systems.record.blueprint import DISTANCE, eye
+from motes.systems.record.blueprint import FIELD_OF_VIEW, MARGIN, eye
 from motes.systems.record.figure import Figure
 from motes.systems.record.kernels import draw_links, draw_particles
 from motes.systems.record.layers import strain_scale, strains
@@ -103,11 +103,20 @@ def test_the_strain_scale_comes_from_the_world_s_own_strains():
 
 
 def test_the_eye_frames_the_bounds():
+    """Every corner of the bounds inside the field of view, and one just at its edge with the
+    margin: the eye no farther than it needs to be."""
     bounds = np.array([[-1.0, 0.0, -2.0], [3.0, 2.0, 0.0]])
     controls = eye(bounds)
     position = np.array(controls.position.as_arrow_array().to_pylist()[0])
     target = np.array(controls.look_target.as_arrow_array().to_pylist()[0])
     assert np.allclose(target, [1.0, 1.0, -1.0])
-    radius = 0.5 * np.linalg.norm(bounds[1] - bounds[0])
-    assert np.linalg.norm(position - target) == pytest.approx(DISTANCE * radius)
     assert position[1] < target[1] and position[2] > target[2]  # in front, above
+    forward = (target - position) / np.linalg.norm(target - position)
+    corners = np.array(
+        [[x, y, z] for x in bounds[:, 0] for y in bounds[:, 1] for z in bounds[:, 2]]
+    )
+    rays = (corners - position) / np.linalg.norm(corners - position, axis=1)[:, None]
+    angles = np.degrees(np.arccos(np.clip(rays @ forward, -1.0, 1.0)))
+    half = np.degrees(FIELD_OF_VIEW) / 2
+    assert angles.max() < half * np.sqrt(2)  # within the view's corners...
+    assert angles.max() > half / MARGIN / 1.2  # ...and not from needlessly far
