@@ -13,7 +13,6 @@ The recording stream gets a gRPC sink beside its file (or instead of it, with ``
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import subprocess
 import sys
@@ -27,6 +26,7 @@ import rerun as rr
 
 from motes.ecs.cli.view import rerun_executable
 from motes.ecs.errors import SceneError
+from motes.ecs.replay.session import has_display
 
 SCHEMES = ("rerun://", "rerun+http://", "rerun+https://")
 
@@ -79,14 +79,6 @@ def watch_from(args: argparse.Namespace) -> Watch | None:
             "watch in a browser, or --connect URL"
         )
     return Watch(chosen[0], local, web_port=args.web_port)
-
-
-def has_display() -> bool:
-    """Whether a native window can open: any OS but Linux and the BSDs, or an X or Wayland
-    display there."""
-    if not sys.platform.startswith(("linux", "freebsd", "openbsd")):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def start(watch: Watch, grpc_port: int) -> None:

@@ -15,6 +15,7 @@ before it).
 from __future__ import annotations
 
 import os
+import sys
 import uuid
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -67,6 +68,8 @@ def record(
     out = Path(path)
     if out.suffix != ".rrd":
         raise ValueError(f"{out}: a Rerun recording must end in .rrd")
+    if live is True and not has_display():
+        raise ValueError("live=True: no display to open the viewer on; pass a viewer's URL")
     out.parent.mkdir(parents=True, exist_ok=True)
     temporary = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
@@ -90,6 +93,14 @@ def record(
             stream.flush()
             stream.disconnect()
             os.replace(temporary, out)
+
+
+def has_display() -> bool:
+    """Whether a native window can open: any OS but Linux and the BSDs, or an X or Wayland
+    display there."""
+    if not sys.platform.startswith(("linux", "freebsd", "openbsd")):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 def _stream(file: str, key: str, live: bool | str) -> rr.RecordingStream:

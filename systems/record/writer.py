@@ -10,6 +10,7 @@ keyframes), written by :mod:`motes.systems.record.kernels` straight into a
 
 from __future__ import annotations
 
+import math
 import time as clock
 from dataclasses import dataclass
 
@@ -127,13 +128,17 @@ class FrameWriter:
         potential += self._links(layout.ANCHOR_SPRINGS, figure.anchors, position, frame, ns)
         potential += snapshot.other_energy
         if "energy" in self.layers:
-            for path, value in (
-                (layout.KINETIC, kinetic), (layout.POTENTIAL, potential),
-                (layout.TOTAL, kinetic + potential),
-            ):  # fmt: skip
-                self.chunk.row(path, frame, ns, {SCALARS: (FLOATS, 1, CHUNK_FRAMES)})[SCALARS][
-                    0
-                ] = value
+            self._energies(frame, ns, kinetic, potential)
+
+    def _energies(self, frame: int, ns: int, kinetic: float, potential: float) -> None:
+        """The three energies (J); one that overflowed float64 (a state float32 holds can
+        still have an energy beyond it) is left out of its frame, never logged as inf."""
+        total = kinetic + potential
+        for path, value in ((layout.KINETIC, kinetic), (layout.POTENTIAL, potential),
+                            (layout.TOTAL, total)):  # fmt: skip
+            if math.isfinite(value):
+                row = self.chunk.row(path, frame, ns, {SCALARS: (FLOATS, 1, CHUNK_FRAMES)})
+                row[SCALARS][0] = value
 
     def _links(self, path: str, links: LinkSet, position: np.ndarray, frame: int, ns: int) -> float:
         """Draw ``links`` into the chunk (if springs are recorded); their energy, J."""
