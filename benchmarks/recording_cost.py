@@ -11,7 +11,8 @@ reports per recorded frame: the CPU time of all threads beyond the unrecorded ru
 time the simulation thread spends in the recorder (what a game loop feels), the bytes written,
 and the run's wall time over the unrecorded one. Then the same through ``motes run`` as a user
 runs it (a scene file written by ``world.to_scene()``, ``--record-every 60`` against
-``--no-record``, start-up measured with ``--frames 0`` and subtracted), the same in-process
+``--no-record``, start-up measured with ``--frames 0`` and subtracted; with numba's default
+thread count, as a user runs it, and with one thread), the same in-process
 figures for a ``--small-grid`` cloth (1,024 particles), and the fixed cost per recorded frame of
 the 10-particle built-in bridge. Medians over the repeats, with the spread (min-max).
 
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import subprocess
@@ -121,8 +123,12 @@ def spread(values: list[float]) -> dict:
     return {"median": statistics.median(values), "min": min(values), "max": max(values)}
 
 
-def through_motes_run(grid: int, steps: int, every: int, repeats: int, folder: Path) -> dict:
-    """``motes run`` of the cloth's scene file: (recorded - start-up) / (plain - start-up)."""
+def through_motes_run(
+    grid: int, steps: int, every: int, repeats: int, folder: Path, threads: int | None = None
+) -> dict:
+    """``motes run`` of the cloth's scene file: (recorded - start-up) / (plain - start-up),
+    with numba's default thread count or ``threads``."""
+    env = dict(os.environ) | ({"NUMBA_NUM_THREADS": str(threads)} if threads else {})
     scene = folder / f"cloth-{grid}.toml"
     scene.write_text(MotesRunner(scenes.cloth(grid)).world.to_scene(dt=DT, frames=steps))
     base = [sys.executable, "-m", "motes", "run", str(scene)]
@@ -131,7 +137,9 @@ def through_motes_run(grid: int, steps: int, every: int, repeats: int, folder: P
 
     def seconds(command: list[str], frames: int) -> float:
         started = time.perf_counter()
-        subprocess.run([*command, "--frames", str(frames)], check=True, capture_output=True)
+        subprocess.run(
+            [*command, "--frames", str(frames)], check=True, capture_output=True, env=env
+        )
         return time.perf_counter() - started
 
     seconds(plain, 10)  # load numba's cache once
@@ -142,7 +150,14 @@ def through_motes_run(grid: int, steps: int, every: int, repeats: int, folder: P
             row[name] = seconds(command, steps) - seconds(command, 0)
         rows.append(row)
     ratio = [r["recorded"] / r["plain"] for r in rows]
-    return {"every": every, "steps": steps, "wall_ratio": spread(ratio), "runs": rows}
+    shown = threads or "default"
+    return {
+        "every": every,
+        "steps": steps,
+        "threads": shown,
+        "wall_ratio": spread(ratio),
+        "runs": rows,
+    }
 
 
 def bridge_cost(repeats: int, folder: Path) -> dict:
@@ -200,8 +215,10 @@ def main() -> None:
                 for k in args.every
             ]
         if not args.quick:
-            run = through_motes_run(args.grid, args.run_steps, 60, args.repeats, folder)
-            results["motes_run"] = run
+            results["motes_run"] = [
+                through_motes_run(args.grid, args.run_steps, 60, args.repeats, folder, threads)
+                for threads in (None, 1)
+            ]
             results["bridge"] = bridge_cost(args.repeats, folder)
     print(report(results, args))
     if args.json:
@@ -239,14 +256,13 @@ def report(results: dict, args: argparse.Namespace) -> str:
                 f"| {frames} | {span(row['cpu_ms'], ' ms')} | {span(row['wall_ratio'], 'x')} | "
                 f"{inside} | {row['kb_per_frame']:.0f} KB |"
             )
-    if "motes_run" in results:
-        run = results["motes_run"]
+    for run in results.get("motes_run", []):
         runs = ", ".join(f"{r['plain']:.2f} / {r['recorded']:.2f}" for r in run["runs"])
         lines += [
             "",
             f"motes run, cloth {args.grid} x {args.grid}, {run['steps']} steps, record every "
-            f"{run['every']} (10 Hz), start-up subtracted: wall / --no-record "
-            f"{span(run['wall_ratio'], 'x')}; runs without / with (s): {runs}",
+            f"{run['every']} (10 Hz), numba threads {run['threads']}, start-up subtracted: "
+            f"wall / --no-record {span(run['wall_ratio'], 'x')}; runs without / with (s): {runs}",
         ]
     if "bridge" in results:
         bridge = results["bridge"]
