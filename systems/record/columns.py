@@ -1,8 +1,8 @@
 """Frames gathered into Rerun chunks: one ``send_columns`` call per entity for several frames.
 
-Logging a frame at a time costs Rerun a chunk per entity per frame; a chunk of about ten frames
-costs it a third as much, while a chunk above about 5 MB costs two to three times more per frame
-(docs/recording.md). :class:`Chunk` holds, per entity, the rows of the frames gathered so far in
+Logging a frame at a time costs Rerun a chunk per entity per frame; a chunk of several frames
+shares that cost, while a chunk of several megabytes costs more per frame again (see
+docs/recording.md). :class:`Chunk` holds, per entity, the rows of the frames gathered so far in
 flat buffers that the recorder's kernels write into directly, and hands them to Rerun as Arrow
 arrays without a copy.
 
@@ -65,8 +65,7 @@ class Recycler:
 
     Rerun releases an array it was given when it has written it; until then its reference keeps
     the buffer's count up, so a buffer whose only reference is this pool's is free for a new
-    chunk. Reusing memory spares the zeroing of fresh pages, which otherwise costs about as much
-    as drawing the frame (perf, benchmarks/recording_cost.py).
+    chunk. Reusing memory spares the zeroing of fresh pages (docs/speed.md has what it saves).
     """
 
     def __init__(self, keep_bytes: int = 64 * 2**20) -> None:

@@ -30,15 +30,14 @@ from motes.components import Emitter, Lifetime
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.record import blueprint, layout
-from motes.systems.record.columns import nanoseconds
 from motes.systems.record.figure import Figure, structure_key
 from motes.systems.record.layers import legend, log_static, scene_bounds, strain_scale
 from motes.systems.record.snapshot import Live, Ring, Snapshot
 from motes.systems.record.writer import LAYERS, FrameWriter, Strain
 
 DEFAULT_KEYFRAME_EVERY = 10
-"""Exact state on every 10th recorded frame: it costs about as much as the picture of a frame,
-so a tenth of it adds a tenth (benchmarks/recording_cost.py)."""
+"""Exact state on every 10th recorded frame: the state of a frame costs about as much to log as
+its picture, so this adds a tenth (docs/recording.md has the measurement)."""
 
 
 def checked_layers(layers: Iterable[str]) -> frozenset[str]:
@@ -58,7 +57,8 @@ class RerunRecorder:
     exact state on every such recorded frame (1: all); ``layers``: of :data:`LAYERS`;
     ``changing``: record ids and the dynamic exact state (None: when the world has lifetimes or
     emitters at :meth:`begin`); ``live``: a viewer watches while it runs, so the blueprint is
-    sent at :meth:`begin` as well as at :meth:`close` (each costs about 50 KB of file).
+    sent at :meth:`begin` as well as at :meth:`close` (a blueprint is a sizeable part of a
+    small file).
     """
 
     name = "rerun-recorder"
@@ -251,4 +251,4 @@ class RerunRecorder:
         blueprint.send(self.stream, blueprint.default_blueprint(framed, "energy" in self.layers))
 
 
-__all__ = ["DEFAULT_KEYFRAME_EVERY", "LAYERS", "RerunRecorder", "checked_layers", "nanoseconds"]
+__all__ = ["DEFAULT_KEYFRAME_EVERY", "LAYERS", "RerunRecorder", "checked_layers"]

@@ -37,11 +37,11 @@ from motes.systems.record.kernels import draw_links, draw_particles
 from motes.systems.record.snapshot import Snapshot
 
 CHUNK_FRAMES = 256
-"""Frames per chunk at most: small frames share a chunk's fixed cost (about 2 KB of file and
-a send) with many others; large ones meet :data:`CHUNK_BYTES` after a few."""
+"""Frames per chunk at most: small frames share a chunk's fixed cost (its framing in the file
+and a send) with many others; large ones meet :data:`CHUNK_BYTES` after a few."""
 CHUNK_BYTES = 4 * 2**20
 """Bytes per chunk at most (one frame more than fits is never held back): Rerun's cost per
-frame grows two- to threefold above about 5 MB a chunk."""
+frame grows again with chunks of several megabytes (docs/recording.md)."""
 CHUNK_AGE_S = 0.25
 """A chunk whose first frame was drawn this long ago (wall time, s) is sent as it is."""
 
