@@ -78,7 +78,10 @@ def run_command(args: argparse.Namespace) -> int:
     except BaseException:
         live.stop(watch)
         raise
-    live.finish(watch)
+    if status in (Exit.SIGINT, Exit.SIGTERM):
+        live.stop(watch)  # the user asked to stop: the server too
+    else:
+        live.finish(watch)  # with --serve: serve the finished run until Ctrl-C
     return status
 
 
