@@ -269,6 +269,10 @@ class Structure:
     def motes_id(self, esper_entity: int) -> int:
         return self._motes_of[esper_entity]
 
+    def esper_entities(self) -> list[int]:
+        """The esper ids in use, ascending."""
+        return sorted(self._motes_of)
+
     def _add_esper(self, entity: int, components: list[Any]) -> None:
         if any(isinstance(c, Rod | Cable) for c in components):
             self._unindex_bond(entity)  # a new rod or cable replaces the entity's old one

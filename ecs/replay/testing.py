@@ -121,18 +121,20 @@ def trace_scene(scene: str | Path, frames: int | None = None, every: int = 1) ->
 
 
 def trace_recording(recording: Recording | str | Path) -> Trace:
-    """A :class:`Trace` of a recording's exact states, with energies from its scene's model
-    (a changing world is rebuilt from the scene and restarted at each recorded frame)."""
+    """A :class:`Trace` of a recording's exact states (its keyframes: every recorded frame of a
+    format-1 recording), with energies from its scene's model (a changing world is rebuilt from
+    the scene and restarted at each keyframe)."""
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
     scene = recorded_scene(recording)
     names: dict[int, str] = {}
     snapshots = []
     world, _ = build_world(scene)
-    for i, frame in enumerate(recording.frames.tolist()):
+    for at, i in enumerate(recording.keyframes.tolist()):
+        frame = int(recording.frames[i])
         if recording.dynamic is not None:
             world, _ = build_world(scene)
-            restart(world, recording.dynamic[i], frame)
+            restart(world, recording.dynamic[at], frame)
         else:
             world.positions[:], world.velocities[:] = recording.exact_state(i)
             world.frame, world.time = frame, float(recording.sim_time[i])

@@ -20,8 +20,8 @@ _Checker = Any
 ParticleSpec = Any
 
 CONTACT_KEYS = {"restitution", "friction", "restitution_threshold", "iterations"}
-PLANE_KEYS = {"name", "normal", "offset", "restitution", "friction"}
-ROD_KEYS = {"a", "b", "point", "length"}
+PLANE_KEYS = {"name", "normal", "offset", "restitution", "friction", "id"}
+ROD_KEYS = {"a", "b", "point", "length", "id"}
 CABLE_KEYS = ROD_KEYS | {"restitution"}
 
 
@@ -34,6 +34,7 @@ class PlaneSpec:
     offset: float = 0.0
     restitution: float = 0.0
     friction: float = 0.0
+    id: int | None = None
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class BondSpec:
     point: tuple[float, float, float] | None
     length: float | None
     restitution: float = 0.0
+    id: int | None = None
 
 
 def contact_settings(checker: _Checker, data: dict[str, Any]) -> ContactSettings | None:
@@ -94,6 +96,7 @@ def planes(checker: _Checker, data: dict[str, Any]) -> tuple[PlaneSpec, ...]:
                 checker.number(entry, "offset", where, 0.0),
                 fraction(checker, entry, "restitution", where),
                 checker.number(entry, "friction", where, 0.0, minimum=0.0),
+                checker.entry_id(entry, where),
             )
         )
     return tuple(out)
@@ -133,7 +136,7 @@ def bonds(
             what = "two immovable particles" if b is not None else "an immovable particle"
             raise checker.fail(where, "a", f"the {kind} joins {what}: it can do nothing")
         restitution = fraction(checker, entry, "restitution", where) if key == "cables" else 0.0
-        out.append(BondSpec(a, b, point, length, restitution))
+        out.append(BondSpec(a, b, point, length, restitution, checker.entry_id(entry, where)))
     return tuple(out)
 
 

@@ -67,6 +67,7 @@ class ContactFrame:
     taut: np.ndarray | None  # bool (C,)
 
     def log(self, stream: rr.RecordingStream) -> None:
+        """Log the figures and links at the stream's current (thread-local) time."""
         stream.log(layout.CONTACT_COUNT, rr.Scalars(float(self.count)))
         stream.log(layout.MAX_PENETRATION, rr.Scalars(self.max_penetration))
         if self.rods is not None and self.rods.shape[0]:
@@ -97,12 +98,13 @@ class ContactLayer:
         position = world.positions
         stream.log(layout.PLANES, plane_boxes(planes.normal, planes.offset, position), static=True)
 
-    def snapshot(self, position: np.ndarray) -> ContactFrame:
-        """The latest step's figures and the links at ``position`` (float64 (N, 3), rows)."""
+    def snapshot(self, position: np.ndarray, links_drawn: bool = True) -> ContactFrame:
+        """The latest step's figures and (if ``links_drawn``) the links at ``position``
+        (float64 (N, 3), rows)."""
         system = self.system
         last = system.last  # type: ignore[attr-defined]
         links = self.links
-        if not links.a.shape[0]:
+        if not links.a.shape[0] or not links_drawn:
             return ContactFrame(last.contacts, last.max_penetration, None, None, None)
         start = position[links.a]
         end = np.where((links.b >= 0)[:, None], position[np.maximum(links.b, 0)], links.point)

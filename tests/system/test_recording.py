@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import re
 import textwrap
 
 import numpy as np
@@ -64,8 +65,13 @@ def recorded(tmp_path):
     return out
 
 
-def entity_columns(path, entity: str) -> pa.Table:
-    chunks = [c for c in rrc.RrdReader(path).stream() if c.entity_path == entity]
+def entity_columns(path, entity: str, static: bool | None = None) -> pa.Table:
+    """Every chunk of ``entity`` as one table (only the static or the temporal ones if told)."""
+    chunks = [
+        c
+        for c in rrc.RrdReader(path).stream()
+        if c.entity_path == entity and static in (None, c.is_static)
+    ]
     tables = [pa.Table.from_batches([c.to_record_batch()]) for c in chunks]
     return pa.concat_tables(tables, promote_options="default")
 
@@ -99,20 +105,24 @@ def test_anchors_liquid_and_view_are_drawn(recorded):
 def test_energies_are_recorded_and_match_the_world(recorded, tmp_path):
     world, _ = build_world(parse_scene(LINKS, "links"))
     expected = world.kinetic_energy() + world.potential_energy()
-    total = entity_columns(recorded, "/energy/total")
+    total = entity_columns(recorded, "/energy/total", static=False)
     frames = total.column("frame").to_numpy()
     values = np.array([v[0] for v in total.column("Scalars:scalars").to_pylist()])
     assert values[np.argmin(frames)] == pytest.approx(expected, rel=1e-12)
-    kinetic = entity_columns(recorded, "/energy/kinetic").column("Scalars:scalars").to_pylist()
+    kinetic = entity_columns(recorded, "/energy/kinetic", static=False)
+    kinetic = kinetic.column("Scalars:scalars").to_pylist()
     assert len(kinetic) == 3
 
 
 def test_exact_state_and_settings_are_recorded(recorded):
     recording = read_recording(recorded)
     assert recording.frames.tolist() == [0, 10, 20]
-    assert recording.position.dtype == np.float64 and recording.position.shape == (3, 3, 3)
+    # Keyframes (every 10th recorded frame by default, and the last): frames 0 and 20.
+    assert recording.keyframes.tolist() == [0, 2]
+    assert recording.position.dtype == np.float64 and recording.position.shape == (2, 3, 3)
     assert recording.state_time[-1] == pytest.approx(0.02, rel=1e-12)
     assert recording.settings["dt"] == 0.001 and recording.settings["record_every"] == 10
+    assert recording.settings["format"] == 2 and recording.settings["keyframe_every"] == 10
 
 
 def test_a_default_blueprint_is_saved(recorded):
@@ -140,6 +150,55 @@ def test_progress_shows_on_a_terminal_only():
         progress.last -= 1.0  # as if the last report were a second ago
         progress.update(50)
         progress.finish()
-    assert "frame 50/100" in screen.getvalue() and "frames/s" in screen.getvalue()
-    assert "s left" in screen.getvalue()
+    shown = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen.getvalue())  # colours and cursor
+    assert (
+        re.search(r"frame +50/100", shown)
+        and "50%" in shown
+        and "frames/s" in shown
+        and "s left" in shown
+    )
     assert pipe.getvalue() == ""
+
+
+def test_energy_series_have_names_and_distinct_colours(recorded):
+    styles = {}
+    for path in ("/energy/kinetic", "/energy/potential", "/energy/total"):
+        table = entity_columns(recorded, path, static=True)
+        styles[table.column("SeriesLines:names")[0].as_py()[0]] = table.column(
+            "SeriesLines:colors"
+        )[0].as_py()[0]
+    assert set(styles) == {"kinetic", "potential", "total"}
+    assert len(set(styles.values())) == 3
+
+
+def test_the_legend_says_what_full_colour_means(recorded):
+    text = read_recording(recorded).static_text["/legend"]
+    assert "±50 %" in text  # the scene's own strains: 100 % and -50 % at frame 0
+    assert "green points" in text and "immovable" in text and "liquid" in text
+
+
+def test_layers_can_be_left_out_but_never_the_exact_state(tmp_path, capsys):
+    scene, out = tmp_path / "links.toml", tmp_path / "points.rrd"
+    scene.write_text(LINKS)
+    assert main(["run", str(scene), "--out", str(out), "--layers", "points"]) == 0
+    paths = {c.entity_path for c in rrc.RrdReader(out).stream() if not c.is_static}
+    assert "/world/particles" in paths and "/world/state" in paths
+    assert not paths & {"/world/springs", "/world/anchors/springs", "/energy/total"}
+    recording = read_recording(out)
+    assert recording.settings["layers"] == ["points", "state"]
+    assert main(["replay", str(out)]) == 0
+    assert main(["run", str(scene), "--out", str(out), "--layers", "points,wind"]) == 2
+    assert "unknown layer 'wind'" in capsys.readouterr().err
+
+
+def test_explain_lists_what_each_layer_costs(tmp_path, capsys):
+    scene = tmp_path / "links.toml"
+    scene.write_text(LINKS)
+    assert main(["run", str(scene), "--explain", "--no-record", "--layers", "points"]) == 0
+    out = capsys.readouterr().out
+    lines = {line.split()[0]: line for line in out.splitlines() if line.startswith("  ")}
+    assert "KB" in lines["points"] and "ms" in lines["points"]
+    assert "not recorded" in lines["springs"] and "not recorded" not in lines["points"]
+    assert "on each keyframe, 1 in 10" in lines["state"]
+    # 3 particles: 36 B of float32 points; 6 N + 1 float64 of state every 10th frame.
+    assert "0.0 KB" in lines["points"] and "0.2 KB on each keyframe" in lines["state"]

@@ -67,7 +67,7 @@ def test_a_trace_of_a_changing_recording_equals_its_exact_states(golden_dir):
         assert np.array_equal(run.positions[i, columns], state.position)
         assert np.array_equal(run.velocities[i, columns], state.velocity)
         assert run.alive[i].sum() == state.ids.shape[0]
-    assert np.array_equal(run.frames, recording.frames)
+    assert np.array_equal(run.frames, recording.frames[recording.keyframes])
 
 
 def test_a_static_world_traces_every_particle_in_every_frame():
