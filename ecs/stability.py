@@ -61,6 +61,18 @@ class Estimate:
             f"(omega_max <= {self.omega_max:.4g} rad/s, {self.limiting}): {verdict}"
         )
 
+    def warning(self) -> str:
+        """What ``motes run`` warns when dt is above the limit (without ``warning: SOURCE: ``)."""
+        if self.dt_max == 0.0:
+            advice = f"{self.integrator} is unstable on any undamped spring at any dt"
+        else:
+            advice = f"dt <= {self.dt_max:.4g} s would be stable"
+        return (
+            f"dt = {self.dt:g} s exceeds the predicted stability limit {self.dt_max:.4g} s of "
+            f"{self.integrator} ({self.limiting}, omega_max <= {self.omega_max:.4g} rad/s): "
+            f"expect the run to blow up; {advice}"
+        )
+
 
 def estimate(world: WorldView, dt: float) -> Estimate:
     """The stability prediction for stepping ``world`` by ``dt`` s with its integrator."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motes.ecs.errors import BlowUpError
+from motes.ecs.errors import BlowUpError, SceneError
 from motes.ecs.registry import register_system
 from motes.ecs.schedule import Stage
 from motes.ecs.stability import estimate
@@ -53,6 +53,27 @@ def likely_cause(world: World, dt: float) -> str:
         f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s); "
         f"the whole model's predicted limit is dt_max = {whole.dt_max:.3g} s (motes check)"
     )
+
+
+def check_initial_state(world: World, source: str | None = None) -> None:
+    """Frame 0 guarded like every other frame: :class:`~motes.ecs.errors.BlowUpError` at frame
+    0 if the initial state is non-finite or beyond float32 (what a recording holds).
+
+    With ``source`` (a scene file) the error is a :class:`~motes.ecs.errors.SceneError` naming
+    it: such a state is bad input, not a blow-up.
+    """
+    state = world.columns.state
+    row, which = first_bad(state.position, state.velocity, STATE_LIMIT, 0, state.count)
+    if row < 0:
+        return
+    entity = int(world.columns.entity_ids[row])
+    quantity = "position" if which == 0 else "velocity"
+    cause = f"the initial state; |{quantity}| must be finite and <= {STATE_LIMIT:.4g} (float32)"
+    error = BlowUpError(world.frame, entity, int(row), quantity, cause)
+    if source is not None:
+        raise SceneError(f"{source}: {error.message(world.label(entity))}")
+    error.args = (error.message(world.label(entity)),)
+    raise error
 
 
 @register_system

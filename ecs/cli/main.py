@@ -7,15 +7,38 @@ The only place that parses arguments. Exit statuses are those of
 from __future__ import annotations
 
 import argparse
+import re
+import signal
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
-from motes.ecs.cli.status import Exit
+from motes.ecs.cli.signals import Interrupted, signal_name
+from motes.ecs.cli.status import Exit, one_line
 from motes.ecs.errors import MotesError
+
+SIZE_UNITS = {"": 1, "k": 10**3, "m": 10**6, "g": 10**9, "t": 10**12}
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``error: motes run: ...; see motes run --help``, status 2
+    (argparse's own prints the whole usage block first)."""
+
+    def error(self, message: str) -> NoReturn:
+        line = one_line(f"error: {self.prog}: {message} (see {self.prog} --help)")
+        self.exit(Exit.BAD_INPUT, line + "\n")
+
+
+def byte_size(text: str) -> int:
+    """``--max-bytes``: a byte count, with an optional k, M, G or T (powers of 1000); 0: none."""
+    match = re.fullmatch(r"\s*(\d{1,15})\s*([kKmMgGtT]?)[bB]?\s*", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"not a size like 500M or 2G: {text!r}")
+    return int(match[1]) * SIZE_UNITS[match[2].lower()]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="motes", description="Compose particle worlds, run them, record them to Rerun."
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -30,7 +53,15 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record-every", type=int, help="record frame 0 and every K-th after")
     run.add_argument("--no-record", action="store_true", help="simulate without recording")
     run.add_argument(
-        "--explain", action="store_true", help="print the active models and their cost per frame"
+        "--explain",
+        action="store_true",
+        help="print the active models, their cost per frame and the recording's expected size",
+    )
+    run.add_argument(
+        "--max-bytes",
+        type=byte_size,
+        default="2G",
+        help="refuse, or stop, a recording larger than this (default 2G; 0: no limit)",
     )
 
     commands.add_parser("scenes", help="list the built-in scenes")
@@ -95,15 +126,25 @@ def dispatch(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``motes`` and ``python -m motes``; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:  # --help, or a bad argument (one line printed)
+        return exit_.code if isinstance(exit_.code, int) else Exit.BAD_INPUT
     try:
         return int(dispatch(args))
     except MotesError as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(one_line(f"error: {error}"), file=sys.stderr)
         return Exit.BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted (SIGINT)", file=sys.stderr)
         return Exit.SIGINT
+    except Interrupted as interrupted:
+        print(f"interrupted ({signal_name(interrupted.signum)})", file=sys.stderr)
+        return Exit.SIGINT if interrupted.signum == signal.SIGINT else Exit.SIGTERM
+    except OSError as error:  # the file system refused (each command names its own paths first)
+        where = f"{error.filename}: " if error.filename is not None else ""
+        print(one_line(f"error: {where}{error.strerror or error}"), file=sys.stderr)
+        return Exit.BAD_INPUT
 
 
 def entry_point() -> None:

@@ -1,83 +1,106 @@
 """``motes run``: validate a scene, simulate it, record it to a Rerun file that appears atomically.
 
 Nothing is written before the scene and options are valid. The recording is written to a hidden
-temporary file beside the output and renamed over it only when the stream is flushed and closed,
-so a failed run never leaves a half-written file nor clobbers an existing one. A run that blows up
-or is interrupted (Ctrl-C, SIGTERM) still keeps, at the output path, every frame recorded before
-the stop, in a file that passes ``rerun rrd verify``.
+temporary file beside the output and moved into place only once the stream is closed and checked
+complete (:mod:`motes.ecs.cli.output`). The rule for runs that do not complete:
+
+- A run that blows up (exit 3), is interrupted (SIGINT 130, SIGTERM 143) or stops at
+  ``--max-bytes`` (exit 2) never replaces an existing file. With nothing at the output path its
+  partial recording (every frame recorded before the stop, a file that passes
+  ``rerun rrd verify``) goes to the output path; with a file there it goes beside it as
+  ``NAME.partial.rrd`` (replacing an older partial), and the one-line message says where.
+- A write error (a full disk: exit 2) keeps nothing: the temporary file is removed, the output
+  untouched, and the message names the path and the cause.
+
+Any number of SIGINT / SIGTERM at any moment leave either the previous file untouched or a
+complete new file (:mod:`motes.ecs.cli.signals`): while the recording is open a signal only asks
+the loop to stop; a signal after the last frame leaves the completed recording in place and
+exits 130 / 143.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import time
-import uuid
-from collections.abc import Iterator
-from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import rerun as rr
-
+from motes.ecs.cli import signals
 from motes.ecs.cli.explain import report as explain_report
+from motes.ecs.cli.output import AtomicRecording, OutputError, describe_bytes
 from motes.ecs.cli.progress import Progress
-from motes.ecs.cli.status import Exit
+from motes.ecs.cli.status import Exit, one_line
 from motes.ecs.errors import BlowUpError, SceneError
 from motes.ecs.scene import builtin
 from motes.ecs.scene.build import build_world
 from motes.ecs.scene.schema import Scene, load_scene
 from motes.ecs.stability import estimate
 from motes.ecs.world import World
-from motes.systems.record.layers import default_blueprint
-from motes.systems.record.recorder import RerunRecorder
+from motes.systems.guard import check_initial_state
+from motes.systems.record.layers import static_geometry_problem
+from motes.systems.record.layout import MAX_SIM_TIME_S
+from motes.systems.record.recorder import STATIC_BYTES, RerunRecorder, estimated_frame_bytes
 
 REPLAYS_DIR = Path("replays")
+DEFAULT_MAX_BYTES = 2_000_000_000
+"""``--max-bytes`` default: 2 GB, more than any built-in scene records (a few hundred kB to a
+few MB) and about what the Rerun viewer holds comfortably in memory."""
 
 
-class Interrupted(Exception):  # noqa: N818  (it is not an error: the user asked to stop)
-    """Raised in the simulating thread when SIGTERM arrives (SIGINT raises KeyboardInterrupt)."""
+@dataclass
+class Stop:
+    """Why a run stopped before its last frame, or after it: status and the one-line message."""
+
+    status: Exit
+    message: str
 
 
 def run_command(args: argparse.Namespace) -> int:
     """Carry out ``motes run`` for parsed ``args``; return the exit status."""
+    try:
+        previous = signal.signal(signal.SIGTERM, signals.raise_interrupted)
+    except ValueError:  # not the main thread (an embedding): leave signals alone
+        return _run(args)
+    try:
+        return _run(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     scene, overrides = scene_with_overrides(args)
     out = None if args.no_record else output_path(args.out, scene)
     world, _ = build_world(scene)
+    check_initial_state(world, scene.source)
+    if out is not None:
+        check_recordable(world, scene)
     settings = effective_settings(scene, overrides)
     if args.explain:
         probe, _ = build_world(scene)
         print(explain_report(scene.name, probe, scene.settings.dt))
+    limit = getattr(args, "max_bytes", DEFAULT_MAX_BYTES)
+    if out is not None:
+        check_size(world, scene, limit, args.explain)
     warning = stability_warning(world, scene)
-    if out is None:
-        return simulate(world, scene, None, None)
-    recording = AtomicRecording(out, scene, settings)
-    recorder = RerunRecorder(recording.stream, scene.settings.record_every)
-    world.add_system(recorder)
-    recorder.begin(world, scene.text, settings)
-    if warning:
-        recorder.warn(warning)
-    return simulate(world, scene, recorder, recording)
-
-
-def stability_warning(world: World, scene: Scene) -> str | None:
-    """Warn on stderr (and return the text) when dt is above the predicted stable limit."""
-    prediction = estimate(world, scene.settings.dt)
-    if prediction.stable:
-        return None
-    if prediction.dt_max == 0.0:
-        advice = f"{prediction.integrator} is unstable on any undamped spring at any dt"
-    else:
-        advice = f"dt <= {prediction.dt_max:.4g} s would be stable"
-    text = (
-        f"warning: {scene.source}: dt = {prediction.dt:g} s exceeds the predicted stability "
-        f"limit {prediction.dt_max:.4g} s of {prediction.integrator} ({prediction.limiting}, "
-        f"omega_max <= {prediction.omega_max:.4g} rad/s): expect the run to blow up; {advice}"
-    )
-    print(text, file=sys.stderr)
-    return text
+    with signals.StopRequests() as stops:
+        if out is None:
+            return simulate(world, scene, stops)
+        key = scene.text + repr(sorted(settings.items()))
+        recording = AtomicRecording(out, key)
+        try:
+            recorder = RerunRecorder(recording.stream, scene.settings.record_every)
+            world.add_system(recorder)
+            with signals.blocked():  # the recorder's worker inherits the blocked mask
+                recorder.begin(world, scene.text, settings)
+            if warning:
+                recorder.warn(warning)
+        except BaseException:
+            recording.abandon()
+            raise
+        return simulate(world, scene, stops, recorder, recording, limit)
 
 
 def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any]]:
@@ -93,64 +116,181 @@ def scene_with_overrides(args: argparse.Namespace) -> tuple[Scene, dict[str, Any
     return scene.with_settings(**overrides), overrides
 
 
+def check_recordable(world: World, scene: Scene) -> None:
+    """SceneError unless everything the recording will hold fits it: the simulated time on the
+    ``sim_time`` timeline (int64 nanoseconds) and the static geometry in float32."""
+    s = scene.settings
+    span = s.dt * s.frames
+    if not span <= MAX_SIM_TIME_S:
+        raise SceneError(
+            f"{scene.source}: [world]: dt: the run spans dt x frames = {span:.3g} s, beyond the "
+            f"{MAX_SIM_TIME_S:.3g} s a recording's sim_time holds (int64 ns); "
+            "use a smaller dt, fewer frames or --no-record"
+        )
+    problem = static_geometry_problem(world)
+    if problem is not None:
+        raise SceneError(f"{scene.source}: {problem}")
+
+
+def check_size(world: World, scene: Scene, limit: int, explain: bool) -> None:
+    """Refuse, before anything runs, a recording expected to exceed ``limit`` bytes (0: none);
+    with ``--explain`` print the expected size."""
+    s = scene.settings
+    recorded = s.frames // s.record_every + 1
+    per_frame = estimated_frame_bytes(world)
+    total = STATIC_BYTES + len(scene.text.encode()) + per_frame * recorded
+    expected = f"about {describe_bytes(total)} ({describe_bytes(per_frame)} a frame x {recorded} "
+    expected += "recorded frames)"
+    if explain:
+        print(f"recording: {expected}")
+    if limit and total > limit:
+        raise SceneError(
+            f"--max-bytes {describe_bytes(limit)}: the recording of {scene.name} would take "
+            f"{expected}; pass a larger --max-bytes (0: no limit), --record-every K or --no-record"
+        )
+
+
+def stability_warning(world: World, scene: Scene) -> str | None:
+    """Warn on stderr (and return the text) when dt is above the predicted stable limit."""
+    prediction = estimate(world, scene.settings.dt)
+    if prediction.stable:
+        return None
+    text = f"warning: {scene.source}: {prediction.warning()}"
+    print(one_line(text), file=sys.stderr)
+    return text
+
+
 def simulate(
     world: World,
     scene: Scene,
-    recorder: RerunRecorder | None,
-    recording: AtomicRecording | None,
+    stops: signals.StopRequests,
+    recorder: RerunRecorder | None = None,
+    recording: AtomicRecording | None = None,
+    limit: int = 0,
 ) -> int:
-    """Step ``world`` through the scene's frames; report, keep the recording, return the status."""
+    """Step ``world`` through the scene's frames, stopping early on a blow-up, a signal, a write
+    error or ``limit`` bytes; finish the recording; report in one line; return the status."""
     frames, dt = scene.settings.frames, scene.settings.dt
     progress = Progress(frames)
     started = time.perf_counter()
-    status, message = Exit.OK, None
+    stop = None
     try:
-        with sigterm_raises():
-            for done in range(1, frames + 1):
-                world.step(dt)
-                if done % 64 == 0:
-                    progress.update(done)
+        for done in range(1, frames + 1):
+            stop = stop_request(world, scene, stops, recording, limit)
+            if stop is not None:
+                break
+            world.step(dt)
+            if done % 64 == 0:
+                progress.update(done)
     except BlowUpError as error:
-        status, message = Exit.BLOW_UP, f"error: {scene.source}: {error}"
-    except (KeyboardInterrupt, Interrupted) as error:
-        kind = "SIGTERM" if isinstance(error, Interrupted) else "SIGINT"
-        status = Exit.SIGTERM if isinstance(error, Interrupted) else Exit.SIGINT
-        message = f"interrupted ({kind}) at frame {world.frame} of {frames}"
+        stop = Stop(Exit.BLOW_UP, f"error: {scene.source}: {error}")
+    except BaseException:
+        if recording is not None:
+            recording.abandon()
+        raise
     finally:
         progress.finish()
-        if recorder is not None and recording is not None:
-            with signals_blocked():
-                if message is not None:
-                    recorder.warn(message, level="ERROR" if status == Exit.BLOW_UP else "WARN")
-                recorder.close()
-                recording.commit()
     elapsed = time.perf_counter() - started
-    logged = recorder.frames_logged if recorder is not None else 0
-    if message is not None:
-        print(message, file=sys.stderr)
-        if recording is not None:
-            print(f"kept {logged} recorded frames in {recording.out}", file=sys.stderr)
-        return status
+    completed = stop is None and world.frame == frames
+    where, out, logged = None, None, 0
+    if recorder is not None and recording is not None:
+        where = finish_recording(recorder, recording, stop, completed)
+        out, logged = recording.out, recorder.frames_logged
+    if stop is None and stops.requested:  # a signal after the last frame: the run is complete
+        name = signals.signal_name(stops.first or signal.SIGINT)
+        stop = Stop(interrupted_status(stops), f"interrupted ({name}) after the last frame")
+    return report(world, scene, stop, logged, where, out, completed, elapsed)
+
+
+def stop_request(
+    world: World,
+    scene: Scene,
+    stops: signals.StopRequests,
+    recording: AtomicRecording | None,
+    limit: int,
+) -> Stop | None:
+    """Why the run should stop before its next step, or None (checked every step: cheap)."""
+    if stops.requested:
+        name = signals.signal_name(stops.first or signal.SIGINT)
+        frames = scene.settings.frames
+        message = f"interrupted ({name}) at frame {world.frame} of {frames}"
+        return Stop(interrupted_status(stops), message)
+    if recording is None:
+        return None
+    if recording.error is not None:
+        return Stop(Exit.BAD_INPUT, "write error")  # finish() raises the OutputError
+    if limit and recording.written > limit:
+        return Stop(
+            Exit.BAD_INPUT,
+            f"error: {recording.out}: the recording reached --max-bytes {describe_bytes(limit)} "
+            f"at frame {world.frame} of {scene.settings.frames}",
+        )
+    return None
+
+
+def interrupted_status(stops: signals.StopRequests) -> Exit:
+    return Exit.SIGTERM if stops.first == signal.SIGTERM else Exit.SIGINT
+
+
+def finish_recording(
+    recorder: RerunRecorder, recording: AtomicRecording, stop: Stop | None, completed: bool
+) -> Path:
+    """Log the stop in the recording, close it and move it into place; return where it went."""
+    try:
+        if stop is not None:
+            recorder.warn(stop.message, level="ERROR" if stop.status == Exit.BLOW_UP else "WARN")
+        recorder.close()
+    except BaseException:
+        recording.abandon()
+        raise
+    return recording.finish(completed)
+
+
+def report(
+    world: World,
+    scene: Scene,
+    stop: Stop | None,
+    logged: int,
+    where: Path | None,
+    out: Path | None,
+    completed: bool,
+    elapsed: float,
+) -> int:
+    """Print the run's one line (stdout on success, stderr otherwise); return the status."""
+    if where is None:
+        kept = ""
+    elif completed:
+        kept = f"; recorded {logged} frames to {where}"
+    else:
+        kept = f"; kept {logged} recorded frames in {where}"
+        if out is not None and where != out:
+            kept += f" ({out} is untouched)"
+    if stop is not None:
+        print(one_line(stop.message + kept), file=sys.stderr)
+        return stop.status
+    frames = scene.settings.frames
     rate = frames / elapsed if elapsed > 0 else float("inf")
-    print(
-        f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s "
-        f"({rate:.0f} frames/s)"
-        + (f"; recorded {logged} frames to {recording.out}" if recording else "")
-    )
+    head = f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s"
+    print(one_line(f"{head} ({rate:.0f} frames/s){kept}"))
     return Exit.OK
 
 
 def output_path(argument: str | None, scene: Scene) -> Path:
     """The recording path: ``--out`` or ``replays/NAME.rrd``; checked before anything runs."""
+    if argument is not None and not argument.strip():
+        raise SceneError(f"--out {argument!r}: empty; name a .rrd file")
     out = Path(argument) if argument else REPLAYS_DIR / f"{scene.name}.rrd"
-    if out.is_dir():
-        raise SceneError(f"--out {out}: is a directory")
     if out.suffix != ".rrd":
         raise SceneError(f"--out {out}: a Rerun recording must end in .rrd")
-    if argument is None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    elif not out.parent.is_dir():
-        raise SceneError(f"--out {out}: directory {out.parent} does not exist")
+    try:
+        if out.is_dir():
+            raise SceneError(f"--out {out}: is a directory")
+        if argument is None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+        elif not out.parent.is_dir():
+            raise SceneError(f"--out {out}: directory {out.parent} does not exist")
+    except OSError as error:
+        raise OutputError(f"--out {out}: {error.strerror or error}") from None
     return out
 
 
@@ -167,55 +307,3 @@ def effective_settings(scene: Scene, overrides: dict[str, Any]) -> dict[str, Any
         "gravity": list(s.gravity),
         "overrides": overrides,
     }
-
-
-@contextmanager
-def sigterm_raises() -> Iterator[None]:
-    """Turn SIGTERM into :class:`Interrupted` in this (main) thread while the block runs."""
-
-    def handler(signum: int, frame: Any) -> None:
-        raise Interrupted()
-
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextmanager
-def signals_blocked() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM while the recording is being finished, so it is never cut short."""
-    blocked = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, blocked)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
-
-
-class AtomicRecording:
-    """A Rerun file stream written to a temporary file and renamed to ``out`` on :meth:`commit`."""
-
-    def __init__(self, out: Path, scene: Scene, settings: dict[str, Any]) -> None:
-        self.out = out
-        self.temporary = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-        key = scene.text + repr(sorted(settings.items()))
-        recording_id = uuid.uuid5(uuid.NAMESPACE_URL, "motes:" + key)
-        self.stream = rr.RecordingStream("motes", recording_id=recording_id, send_properties=False)
-        self.stream.set_log_time_enabled(False)
-        self.stream.save(self.temporary, default_blueprint=default_blueprint())
-        self.committed = False
-
-    def commit(self) -> None:
-        """Flush and close the stream, then move the file into place."""
-        if self.committed:
-            return
-        self.stream.flush()
-        self.stream.disconnect()
-        os.replace(self.temporary, self.out)
-        self.committed = True

@@ -17,3 +17,11 @@ class Exit(IntEnum):
     """The run blew up; the frames recorded before are kept."""
     SIGINT = 130
     SIGTERM = 143
+
+
+def one_line(text: str) -> str:
+    """``text`` safe to print as one line: control characters (a newline, a terminal escape)
+    escaped as ``repr`` would, everything printable (accented letters too) kept as it is."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)

@@ -15,12 +15,14 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.components import LineStrip3DBatch, Position3DBatch
 
-from motes.components import Buoyancy, Gravitating
+from motes.components import Anchor, Buoyancy, Gravitating
 from motes.ecs.contracts import Links
 from motes.ecs.world import World
 from motes.systems.record import layout
 from motes.systems.record.kernels import gather_rows, segments_and_colours
 
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+"""The largest magnitude a recording's float32 geometry holds (m)."""
 STRAIN_FOR_FULL_COLOUR = 0.05
 """Relative strain (L - l) / l drawn fully red (tension) or fully blue (compression)."""
 
@@ -85,8 +87,33 @@ def _joined(links: list[Links]) -> Links:
     )
 
 
+def static_geometry_problem(world: World) -> str | None:
+    """What in the static geometry a recording draws (buoy radii, anchor points, liquid
+    surfaces) float32 cannot hold, naming the particle; None when it all fits."""
+    radii, _ = particle_looks(world, exact=True)
+    bad = np.flatnonzero(~(np.abs(radii) <= FLOAT32_MAX))
+    if bad.size:
+        label = world.label(int(world.columns.entity_ids[bad[0]]))
+        radius = radii[bad[0]]
+        return f"{label}: buoyancy: volume: its sphere's radius {radius:.3g} m is beyond float32"
+    for entity, anchor in world.query(Anchor):
+        if not np.all(np.abs(anchor.point) <= FLOAT32_MAX):
+            return f"{world.label(entity)}: anchor: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
+    surfaces = liquid_surfaces(world)
+    if surfaces is not None and not np.all(np.abs(surfaces[0]) <= FLOAT32_MAX):
+        return f"buoyancy: liquid_height: a liquid surface is beyond float32 ({FLOAT32_MAX:.3g} m)"
+    return None
+
+
 def log_static(stream: rr.RecordingStream, world: World, layers: Layers) -> None:
-    """View coordinates, particle sizes and colours, anchor points and liquid surfaces."""
+    """View coordinates, particle sizes and colours, anchor points and liquid surfaces.
+
+    ``ValueError`` if float32 cannot hold them (:func:`static_geometry_problem`): a recording
+    never holds a non-finite value.
+    """
+    problem = static_geometry_problem(world)
+    if problem is not None:
+        raise ValueError(f"cannot record: {problem}")
     stream.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     radii, colours = particle_looks(world)
     stream.log(layout.PARTICLES, rr.Points3D.from_fields(radii=radii, colors=colours), static=True)
@@ -140,8 +167,8 @@ def link_strips(start: np.ndarray, end: np.ndarray, rest: np.ndarray) -> tuple[p
     return strips, pa.array(colours, type=pa.uint32())
 
 
-def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
-    """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the particles.
+def particle_looks(world: World, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Radii (m, float32 (N,); float64 with ``exact``) and packed colours (uint32 (N,)).
 
     A buoyant particle is drawn as the sphere of its volume; others scale with the cube root of
     their mass relative to the median, from a base of 1% of the scene's extent. Immovable
@@ -154,11 +181,14 @@ def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     mass = columns.mass
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
-    scale = np.cbrt(np.where(finite, mass, median) / median)
+    with np.errstate(over="ignore", under="ignore"):  # a mass ratio beyond float64 is clipped
+        scale = np.cbrt(np.where(finite, mass, median) / median)
     radii = base * np.clip(scale, 0.5, 2.0)
     for entity, buoyancy in world.query(Buoyancy):
         row = columns.rows([entity])[0]
-        radii[row] = np.cbrt(3.0 * buoyancy.volume / (4.0 * np.pi))
+        radii[row] = np.cbrt(buoyancy.volume * (3.0 / (4.0 * np.pi)))  # 3 V could overflow
+    if exact:
+        return radii, np.zeros(0, dtype=np.uint32)
     colours = np.full(columns.count, 0x8CC8FFFF, dtype=np.uint32)
     colours[~finite] = 0x505050FF
     gravitating = [entity for entity, _ in world.query(Gravitating)]
@@ -178,6 +208,7 @@ def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
         rows = world.columns.rows([e for e, b in items if b.liquid_height == height])
         lo, hi = position[rows, :2].min(axis=0), position[rows, :2].max(axis=0)
         margin = 0.5 * max(float((hi - lo).max()), 1.0)
-        centres.append([*(0.5 * (lo + hi)), height])
+        centres.append([*(0.5 * lo + 0.5 * hi), height])
         half_sizes.append([*(0.5 * (hi - lo) + margin), 0.0])
-    return np.array(centres), np.array(half_sizes)
+    # A surface wider than float32 holds is drawn as wide as it can be (centres are checked).
+    return np.array(centres), np.minimum(np.array(half_sizes), FLOAT32_MAX)

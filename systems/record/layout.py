@@ -16,6 +16,11 @@ import numpy as np
 
 FRAME = "frame"
 SIM_TIME = "sim_time"
+MAX_SIM_TIME_S = (2**63 - 1) * 1e-9 * (1.0 - 1e-9)
+"""The largest simulated time (s) the ``sim_time`` timeline holds: Rerun stores durations as
+int64 nanoseconds (9.22e9 s, 292 years); the margin covers dt summed in floating point."""
+MAX_FRAME = 2**63 - 1
+"""The largest frame number the ``frame`` timeline (int64) holds."""
 
 SCENE = "/scene"
 """Static ``TextDocument``: the scene's TOML text, as given."""

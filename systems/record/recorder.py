@@ -11,6 +11,7 @@ depend on the thread count), so that the simulation and the logging do not fight
 from __future__ import annotations
 
 import json
+import math
 import queue
 import threading
 from collections.abc import Callable
@@ -22,6 +23,7 @@ import rerun as rr
 
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
+from motes.systems.guard import check_initial_state
 from motes.systems.record import layout
 from motes.systems.record.layers import Layers, log_frame_layers, log_static
 
@@ -54,7 +56,13 @@ class RerunRecorder:
         self.close()
 
     def begin(self, world: World, scene_text: str, settings: dict[str, Any]) -> None:
-        """Log the static scene, settings and geometry, then the current state as a frame."""
+        """Log the static scene, settings and geometry, then the current state as a frame.
+
+        The current state is guarded like every later frame
+        (:func:`~motes.systems.guard.check_initial_state`): a recording never holds a
+        non-finite value.
+        """
+        check_initial_state(world)
         stream = self.stream
         stream.log(layout.SCENE, rr.TextDocument(scene_text, media_type="text/plain"), static=True)
         text = json.dumps(settings, sort_keys=True)
@@ -85,6 +93,11 @@ class RerunRecorder:
         """Queue the world's current state (copied) for logging at its frame and time."""
         state = world.columns.state
         frame, time = world.frame, world.time
+        if not (0 <= frame <= layout.MAX_FRAME and abs(time) <= layout.MAX_SIM_TIME_S):
+            raise ValueError(
+                f"cannot record frame {frame} at t = {time:g} s: beyond the recording's "
+                f"timelines (frames <= {layout.MAX_FRAME}, |t| <= {layout.MAX_SIM_TIME_S:.3g} s)"
+            )
         position, velocity = state.position.copy(), state.velocity.copy()
         layers, models, mass = self._layers, self._models, self._mass
         assert layers is not None  # begin() or the world's rebuild drew them
@@ -139,11 +152,36 @@ class RerunRecorder:
         stream.set_time(layout.FRAME, sequence=frame)
         stream.set_time(layout.SIM_TIME, duration=time)
         log_frame_layers(stream, position, layers)
-        kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
-        potential = float(sum(model.potential_energy(position) for model in models))
-        stream.log(layout.KINETIC, rr.Scalars(kinetic))
-        stream.log(layout.POTENTIAL, rr.Scalars(potential))
-        stream.log(layout.TOTAL, rr.Scalars(kinetic + potential))
+        # A state float32 holds can still have an energy float64 does not (a mass of 1e300 kg
+        # moving): an energy that overflows is left out of its frame, never logged as inf.
+        with np.errstate(over="ignore", invalid="ignore"):
+            kinetic = 0.5 * float(np.dot(mass, (velocity * velocity).sum(axis=1)))
+            potential = float(sum(model.potential_energy(position) for model in models))
+            total = kinetic + potential
+        for path, energy in ((layout.KINETIC, kinetic), (layout.POTENTIAL, potential),
+                             (layout.TOTAL, total)):  # fmt: skip
+            if math.isfinite(energy):
+                stream.log(path, rr.Scalars(energy))
         packed = layout.pack_state(position, velocity, time)
         values: dict[str, Any] = {layout.STATE_FIELD: packed}
         stream.log(layout.STATE, rr.AnyValues(**values))
+
+
+STATIC_BYTES = 60_000
+"""About what a recording holds before its first frame, besides the scene text: the blueprint,
+settings, view and static geometry, and the footer (55-65 kB for the built-in scenes)."""
+
+
+def estimated_frame_bytes(world: World) -> int:
+    """About how many bytes one recorded frame of ``world`` adds to a recording.
+
+    From the layout: float32 points (12 B a particle), the float64 exact state (48 B a particle
+    and 8 for the time), a float32 segment and a colour per spring and anchor (28 B), plus about
+    20 B per logged entity (Rerun batches rows into chunks, so its framing is shared). Rerun
+    compresses a little, so this is from 1.05 to 1.9 times what it writes for the built-in
+    scenes (``tests/system/test_run_output.py`` checks the factor of two).
+    """
+    layers = Layers.of(world)
+    pairs, anchored = layers.pairs.start_rows.size, layers.anchored.start_rows.size
+    entities = 5 + (pairs > 0) + (anchored > 0)  # particles, state, three energies, links
+    return 60 * world.particle_count() + 8 + 28 * (pairs + anchored) + 20 * entities

@@ -98,6 +98,7 @@ def test_running_a_builtin_scene_never_touches_its_golden_file(tmp_path, monkeyp
 def test_interrupted_run_keeps_a_valid_recording(tmp_path, sig, status):
     out = tmp_path / "long.rrd"
     args = ["run", "cloth", "--frames", "10000000", "--record-every", "50", "--out", str(out)]
+    args += ["--max-bytes", "0"]  # a run left going, as a user might
     process = subprocess.Popen([*MOTES, *args], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".long.rrd.*.tmp")) and time.monotonic() < deadline:
