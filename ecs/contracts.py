@@ -137,6 +137,16 @@ class ForceModel:
         """
         return None
 
+    def decay_rows(self, inverse_mass: np.ndarray, velocity: np.ndarray) -> np.ndarray | None:
+        """Per-particle decay rate lambda (1/s) of the velocity under this model's damping,
+        linearised at ``velocity`` (m/s, (N, 3)): lambda = -d|f|/d|v| / m, shape (N,).
+
+        An explicit step is stable while lambda dt stays below the integrator's
+        ``stable_decay_dt``: the other half of ``motes check``. None for models that do not
+        damp (the default).
+        """
+        return None
+
     def stiffest(self) -> tuple[float, str] | None:
         """The highest angular frequency (rad/s) this model can drive, and what drives it.
 
@@ -191,6 +201,10 @@ class Integrator:
     """The global error is O(dt ** convergence_order) on smooth problems."""
     stable_omega_dt: ClassVar[float] = 2.0
     """Largest omega * dt for which the method is stable on an undamped oscillator."""
+    stable_decay_dt: ClassVar[float] = 2.0
+    """Largest lambda * dt for which the method is stable on a velocity decay v' = -lambda v
+    (linear drag): 2 for a step that updates v from the force at the step's start (the Euler
+    methods), more for methods that re-evaluate the force within a step."""
     adaptive: ClassVar[bool] = False
     """True if a step divides itself into substeps sized to a tolerance: then no frame dt is
     unstable, and ``stable_omega_dt`` (one substep's limit) is for information only."""

@@ -9,8 +9,16 @@ rest length; for one anchored spring it is exact, for lattices (cloth) about 0.7
 implicit integrator treats implicitly (those with a differential) do not limit its dt. An adaptive
 integrator (dopri5) is stable at any dt: it sizes its substeps to a tolerance; the estimate
 says how many a step stability alone would ask for, up to omega_max dt / limit.
+
+Drag is the other limit: it makes the velocity decay, v' = -lambda v with lambda = k1 / m for
+linear drag, and an explicit step is stable only while lambda dt stays below the integrator's
+``stable_decay_dt`` (2 for the Euler methods, which step the velocity from the force at the
+step's start: k1 dt / m < 2). Quadratic drag's lambda = (k1 + 2 k2 |v|) / m grows with the speed:
+the estimate takes the initial speeds, and states the speed up to which the step stays stable.
+``dt_max`` is the smaller of the two limits.
 Not modelled: explicit damping (which shifts the limit slightly), compressed springs far from
-their rest length, and close encounters under unsoftened gravity (no finite bound exists).
+their rest length, close encounters under unsoftened gravity (no finite bound exists), and speeds
+reached later under quadratic drag (see the note the estimate gives).
 """
 
 from __future__ import annotations
@@ -23,9 +31,17 @@ import numpy as np
 from motes.ecs.contracts import WorldView
 
 
+def json_number(value: float) -> float | None:
+    """A float as strict JSON holds it: None for inf and NaN (JSON has neither)."""
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
 @dataclass(frozen=True)
 class Estimate:
-    """The prediction for one world and dt. ``parts``: omega (rad/s) per stiff model."""
+    """The prediction for one world and dt. ``parts``: omega (rad/s) per stiff model;
+    ``decays``: the decay rate lambda (1/s) per damping model, ``decay_max`` their largest sum;
+    ``notes``: what the prediction cannot cover (speeds reached later under quadratic drag)."""
 
     integrator: str
     dt: float
@@ -33,33 +49,46 @@ class Estimate:
     omega_max: float
     limiting: str
     parts: dict[str, float] = field(default_factory=dict)
+    decay_max: float = 0.0
+    decays: dict[str, float] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     @property
     def stable(self) -> bool:
-        return self.dt <= self.dt_max
+        """The one verdict: text, JSON and exit status all come from it."""
+        return bool(self.dt <= self.dt_max)
 
     def as_dict(self) -> dict[str, object]:
-        """JSON-ready: integrator, dt, dt_max, stable, omega_max, limiting, parts."""
-        finite = math.isfinite(self.dt_max)
+        """Strict-JSON-ready (plain Python types, None for non-finite numbers): integrator, dt,
+        dt_max, stable, omega_max, decay_max, limiting, parts, decays, notes."""
         return {
             "integrator": self.integrator,
-            "dt": self.dt,
-            "dt_max": self.dt_max if finite else None,
+            "dt": json_number(self.dt),
+            "dt_max": json_number(self.dt_max),
             "stable": self.stable,
-            "omega_max": self.omega_max,
+            "omega_max": json_number(self.omega_max),
+            "decay_max": json_number(self.decay_max),
             "limiting": self.limiting,
-            "parts": self.parts,
+            "parts": {name: json_number(value) for name, value in self.parts.items()},
+            "decays": {name: json_number(value) for name, value in self.decays.items()},
+            "notes": list(self.notes),
         }
 
     def sentence(self) -> str:
         """One human line: what limits dt, the prediction, the verdict."""
-        if not math.isfinite(self.dt_max):
+        if self.stable and not math.isfinite(self.dt_max):
             return f"dt = {self.dt:g} s: stable with {self.integrator} ({self.limiting})"
         verdict = "stable" if self.stable else "UNSTABLE: expect a blow-up"
         return (
             f"dt = {self.dt:g} s, predicted dt_max = {self.dt_max:.4g} s for {self.integrator} "
-            f"(omega_max <= {self.omega_max:.4g} rad/s, {self.limiting}): {verdict}"
+            f"({self.bound()}, {self.limiting}): {verdict}"
         )
+
+    def bound(self) -> str:
+        """The rate that sets dt_max: ``omega_max <= W rad/s`` or ``lambda_max = L 1/s``."""
+        if self.limiting.startswith("drag"):
+            return f"lambda_max = {self.decay_max:.4g} 1/s"
+        return f"omega_max <= {self.omega_max:.4g} rad/s"
 
     def warning(self) -> str:
         """What ``motes run`` warns when dt is above the limit (without ``warning: SOURCE: ``)."""
@@ -69,13 +98,25 @@ class Estimate:
             advice = f"dt <= {self.dt_max:.4g} s would be stable"
         return (
             f"dt = {self.dt:g} s exceeds the predicted stability limit {self.dt_max:.4g} s of "
-            f"{self.integrator} ({self.limiting}, omega_max <= {self.omega_max:.4g} rad/s): "
+            f"{self.integrator} ({self.limiting}, {self.bound()}): "
             f"expect the run to blow up; {advice}"
         )
 
 
-def estimate(world: WorldView, dt: float) -> Estimate:
-    """The stability prediction for stepping ``world`` by ``dt`` s with its integrator."""
+def estimate(world: WorldView, dt: float, velocity: np.ndarray | None = None) -> Estimate:
+    """The stability prediction for stepping ``world`` by ``dt`` s with its integrator, with
+    drag linearised at ``velocity`` (m/s, (N, 3); default: the world's)."""
+    if velocity is None:
+        velocity = world.columns.state.velocity
+    with np.errstate(over="ignore", invalid="ignore"):  # huge stiffnesses give inf, handled
+        spring = _oscillation_limit(world, dt)
+        if world.active_integrator().adaptive:
+            return spring
+        return _with_decay_limit(world, dt, spring, velocity)
+
+
+def _oscillation_limit(world: WorldView, dt: float) -> Estimate:
+    """The prediction from the stiff models alone (Gershgorin's bound on omega_max)."""
     integrator = world.active_integrator()
     inverse_mass = world.columns.inverse_mass
     implicit = not math.isfinite(integrator.stable_omega_dt)
@@ -91,7 +132,7 @@ def estimate(world: WorldView, dt: float) -> Estimate:
             contributions[model.name] = rows
             parts[model.name] = float(np.sqrt(rows.max()))
     name = integrator.name
-    if not total.size or total.max() <= 0.0:
+    if not total.size or not total.max() > 0.0:
         what = "no stiff model limits it" if not implicit else "implicit in every stiff model"
         return Estimate(name, dt, math.inf, 0.0, what, parts)
     row = int(np.argmax(total))
@@ -99,8 +140,41 @@ def estimate(world: WorldView, dt: float) -> Estimate:
     strongest = max(contributions, key=lambda name: contributions[name][row])
     limiting = f"{strongest} at {world.label(int(world.particles[row]))}"
     if integrator.adaptive:
-        most = math.ceil(omega_max * abs(dt) / integrator.stable_omega_dt)
+        most = math.ceil(min(omega_max * abs(dt) / integrator.stable_omega_dt, 1e18))
         limiting = f"adaptive substeps; for stability {limiting} asks for up to {most} a step"
         return Estimate(name, dt, math.inf, omega_max, limiting, parts)
     dt_max = integrator.stable_omega_dt / omega_max
     return Estimate(name, dt, dt_max, omega_max, limiting, parts)
+
+
+def _with_decay_limit(
+    world: WorldView, dt: float, spring: Estimate, velocity: np.ndarray
+) -> Estimate:
+    """``spring`` with the damping models' decay limit, the smaller of the two deciding."""
+    integrator = world.active_integrator()
+    inverse_mass = world.columns.inverse_mass
+    total = np.zeros(inverse_mass.shape[0])
+    decays: dict[str, float] = {}
+    notes: list[str] = []
+    for model in world.force_models():
+        rows = model.decay_rows(inverse_mass, velocity)
+        if rows is None or not rows.size:
+            continue
+        total += rows
+        decays[model.name] = float(rows.max())
+        speed = getattr(model, "stable_speed", None)
+        fastest = speed(inverse_mass, dt, integrator.stable_decay_dt) if speed else math.inf
+        if 0.0 < fastest < math.inf:
+            notes.append(f"quadratic drag is stable at this dt up to {fastest:.4g} m/s")
+    if not total.size or not total.max() > 0.0:
+        return spring
+    row = int(np.argmax(total))
+    decay_max = float(total[row])
+    dt_decay = integrator.stable_decay_dt / decay_max
+    dt_max, limiting = spring.dt_max, spring.limiting
+    if dt_decay < dt_max:
+        dt_max, limiting = dt_decay, f"drag at {world.label(int(world.particles[row]))}"
+    return Estimate(
+        integrator.name, dt, dt_max, spring.omega_max, limiting, spring.parts, decay_max, decays,
+        tuple(notes),
+    )  # fmt: skip

@@ -19,13 +19,23 @@ from motes.systems.integrators.kernels import STATE_LIMIT, first_bad
 def stiffest_part(world: World) -> tuple[float, str] | None:
     """The highest angular frequency (rad/s) among the active force models, and its source."""
     found = [model.stiffest() for model in world.force_models()]
-    candidates = [c for c in found if c is not None and np.isfinite(c[0])]
+    # omega = 0 (a spring of k = 0) oscillates at no frequency: it cannot explain a blow-up.
+    candidates = [c for c in found if c is not None and np.isfinite(c[0]) and c[0] > 0.0]
     return max(candidates, key=lambda c: c[0]) if candidates else None
 
 
 def likely_cause(world: World, dt: float) -> str:
-    """A phrase comparing omega dt of the stiffest part with the integrator's stability limit."""
+    """A phrase comparing omega dt of the stiffest part (or lambda dt of the strongest drag) with
+    the integrator's stability limit."""
     integrator = world.active_integrator()
+    # Drag linearised at rest: the blown-up speeds would make any quadratic drag look guilty.
+    whole = estimate(world, dt, np.zeros_like(world.columns.state.velocity))
+    if whole.limiting.startswith("drag") and not whole.stable:
+        return (
+            f"likely cause: dt = {dt:g} s against {whole.limiting}: lambda dt = "
+            f"{whole.decay_max * dt:.3g}, {integrator.name} is stable below "
+            f"{integrator.stable_decay_dt:.3g} (dt < {whole.dt_max:.3g} s; motes check)"
+        )
     stiffest = stiffest_part(world)
     if stiffest is None:
         return f"dt = {dt:g} s; no spring or other oscillating model explains it"
@@ -47,7 +57,6 @@ def likely_cause(world: World, dt: float) -> str:
             f"{integrator.name} is unstable on any undamped oscillation; the stiffest is {what}, "
             f"omega dt = {omega * dt:.3g} (try semi-implicit-euler)"
         )
-    whole = estimate(world, dt)
     return (
         f"likely cause: dt = {dt:g} s against {what}: omega dt = {omega * dt:.3g}, "
         f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s); "

@@ -32,7 +32,12 @@ from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
 from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT
-from motes.systems.integrators.splitting import kick_drift_into, kick_into, oscillator_limit
+from motes.systems.integrators.splitting import (
+    kick_decay_limit,
+    kick_drift_into,
+    kick_into,
+    oscillator_limit,
+)
 
 THETA = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 SEQUENCE = (
@@ -52,6 +57,7 @@ class ForestRuth(Integrator):
     name = "forest-ruth"
     convergence_order = 4
     stable_omega_dt = oscillator_limit(SEQUENCE)
+    stable_decay_dt = kick_decay_limit(SEQUENCE)  # 2.35: its negative middle kicks amplify
     summary = (
         "order 4, 3 force evaluations (4 with velocity-dependent forces), symplectic and "
         "time-reversible: bounded energy for omega dt < 1.57 (Forest-Ruth triple jump of Verlet)"

@@ -128,6 +128,7 @@ class ImplicitEuler(Integrator):
     name = "implicit-euler"
     convergence_order = 1
     stable_omega_dt = math.inf
+    stable_decay_dt = 2.0  # drag is in f0 only (explicit): v1 = v0 + h f0 / m, as in Euler
     summary = (
         "order 1, 1 force evaluation + a CG solve on df/dx, not symplectic: energy decays, "
         "stable at any dt for springs, anchors and buoyancy (Baraff-Witkin)"

@@ -31,7 +31,12 @@ from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
 from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT
-from motes.systems.integrators.splitting import drift_into, kick_drift_into, oscillator_limit
+from motes.systems.integrators.splitting import (
+    drift_into,
+    kick_decay_limit,
+    kick_drift_into,
+    oscillator_limit,
+)
 
 XI = 0.1786178958448091
 LAMBDA = -0.2123418310626054
@@ -55,6 +60,7 @@ class Pefrl(Integrator):
     name = "pefrl"
     convergence_order = 4
     stable_omega_dt = oscillator_limit(SEQUENCE)
+    stable_decay_dt = kick_decay_limit(SEQUENCE)
     needs_start_forces = False
     summary = (
         "order 4, 4 force evaluations, symplectic and time-reversible, error ~100x below "

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numpy.polynomial import Polynomial
 
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
 from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT, apply_increment
+from motes.systems.integrators.splitting import decay_limit
 
 # Flat loops over the 3N components with a per-component inverse mass vectorize (see
 # motes.systems.integrators.kernels); each component sees the row loop's operations, in order.
@@ -65,6 +67,8 @@ class RungeKutta4(Integrator):
     name = "rk4"
     convergence_order = 4
     stable_omega_dt = 2.0 * np.sqrt(2.0)
+    # On v' = -lambda v a step multiplies v by the Taylor polynomial of exp(-z) to order 4.
+    stable_decay_dt = decay_limit(Polynomial([1.0, -1.0, 1 / 2, -1 / 6, 1 / 24]))  # 2.785
     summary = "order 4, 4 force evaluations, not symplectic: slow energy loss, omega dt < 2.83"
 
     def __init__(self, count: int) -> None:

@@ -135,3 +135,44 @@ def oscillator_limit(sequence: Sequence[tuple[str, float]]) -> float:
     for _ in range(4):
         z -= (trace(z) - target) / slope(z)
     return float(z)
+
+
+# --- stability on a velocity decay (linear drag) -------------------------------------------------
+
+
+def decay_limit(amplification: Polynomial) -> float:
+    """The largest z = lambda dt such that a method whose step multiplies v by
+    ``amplification(z)`` on v' = -lambda v is stable (|amplification| <= 1) for all 0 < z < z_max.
+
+    amplification(0) = 1 and its slope there is -1 for a consistent method, so |.| < 1 just
+    after 0; the limit is the smallest positive root of amplification = -1 or = 1 (the root at
+    z = 0 of the second divided out), polished by Newton's method.
+    """
+    slope = amplification.deriv()
+    candidates = []
+    for target in (1.0, -1.0):
+        polynomial = amplification - target
+        if target == 1.0:  # amplification - 1 = z (...): drop the root at z = 0
+            polynomial = Polynomial(polynomial.coef[1:])
+        if polynomial.degree() < 1:
+            continue
+        for root in np.asarray(polynomial.roots(), dtype=complex).tolist():
+            if abs(root.imag) <= 1e-9 * abs(root) and root.real > 0.0:
+                candidates.append((root.real, target))
+    if not candidates:
+        return float("inf")
+    z, target = min(candidates)
+    for _ in range(4):
+        z -= (amplification(z) - target) / slope(z)
+    return float(z)
+
+
+def kick_decay_limit(sequence: Sequence[tuple[str, float]]) -> float:
+    """:func:`decay_limit` of a kick-drift splitting on linear drag: each kick uses the velocity
+    before it, v *= 1 - d z, and drifts leave v alone, so one step multiplies v by the product of
+    (1 - d z) over its kicks."""
+    amplification = Polynomial([1.0])
+    for kind, fraction in sequence:
+        if kind == "kick":
+            amplification = amplification * Polynomial([1.0, -fraction])
+    return decay_limit(amplification)

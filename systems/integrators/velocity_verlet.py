@@ -30,6 +30,8 @@ class VelocityVerlet(Integrator):
     name = "velocity-verlet"
     convergence_order = 2
     stable_omega_dt = 2.0
+    # With drag the closing half kick uses the half-step velocity: v *= (1 - z/2)^2 a step.
+    stable_decay_dt = 4.0
     summary = (
         "order 2, 1 force evaluation (2 with velocity-dependent forces), symplectic: "
         "bounded energy for omega dt < 2"
