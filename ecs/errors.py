@@ -3,6 +3,15 @@
 from __future__ import annotations
 
 
+def printable(text: str) -> str:
+    """``text`` safe to print on one line of a terminal: control characters (a newline, an
+    escape sequence) escaped as ``repr`` escapes them; printable characters (accented letters
+    too) kept as they are."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class MotesError(Exception):
     """Base class: ``str(error)`` is the whole one-line message."""
 

@@ -110,3 +110,29 @@ def big_cloth() -> Callable[..., World]:
         return Cloth(grid, pins="top").world(integrator)
 
     return build
+
+
+@pytest.fixture
+def recorded_values() -> Callable[[Path], tuple[int, list[str]]]:
+    """``recorded_values(path)``: how many floating-point values the recording at ``path``
+    holds in all its entities (static ones too), and ``entity column`` for each column with a
+    non-finite one."""
+    import pyarrow as pa
+    import rerun.chunk as rrc
+
+    def scan(path: Path) -> tuple[int, list[str]]:
+        count, bad = 0, []
+        for chunk in rrc.RrdReader(path).stream():
+            batch = chunk.to_record_batch()
+            for name, column in zip(batch.schema.names, batch.columns, strict=True):
+                array = column
+                while pa.types.is_list(array.type) or pa.types.is_fixed_size_list(array.type):
+                    array = array.flatten()
+                if pa.types.is_floating(array.type):
+                    values = array.to_numpy(zero_copy_only=False)
+                    count += values.size
+                    if not np.all(np.isfinite(values)):
+                        bad.append(f"{chunk.entity_path} {name}")
+        return count, bad
+
+    return scan

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from motes.ecs.errors import printable
+
 
 class Exit(IntEnum):
     """What a ``motes`` command's exit status means."""
@@ -20,8 +22,6 @@ class Exit(IntEnum):
 
 
 def one_line(text: str) -> str:
-    """``text`` safe to print as one line: control characters (a newline, a terminal escape)
-    escaped as ``repr`` would, everything printable (accented letters too) kept as it is."""
-    if text.isprintable():
-        return text
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+    """``text`` as one line safe for a terminal (:func:`motes.ecs.errors.printable`): every
+    message the command prints goes through it, whatever names and paths it quotes."""
+    return printable(text)

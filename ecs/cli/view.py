@@ -1,7 +1,9 @@
 """``motes view FILE.rrd``: open a recording in the Rerun viewer, native or web (``--web``).
 
 The web viewer is served on 127.0.0.1 only, for machines without a display; the command prints
-the address to open and runs until interrupted.
+the address to open and runs until interrupted. The native viewer's own server binds to
+127.0.0.1 too (Rerun's default is every interface). The file goes to the viewer as an absolute
+path after ``--``, so no file name (``./--version``) is taken for an option.
 """
 
 from __future__ import annotations
@@ -41,18 +43,21 @@ def rerun_executable() -> str:
 
 
 def viewer_command(path: Path, web: bool, port: int, web_port: int) -> list[str]:
-    """The command line that opens ``path``: ``rerun FILE`` or a loopback-only web server."""
-    command = [rerun_executable()]
+    """The command line that opens ``path``: the native viewer or a web server, loopback only."""
+    command = [rerun_executable(), "--bind", "127.0.0.1"]
     if web:
-        command += ["--serve-web", "--bind", "127.0.0.1", "--port", str(port)]
-        command += ["--web-viewer-port", str(web_port)]
-    return [*command, str(path)]
+        command += ["--serve-web", "--port", str(port), "--web-viewer-port", str(web_port)]
+    return [*command, "--", str(path.absolute())]
 
 
 def view_command(args: argparse.Namespace) -> int:
     """Carry out ``motes view``; returns the viewer's exit status."""
     path = Path(args.file)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as error:  # a name too long, a directory that cannot be searched
+        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
+    if not found:
         raise RecordingError(f"{path}: no such recording")
     command = viewer_command(path, args.web, args.port, args.web_port)
     if args.web:

@@ -3,20 +3,35 @@ world).
 
 Validation happens before anything runs or is written. Every error is a :class:`SceneError` whose
 one-line message names the file, the entry and the field, e.g.
-``scene.toml: particles[2] (bob): mass: must be > 0 or inf, got -1.0``.
+``scene.toml: particles[2] (bob): mass: must be > 0 or inf, got -1.0``. Names and values are
+quoted with control characters escaped and long values cut short, so a message stays one line.
+
+Beyond the types and ranges a field's meaning asks for, values must fit what a run can hold:
+positions, velocities, anchor points and liquid heights within float32 (what a recording holds,
+and where the blow-up guard stops a run), buoy volumes whose sphere float32 can draw, masses
+whose inverse is finite, frame counts within int64.
 """
 
 from __future__ import annotations
 
 import math
+import reprlib
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from motes.ecs.errors import SceneError
+import numpy as np
+
+from motes.ecs.errors import SceneError, printable
 from motes.ecs.registry import integrators
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
+from motes.systems.record.layout import FLOAT32_MAX, MAX_FRAME
+
+MIN_MASS = 1.0 / float(np.finfo(np.float64).max)
+"""The smallest finite mass, kg (5.6e-309): below it 1 / m overflows float64."""
+MAX_VOLUME = 4.0 / 3.0 * math.pi * FLOAT32_MAX**3
+"""The largest buoy volume, m^3 (1.6e116), whose sphere a recording's float32 radius can draw."""
 
 WORLD_KEYS = {"dt", "frames", "integrator", "gravity", "record_every"}
 PAIRWISE_KEYS = {"G", "softening"}
@@ -30,24 +45,26 @@ TOP_KEYS = {"world", "pairwise_gravity", "particles", "springs"}
 @dataclass(frozen=True)
 class Field:
     """How one field of an optional table is checked: its ``kind`` (``number``, ``vector`` or
-    ``boolean``), its ``default`` (None: required) and, for numbers, the allowed range."""
+    ``boolean``), its ``default`` (None: required) and the allowed range."""
 
     kind: str
     default: Any = None
     minimum: float | None = None
     positive: bool = False
+    maximum: float | None = None
+    """The largest magnitude allowed (numbers and each vector component)."""
 
 
 ANCHOR_FIELDS = {
-    "point": Field("vector"),
+    "point": Field("vector", maximum=FLOAT32_MAX),
     "stiffness": Field("number", minimum=0.0),
     "rest_length": Field("number", 0.0, minimum=0.0),
     "bungee": Field("boolean", False),
 }
 BUOYANCY_FIELDS = {
-    "volume": Field("number", minimum=0.0),
+    "volume": Field("number", minimum=0.0, maximum=MAX_VOLUME),
     "max_depth": Field("number", positive=True),
-    "liquid_height": Field("number", 0.0),
+    "liquid_height": Field("number", 0.0, maximum=FLOAT32_MAX),
     "liquid_density": Field("number", 1000.0, minimum=0.0),
 }
 DRAG_FIELDS = {"k1": Field("number", 0.0, minimum=0.0), "k2": Field("number", 0.0, minimum=0.0)}
@@ -131,8 +148,35 @@ def parse_scene(text: str, source: str = "<scene>", name: str = "scene") -> Scen
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise SceneError(f"{source}: malformed TOML: {error}") from None
+        raise SceneError(f"{printable(source)}: malformed TOML: {error}") from None
+    except RecursionError:
+        raise SceneError(f"{printable(source)}: malformed TOML: nested too deeply") from None
+    except ValueError as error:  # an integer of more than 4300 digits
+        raise SceneError(f"{printable(source)}: malformed TOML: {error}") from None
     return _Checker(source).scene(data, text, name)
+
+
+_SHORT = reprlib.Repr()
+_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict = 3, 6, 4
+_SHORT.maxstring, _SHORT.maxlong, _SHORT.maxother = 60, 40, 60
+
+
+def show(value: Any) -> str:
+    """A scene value quoted for a one-line message: ``repr``, cut short; huge integers by size."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
+    try:
+        return printable(_SHORT.repr(value))
+    except (RecursionError, ValueError):  # nested deeply, or an integer too long to print
+        return f"a {type(value).__name__}"
+
+
+def as_float(value: int | float) -> float:
+    """``float(value)``; inf for an integer beyond float64 (Python's raises OverflowError)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.inf if value > 0 else -math.inf
 
 
 class _Checker:
@@ -142,7 +186,7 @@ class _Checker:
         self.source = source
 
     def fail(self, entry: str, key: str, problem: str) -> SceneError:
-        return SceneError(f"{self.source}: {entry}: {key}: {problem}")
+        return SceneError(printable(f"{self.source}: {entry}: {key}: {problem}"))
 
     def scene(self, data: dict[str, Any], text: str, name: str) -> Scene:
         self.keys(data, TOP_KEYS, "top level")
@@ -172,27 +216,29 @@ class _Checker:
         defaults = Settings()
         dt = self.number(table, "dt", entry, defaults.dt, positive=True)
         frames = self.integer(table, "frames", entry, defaults.frames, minimum=0)
-        record_every = self.integer(table, "record_every", entry, defaults.record_every, minimum=1)
+        every = self.integer(table, "record_every", entry, defaults.record_every, minimum=1)
         integrator = table.get("integrator", defaults.integrator)
         if not isinstance(integrator, str) or integrator not in integrators():
             known = ", ".join(sorted(integrators()))
             raise self.fail(
-                entry, "integrator", f"unknown integrator {integrator!r} (known: {known})"
+                entry, "integrator", f"unknown integrator {show(integrator)} (known: {known})"
             )
         gravity = self.vector(table, "gravity", entry, defaults.gravity)
-        return Settings(dt, frames, integrator, gravity, record_every)
+        return Settings(dt, frames, integrator, gravity, every)
 
     def particle(self, entry: Any, where: str) -> ParticleSpec:
         if not isinstance(entry, dict):
-            raise SceneError(f"{self.source}: {where}: must be a table")
+            raise self.fail(where, "(entry)", f"must be a table, got {show(entry)}")
         name = entry.get("name")
         if not isinstance(name, str) or not name:
             raise self.fail(where, "name", "missing or not a non-empty string")
-        where = f"{where} ({name})"
+        where = f"{where} ({show(name)[1:-1]})"
         self.keys(entry, PARTICLE_KEYS, where)
         if "mass" not in entry:
             raise self.fail(where, "mass", "missing (kg, > 0 or inf)")
         mass = self.number(entry, "mass", where, None, positive=True, allow_inf=True)
+        if mass < MIN_MASS:
+            raise self.fail(where, "mass", f"must be >= {MIN_MASS:.3g} (1/m finite), got {mass}")
         gravitating = self.boolean(entry, "gravitating", where, False)
         if gravitating and math.isinf(mass):
             raise self.fail(
@@ -203,9 +249,9 @@ class _Checker:
             raise self.fail(where, "damping", f"must be in (0, 1], got {damping}")
         return ParticleSpec(
             name=name,
-            position=self.vector(entry, "position", where, None),
+            position=self.vector(entry, "position", where, None, maximum=FLOAT32_MAX),
             mass=mass,
-            velocity=self.vector(entry, "velocity", where, (0.0, 0.0, 0.0)),
+            velocity=self.vector(entry, "velocity", where, (0.0, 0.0, 0.0), maximum=FLOAT32_MAX),
             damping=damping,
             gravitating=gravitating,
             anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
@@ -225,19 +271,19 @@ class _Checker:
         values: dict[str, Any] = {}
         for name, field_ in spec.items():
             if field_.kind == "vector":
-                values[name] = self.vector(table, name, where, field_.default)
+                values[name] = self.vector(table, name, where, field_.default, field_.maximum)
             elif field_.kind == "boolean":
                 values[name] = self.boolean(table, name, where, field_.default)
             else:
                 values[name] = self.number(
                     table, name, where, field_.default, positive=field_.positive,
-                    minimum=field_.minimum,
+                    minimum=field_.minimum, maximum=field_.maximum,
                 )  # fmt: skip
         return values
 
     def spring(self, entry: Any, where: str, names: dict[str, int]) -> SpringSpec:
         if not isinstance(entry, dict):
-            raise SceneError(f"{self.source}: {where}: must be a table")
+            raise self.fail(where, "(entry)", f"must be a table, got {show(entry)}")
         self.keys(entry, SPRING_KEYS, where)
         ends = []
         for key in ("a", "b"):
@@ -245,10 +291,10 @@ class _Checker:
             if not isinstance(value, str):
                 raise self.fail(where, key, "missing or not a particle name")
             if value not in names:
-                raise self.fail(where, key, f"unknown particle {value!r}")
+                raise self.fail(where, key, f"unknown particle {show(value)}")
             ends.append(value)
         if ends[0] == ends[1]:
-            raise self.fail(where, "b", f"joins {ends[0]!r} to itself")
+            raise self.fail(where, "b", f"joins {show(ends[0])} to itself")
         return SpringSpec(
             a=ends[0],
             b=ends[1],
@@ -262,12 +308,15 @@ class _Checker:
     def keys(self, table: dict[str, Any], allowed: set[str], where: str) -> None:
         for key in table:
             if key not in allowed:
-                raise self.fail(where, key, f"unknown key (allowed: {', '.join(sorted(allowed))})")
+                shown = show(key)[1:-1]
+                raise self.fail(
+                    where, shown, f"unknown key (allowed: {', '.join(sorted(allowed))})"
+                )
 
     def table(self, data: dict[str, Any], key: str, where: str) -> dict[str, Any]:
         value = data.get(key, {})
         if not isinstance(value, dict):
-            raise self.fail(where, key, "must be a table")
+            raise self.fail(where, key, f"must be a table, got {show(value)}")
         return value
 
     def optional_table(self, data: dict[str, Any], key: str, where: str) -> dict[str, Any] | None:
@@ -275,7 +324,7 @@ class _Checker:
             return None
         value = data[key]
         if not isinstance(value, dict):
-            raise self.fail(where, key, "must be a table")
+            raise self.fail(where, key, f"must be a table, got {show(value)}")
         return value
 
     def entries(self, data: dict[str, Any], key: str) -> list[Any]:
@@ -293,20 +342,24 @@ class _Checker:
         *,
         positive: bool = False,
         minimum: float | None = None,
+        maximum: float | None = None,
         allow_inf: bool = False,
     ) -> float:
         if key not in table:
             if default is None:
                 raise self.fail(where, key, "missing")
             return float(default)
-        value = table[key]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(where, key, f"must be a number, got {value!r}")
-        value = float(value)
-        if math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
+        raw = table[key]
+        if isinstance(raw, bool) or not isinstance(raw, int | float):
+            raise self.fail(where, key, f"must be a number, got {show(raw)}")
+        value = as_float(raw)
+        overflow = isinstance(raw, int) and math.isinf(value)  # an integer is never inf
+        if overflow or math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
             raise self.fail(
-                where, key, f"must be finite{' or inf' if allow_inf else ''}, got {value}"
+                where, key, f"must be finite{' or inf' if allow_inf else ''}, got {show(raw)}"
             )
+        if maximum is not None and not abs(value) <= maximum:
+            raise self.fail(where, key, f"must be within +-{maximum:.3g}, got {value:g}")
         if positive and not value > 0:
             raise self.fail(where, key, f"must be > 0{' or inf' if allow_inf else ''}, got {value}")
         if minimum is not None and value < minimum:
@@ -318,19 +371,26 @@ class _Checker:
     ) -> int:
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(where, key, f"must be an integer, got {value!r}")
+            raise self.fail(where, key, f"must be an integer, got {show(value)}")
         if value < minimum:
-            raise self.fail(where, key, f"must be >= {minimum}, got {value}")
+            raise self.fail(where, key, f"must be >= {minimum}, got {show(value)}")
+        if value > MAX_FRAME:
+            raise self.fail(where, key, f"must be <= {MAX_FRAME} (int64), got {show(value)}")
         return value
 
     def boolean(self, table: dict[str, Any], key: str, where: str, default: bool) -> bool:
         value = table.get(key, default)
         if not isinstance(value, bool):
-            raise self.fail(where, key, f"must be true or false, got {value!r}")
+            raise self.fail(where, key, f"must be true or false, got {show(value)}")
         return value
 
     def vector(
-        self, table: dict[str, Any], key: str, where: str, default: tuple[float, ...] | None
+        self,
+        table: dict[str, Any],
+        key: str,
+        where: str,
+        default: tuple[float, ...] | None,
+        maximum: float | None = None,
     ) -> tuple[float, float, float]:
         if key not in table:
             if default is None:
@@ -340,7 +400,10 @@ class _Checker:
         ok = isinstance(value, list | tuple) and len(value) == 3
         ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
         if not ok:
-            raise self.fail(where, key, f"must be 3 numbers, got {value!r}")
-        if not all(math.isfinite(x) for x in value):
-            raise self.fail(where, key, f"must be finite, got {value!r}")
-        return tuple(float(x) for x in value)  # type: ignore[return-value]
+            raise self.fail(where, key, f"must be 3 numbers, got {show(value)}")
+        floats = tuple(as_float(x) for x in value)
+        if not all(math.isfinite(x) for x in floats):
+            raise self.fail(where, key, f"must be finite, got {show(value)}")
+        if maximum is not None and not all(abs(x) <= maximum for x in floats):
+            raise self.fail(where, key, f"must be within +-{maximum:.3g} each, got {show(value)}")
+        return floats  # type: ignore[return-value]

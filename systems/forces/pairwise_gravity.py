@@ -118,14 +118,18 @@ class PairwiseGravity(ForceModel):
             raise ValueError(
                 f"pairwise gravity: softening must be finite and >= 0, got {self.softening}"
             )
+        # eps^2 and eps^3 overflow to inf for a huge softening (1e155, 1e103): the pull and the
+        # stiffness then vanish, as they should, rather than a Python float raising.
+        self.softening2 = _power(self.softening, 2)
+        self.softening3 = _power(self.softening, 3)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         accumulate_pairs(
-            position, self.rows, self.mass, self.G, self.softening**2, force, self.scratch
+            position, self.rows, self.mass, self.G, self.softening2, force, self.scratch
         )
 
     def potential_energy(self, position: np.ndarray) -> float:
-        return float(pair_energy(position, self.rows, self.mass, self.G, self.softening**2))
+        return float(pair_energy(position, self.rows, self.mass, self.G, self.softening2))
 
     def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
         # A pair's force Jacobian has norm <= 2 G m_i m_j / eps^3 (the tidal tensor's norm is at
@@ -138,7 +142,7 @@ class PairwiseGravity(ForceModel):
         diagonal = self.mass.sum() - self.mass
         off_diagonal = root * (root.sum() - root)
         rows = np.zeros(inverse_mass.shape[0])
-        rows[self.rows] = 2.0 * self.G * (diagonal + off_diagonal) / self.softening**3
+        rows[self.rows] = 2.0 * self.G * (diagonal + off_diagonal) / self.softening3
         return rows
 
     def stiffest(self) -> tuple[float, str] | None:
@@ -146,10 +150,18 @@ class PairwiseGravity(ForceModel):
         # close encounters have no bound, so no finite frequency describes them.
         if self.softening == 0.0 or self.rows.size < 2:
             return None
-        omega = float(np.sqrt(self.G * self.mass.sum() / self.softening**3))
+        omega = float(np.sqrt(self.G * self.mass.sum() / self.softening3))
         return omega, f"softened gravity core (eps = {self.softening:g} m)"
 
     def describe(self) -> str:
         n = len(self.entities)
         pairs = n * (n - 1) // 2
         return f"{n} gravitating bodies, {pairs} pairs, G = {self.G:g}, eps = {self.softening:g} m"
+
+
+def _power(base: float, exponent: int) -> float:
+    """``base ** exponent`` for a finite base >= 0, inf where float64 overflows."""
+    try:
+        return float(base**exponent)
+    except OverflowError:
+        return float("inf")

@@ -20,9 +20,8 @@ from motes.ecs.contracts import Links
 from motes.ecs.world import World
 from motes.systems.record import layout
 from motes.systems.record.kernels import gather_rows, segments_and_colours
+from motes.systems.record.layout import FLOAT32_MAX
 
-FLOAT32_MAX = float(np.finfo(np.float32).max)
-"""The largest magnitude a recording's float32 geometry holds (m)."""
 STRAIN_FOR_FULL_COLOUR = 0.05
 """Relative strain (L - l) / l drawn fully red (tension) or fully blue (compression)."""
 

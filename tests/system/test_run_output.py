@@ -226,7 +226,8 @@ def test_a_simulated_time_beyond_the_timeline_is_bad_input(dt, tmp_path, previou
 
 def test_a_huge_simulated_time_runs_without_a_recording(capsys):
     code, _, err = run(["projectile", "--no-record", "--dt", "1e10", "--frames", "3"], capsys)
-    assert code == 3 and len(err) == 1 and "blew up at frame" in err[0]
+    assert code == 3 and "blew up at frame" in err[-1]
+    assert len(err) == 2 and err[0].startswith("warning: ")  # dt is far above drag's limit too
 
 
 @pytest.mark.parametrize("out", ["", "  "])
