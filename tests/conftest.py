@@ -136,3 +136,59 @@ def recorded_values() -> Callable[[Path], tuple[int, list[str]]]:
         return count, bad
 
     return scan
+
+
+@pytest.fixture
+def rewrite_recording() -> Callable[..., Path]:
+    """``rewrite_recording(recording, path, **edits)``: write ``path``, a copy of a read
+    :class:`~motes.ecs.replay.reader.Recording` laid out as motes records, with edits: ``scene``
+    (text), ``settings`` (a dict, or text written as it is), ``frames`` (a list of indices into
+    the recording's frames, in the order and numbering given by ``numbers``), ``state_field``,
+    ``state_extra`` (values appended to each packed state). For crafted-recording tests."""
+    import json as json_module
+
+    import rerun as rr
+
+    from motes.systems.record import layout
+
+    def rewrite(recording, path: Path, **edits) -> Path:
+        stream = rr.RecordingStream("motes", recording_id="crafted", send_properties=False)
+        stream.set_log_time_enabled(False)
+        stream.save(path)
+        scene = edits.get("scene", recording.scene_text)
+        settings = edits.get("settings", recording.settings)
+        if not isinstance(settings, str):
+            settings = json_module.dumps(settings)
+        stream.log(layout.SCENE, rr.TextDocument(scene), static=True)
+        stream.log(layout.SETTINGS, rr.TextDocument(settings), static=True)
+        indices = edits.get("frames", list(range(len(recording.frames))))
+        numbers = edits.get("numbers", [int(recording.frames[i]) for i in indices])
+        field = edits.get("state_field", layout.STATE_FIELD)
+        extra = np.asarray(edits.get("state_extra", []), dtype=np.float64)
+        springs = spring_count(Path(recording.path))
+        for index, number in zip(indices, numbers, strict=True):
+            position, velocity = recording.exact_state(index)
+            time = float(recording.state_time[index])
+            stream.set_time(layout.FRAME, sequence=number)
+            stream.set_time(layout.SIM_TIME, duration=time)
+            stream.log(layout.PARTICLES, rr.Points3D(recording.points[index]))
+            if springs:
+                ends = np.zeros((springs, 2, 3))
+                stream.log(layout.SPRINGS, rr.LineStrips3D(ends))
+            packed = np.concatenate([layout.pack_state(position, velocity, time), extra])
+            stream.log(layout.STATE, rr.AnyValues(**{field: packed}))
+        stream.flush()
+        stream.disconnect()
+        return path
+
+    return rewrite
+
+
+def spring_count(path: Path) -> int:
+    """Segments in the first ``/world/springs`` row of the recording at ``path`` (0: none)."""
+    import rerun.chunk as rrc
+
+    for chunk in rrc.RrdReader(path).stream():
+        if chunk.entity_path == "/world/springs" and not chunk.is_static:
+            return len(chunk.to_record_batch().column("LineStrips3D:strips")[0].as_py())
+    return 0

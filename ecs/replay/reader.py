@@ -1,11 +1,16 @@
 """Read a motes recording (``.rrd``) back into numpy arrays, through ``rerun.chunk.RrdReader``.
 
 The layout written by :mod:`motes.systems.record.recorder` is documented there and in the README.
+A file that is not laid out that way (damaged, crafted, edited) is a :class:`RecordingError`
+with a one-line message, never another exception: frames numbered twice or below 0, frames of
+different particle counts, a state array of the wrong length or under another name, settings
+that are not a JSON object. Rerun's own warnings about the file are not printed.
 """
 
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +26,7 @@ from motes.systems.record.layout import (
     SCENE,
     SETTINGS,
     SIM_TIME,
+    SPRINGS,
     STATE,
     STATE_FIELD,
     unpack_states,
@@ -40,7 +46,8 @@ class Recording:
     from recordings that carry none). ``scene_text``: the static scene TOML, or None.
     ``settings``: the effective settings, or {}. ``state_time``: float64 (F,), s, the exact
     simulated time of each frame (None when not recorded). ``static_text``: every static text
-    document, by entity path.
+    document, by entity path. ``spring_count``: the segments of the first recorded
+    ``/world/springs`` frame (0 when there is none).
     """
 
     path: str
@@ -53,6 +60,7 @@ class Recording:
     settings: dict[str, Any]
     static_text: dict[str, str] = field(default_factory=dict)
     state_time: np.ndarray | None = None
+    spring_count: int = 0
 
     def exact_state(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """Positions (m) and velocities (m/s), float64 (N, 3), of the ``index``-th recorded
@@ -72,12 +80,37 @@ class Recording:
 def read_recording(path: str | Path) -> Recording:
     """Load ``path``; :class:`RecordingError` (one line) if it is missing or unreadable."""
     path = Path(path)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as error:  # a name too long, a directory that cannot be searched
+        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
+    if not found:
         raise RecordingError(f"{path}: no such recording")
     try:
-        chunks = list(rrc.RrdReader(path).stream())
+        with warnings.catch_warnings():  # Rerun warns about footer-less files: not ours to say
+            warnings.simplefilter("ignore")
+            chunks = list(rrc.RrdReader(path).stream())
     except Exception as error:  # the reader raises several types for damaged files
-        raise RecordingError(f"{path}: cannot read as a Rerun recording: {error}") from None
+        raise RecordingError(
+            f"{path}: cannot read as a Rerun recording: {first_line(error)}"
+        ) from None
+    try:
+        return _recording(path, chunks)
+    except (KeyError, IndexError, TypeError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: not laid out as motes writes it: {first_line(error)}"
+        ) from None
+
+
+def first_line(error: BaseException, limit: int = 200) -> str:
+    """The first line of an exception's message, cut to ``limit`` characters (Arrow's messages
+    can span a whole schema)."""
+    lines = str(error).strip().splitlines() or [type(error).__name__]
+    line = lines[0]
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _recording(path: Path, chunks: list[Any]) -> Recording:
     static_text: dict[str, str] = {}
     per_frame: dict[str, list[pa.RecordBatch]] = {}
     for chunk in chunks:
@@ -89,23 +122,51 @@ def read_recording(path: str | Path) -> Recording:
             per_frame.setdefault(chunk.entity_path, []).append(batch)
     if PARTICLES not in per_frame:
         raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
-    try:
-        frames, sim_time, points = _points(per_frame[PARTICLES])
-    except (KeyError, ValueError, pa.ArrowException) as error:
-        raise RecordingError(
-            f"{path}: {PARTICLES} is not laid out as motes writes it ({error})"
-        ) from None
+    frames, sim_time, points = _points(per_frame[PARTICLES])
+    _check_frames(path, frames)
     position = velocity = state_time = None
     if STATE in per_frame:
         state_frames, position, velocity, state_time = _state(per_frame[STATE], points.shape[1])
         if not np.array_equal(state_frames, frames):
             raise RecordingError(f"{path}: {STATE} and {PARTICLES} hold different frames")
-    settings_text = static_text.get(SETTINGS)
-    settings = json.loads(settings_text) if settings_text else {}
+    springs = _first_count(per_frame.get(SPRINGS), "LineStrips3D:strips")
     return Recording(
-        str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
-        static_text, state_time,
+        str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE),
+        _settings(path, static_text.get(SETTINGS)), static_text, state_time, springs,
     )  # fmt: skip
+
+
+def _check_frames(path: Path, frames: np.ndarray) -> None:
+    """RecordingError unless the frame numbers are distinct and not negative."""
+    if frames.size and frames[0] < 0:
+        raise RecordingError(f"{path}: frame {int(frames[0])} is negative")
+    repeated = np.flatnonzero(np.diff(frames) == 0)
+    if repeated.size:
+        raise RecordingError(f"{path}: frame {int(frames[repeated[0]])} is recorded twice")
+
+
+def _settings(path: Path, text: str | None) -> dict[str, Any]:
+    """The settings JSON object; RecordingError when it is not one."""
+    if not text:
+        return {}
+    try:
+        settings = json.loads(text)
+    except (ValueError, RecursionError) as error:
+        raise RecordingError(f"{path}: {SETTINGS} is not JSON: {first_line(error)}") from None
+    if not isinstance(settings, dict):
+        raise RecordingError(f"{path}: {SETTINGS} is not a JSON object")
+    return settings
+
+
+def _first_count(batches: list[pa.RecordBatch] | None, column: str) -> int:
+    """How many items the first frame of ``column`` holds (0 without the entity)."""
+    if not batches:
+        return 0
+    table = _sorted_table(batches)
+    if column not in table.column_names:
+        return 0
+    first = table.column(column).combine_chunks()[0]
+    return len(first.as_py() or [])
 
 
 def _sorted_table(batches: list[pa.RecordBatch]) -> pa.Table:
@@ -129,6 +190,14 @@ def _points(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, np.ndarray, np.n
         nanoseconds = table.column(SIM_TIME).cast(pa.int64()).to_numpy()
     else:
         nanoseconds = np.zeros(len(frames), dtype=np.int64)
+    column = table.column("Points3D:positions").combine_chunks()
+    sizes = np.diff(np.asarray(column.offsets))  # points per frame: all frames the same
+    if sizes.size and np.any(sizes != sizes[0]):
+        frame = int(frames[np.flatnonzero(sizes != sizes[0])[0]])
+        other = int(sizes[sizes != sizes[0]][0])
+        raise ValueError(
+            f"frame {frame} holds {other} particles, frame {int(frames[0])} {sizes[0]}"
+        )
     points = _flat(table.column("Points3D:positions")).astype(np.float32)
     count = len(frames)
     return frames, nanoseconds.astype(np.float64) * 1e-9, points.reshape(count, -1, 3)

@@ -4,6 +4,11 @@ A recording made by ``motes run`` carries the scene text, the effective settings
 state of every recorded frame, so nothing else is needed. A replay from frame 0 checks that the
 engine still produces the run; a replay ``from_frame=F`` restarts from the state recorded at F and
 checks that the rest equals the unbroken run, bit for bit.
+
+A recording is data from anywhere, so before anything is built its scene must agree with its own
+frames (:func:`check_consistent`): as many particles and springs as the frames draw, and every
+recorded frame a multiple of ``record_every`` within the scene's frame count. A replay then
+simulates at most the scene's own frames, never what a crafted frame number asks for.
 """
 
 from __future__ import annotations
@@ -55,7 +60,31 @@ def recorded_scene(recording: Recording) -> Scene:
     name = str(settings.get("scene", Path(recording.path).stem))
     scene = parse_scene(recording.scene_text, f"{recording.path}:/scene", name=name)
     keys = ("dt", "frames", "integrator", "record_every")
-    return scene.with_settings(**{k: settings[k] for k in keys if k in settings})
+    scene = scene.with_settings(**{k: settings[k] for k in keys if k in settings})
+    check_consistent(scene, recording)
+    return scene
+
+
+def check_consistent(scene: Scene, recording: Recording) -> None:
+    """RecordingError unless ``recording``'s frames are what ``scene`` would record."""
+    where = recording.path
+    particles = recording.points.shape[1]
+    if len(scene.particles) != particles:
+        raise RecordingError(
+            f"{where}: its scene has {len(scene.particles)} particles, its frames {particles}"
+        )
+    if len(scene.springs) != recording.spring_count:
+        raise RecordingError(
+            f"{where}: its scene has {len(scene.springs)} springs, its frames draw "
+            f"{recording.spring_count}"
+        )
+    frames, every = scene.settings.frames, scene.settings.record_every
+    outside = recording.frames[(recording.frames > frames) | (recording.frames % every != 0)]
+    if outside.size:
+        raise RecordingError(
+            f"{where}: frame {int(outside[0])} is not one the scene records "
+            f"(every {every} of frames 0..{frames})"
+        )
 
 
 def replay(recording: Recording | str | Path, from_frame: int | None = None) -> ReplayResult:
