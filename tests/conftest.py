@@ -9,8 +9,14 @@ that users and the study need too live in the library (``motes.ecs.scene.cloth``
 from __future__ import annotations
 
 import math
+import os
+
+# As motes' command line does before Rerun loads (motes.ecs.cli.main.quiet_native_logs): the
+# in-process tests then see what a user of the command would, without Rerun's native log lines.
+os.environ.setdefault("RUST_LOG", "off")
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import esper
 import numpy as np
@@ -144,7 +150,8 @@ def rewrite_recording() -> Callable[..., Path]:
     :class:`~motes.ecs.replay.reader.Recording` laid out as motes records, with edits: ``scene``
     (text), ``settings`` (a dict, or text written as it is), ``frames`` (a list of indices into
     the recording's frames, in the order and numbering given by ``numbers``), ``state_field``,
-    ``state_extra`` (values appended to each packed state). For crafted-recording tests."""
+    ``state_extra`` (values appended to each packed state), ``nudge`` (index, row, axis, metres
+    added to that recorded position). For crafted-recording tests."""
     import json as json_module
 
     import rerun as rr
@@ -168,6 +175,10 @@ def rewrite_recording() -> Callable[..., Path]:
         springs = spring_count(Path(recording.path))
         for index, number in zip(indices, numbers, strict=True):
             position, velocity = recording.exact_state(index)
+            position = position.copy()
+            nudge = edits.get("nudge")
+            if nudge is not None and nudge[0] == index:
+                position[nudge[1], nudge[2]] += nudge[3]
             time = float(recording.state_time[index])
             stream.set_time(layout.FRAME, sequence=number)
             stream.set_time(layout.SIM_TIME, duration=time)
@@ -192,3 +203,46 @@ def spring_count(path: Path) -> int:
         if chunk.entity_path == "/world/springs" and not chunk.is_static:
             return len(chunk.to_record_batch().column("LineStrips3D:strips")[0].as_py())
     return 0
+
+
+_FUZZ_TALLY: dict[str, dict[str, int]] = {}
+
+
+@pytest.fixture(scope="session")
+def fuzz_tally() -> dict[str, dict[str, int]]:
+    """What the fuzzers generated and ran, by fuzzer: printed at the end of the session."""
+    return _FUZZ_TALLY
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for fuzzer, counts in sorted(_FUZZ_TALLY.items()):
+        shown = ", ".join(f"{key} {value}" for key, value in sorted(counts.items()))
+        terminalreporter.write_line(f"fuzz {fuzzer}: {shown}")
+
+
+@pytest.fixture
+def native_stderr() -> Callable[[], Any]:
+    """``with native_stderr() as read: ...; read()``: capture file descriptor 2 itself, so that
+    what Rerun's native code logs (it writes there, past sys.stderr) is seen as a user would."""
+    import contextlib
+    import os
+    import sys
+    import tempfile
+
+    @contextlib.contextmanager
+    def capture():
+        text: list[str] = []
+        with tempfile.TemporaryFile() as sink:
+            sys.stderr.flush()
+            saved = os.dup(2)
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield lambda: "".join(text)
+            finally:
+                sys.stderr.flush()
+                os.dup2(saved, 2)
+                os.close(saved)
+                sink.seek(0)
+                text.append(sink.read().decode("utf-8", errors="replace"))
+
+    return capture

@@ -2,18 +2,23 @@
 
 The only place that parses arguments. Exit statuses are those of
 :class:`~motes.ecs.cli.status.Exit`; errors are one line on stderr, never a traceback.
+Rerun's native code logs to stderr on its own (a damaged file read by ``replay`` gave lines of
+``ERROR re_log_encoding ...`` before the one line of the error); every command but ``view``
+turns those logs off before Rerun loads, unless ``RUST_LOG`` says otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import signal
 import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from motes.ecs.cli.signals import Interrupted, signal_name
+from motes.ecs.cli import signals
+from motes.ecs.cli.signals import Interrupted, blocked, signal_name
 from motes.ecs.cli.status import Exit, one_line
 from motes.ecs.errors import MotesError
 
@@ -96,7 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
 def dispatch(args: argparse.Namespace) -> int:
     """Run the subcommand of parsed ``args`` (each module is imported only when used)."""
     if args.command == "run":
-        from motes.ecs.cli.run import run_command
+        with blocked():  # threads Rerun and numba start as they load inherit a blocked mask
+            from motes.ecs.cli.run import run_command
 
         return run_command(args)
     if args.command == "check":
@@ -130,6 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_:  # --help, or a bad argument (one line printed)
         return exit_.code if isinstance(exit_.code, int) else Exit.BAD_INPUT
+    if args.command != "view":  # the viewer's own logs are for its user
+        quiet_native_logs()
     try:
         return int(dispatch(args))
     except MotesError as error:
@@ -147,6 +155,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return Exit.BAD_INPUT
 
 
+def quiet_native_logs() -> None:
+    """Turn off the logs of Rerun's native code, unless the user set ``RUST_LOG``: they are read
+    once, when Rerun loads, so this works only before (``dispatch`` imports it later)."""
+    os.environ.setdefault("RUST_LOG", "off")
+
+
 def entry_point() -> None:
-    """Console-script wrapper: exit with :func:`main`'s status."""
-    sys.exit(main())
+    """Console-script wrapper: exit with :func:`main`'s status. motes owns this process, so
+    signal handlers a command sets stay until it exits (:mod:`motes.ecs.cli.signals`)."""
+    signals.owns_process = True
+    status = main()
+    signals.ignore_from_now()  # the status is decided: a signal while Python exits changes nothing
+    sys.exit(status)

@@ -60,14 +60,8 @@ class Stop:
 
 def run_command(args: argparse.Namespace) -> int:
     """Carry out ``motes run`` for parsed ``args``; return the exit status."""
-    try:
-        previous = signal.signal(signal.SIGTERM, signals.raise_interrupted)
-    except ValueError:  # not the main thread (an embedding): leave signals alone
+    with signals.interruptible():  # until the recording opens: see motes.ecs.cli.signals
         return _run(args)
-    try:
-        return _run(args)
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -4,9 +4,19 @@ Python runs a signal's handler in the main thread, whichever thread the kernel d
 signal to, between two bytecodes. So while a recording is open (:class:`StopRequests`) the
 handler only notes the signal: the simulation loop stops at its next step, and the recording is
 closed, checked and moved into place with nothing cut short, however many signals follow (each is
-noted; the first decides the exit status, 130 or 143). Before and after that, SIGINT raises
-``KeyboardInterrupt`` and SIGTERM raises :class:`Interrupted`, which stop the command at once
-with nothing written (``motes.ecs.cli.main`` turns both into one line).
+noted; the first handled decides the exit status, 130 or 143: Python handles signals that
+arrived during one C call together, SIGINT first). Before that (:func:`interruptible`: the
+scene is read, the world built, kernels compiled) the first signal raises ``KeyboardInterrupt``
+or :class:`Interrupted`, which stop the command at once with nothing written
+(``motes.ecs.cli.main`` turns both into one line), and later ones are ignored: a second Ctrl-C
+must not interrupt the report of the first.
+
+When motes owns the process (the console script, ``python -m motes``: :data:`owns_process`),
+the handlers stay as they are once a command has set them, and once the command has returned
+both signals are ignored (:func:`ignore_from_now`): Python restores the default disposition of
+every signal it handles while it shuts down, so a signal then would kill the process, whatever
+its exit status was to be. A program that calls ``main`` itself gets its own handlers back
+after each command.
 
 The threads motes starts (the recorder's worker, the recording's drain) and the threads Rerun
 starts while a stream is created do not take the signals at all (:func:`blocked`): they inherit
@@ -23,6 +33,8 @@ from types import FrameType
 from typing import Any
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+owns_process = False
+"""Set by the console entry point: then handlers are not given back (see the module)."""
 
 
 class Interrupted(BaseException):
@@ -41,9 +53,45 @@ def signal_name(signum: int) -> str:
     return signal.Signals(signum).name
 
 
-def raise_interrupted(signum: int, frame: FrameType | None) -> None:
-    """SIGTERM's handler outside a recording: stop the command (SIGINT keeps Python's own)."""
-    raise Interrupted(signum)
+def ignore_from_now() -> None:
+    """Ignore both signals for the rest of the process (Python's shutdown leaves an ignored
+    signal ignored, where it resets a handled one to the default, which kills)."""
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, signal.SIG_IGN)
+
+
+@contextmanager
+def interruptible() -> Iterator[None]:
+    """The first SIGINT raises ``KeyboardInterrupt``, the first SIGTERM :class:`Interrupted`;
+    any signal after the first is ignored. For the main thread; elsewhere nothing changes."""
+    raised: list[int] = []
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        if raised:
+            return
+        raised.append(signum)
+        raise KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+
+    with _handlers(handler):
+        yield
+
+
+@contextmanager
+def _handlers(handler: Any) -> Iterator[None]:
+    """``handler`` for both signals while the block runs (given back unless motes owns the
+    process); nothing if this is not the main thread."""
+    previous = {}
+    try:
+        for signum in STOP_SIGNALS:
+            previous[signum] = signal.signal(signum, handler)
+    except ValueError:  # not the main thread: Python lets only it set handlers
+        pass
+    try:
+        yield
+    finally:
+        if not owns_process:
+            for signum, old in previous.items():
+                signal.signal(signum, old)
 
 
 @contextmanager
@@ -73,7 +121,7 @@ class StopRequests:
     def __init__(self) -> None:
         self.first: int | None = None
         self.count = 0
-        self._previous: dict[int, Any] = {}
+        self._installed: Any = None
 
     def note(self, signum: int, frame: FrameType | None = None) -> None:
         """The handler: remember the first signal, count them all; never raise."""
@@ -86,14 +134,9 @@ class StopRequests:
         return self.first is not None
 
     def __enter__(self) -> StopRequests:
-        try:
-            for signum in STOP_SIGNALS:
-                self._previous[signum] = signal.signal(signum, self.note)
-        except ValueError:  # not the main thread
-            self.__exit__()
+        self._installed = _handlers(self.note)
+        self._installed.__enter__()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        for signum, previous in self._previous.items():
-            signal.signal(signum, previous)
-        self._previous.clear()
+        self._installed.__exit__(None, None, None)

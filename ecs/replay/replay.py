@@ -93,8 +93,9 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
         recording = read_recording(recording)
     scene = recorded_scene(recording)
     world, _ = build_world(scene)
+    # From frame 0 the scene's initial state is the start, whether or not frame 0 is recorded.
     start = 0 if from_frame is None else from_frame
-    index = recording.frame_index(start)
+    index = 0 if from_frame is None else recording.frame_index(start)
     if from_frame is not None:
         world.positions[:], world.velocities[:] = recording.exact_state(index)
         world.frame = start
