@@ -65,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--max-bytes",
         type=byte_size,
-        default="2G",
+        default="2G",  # run.DEFAULT_MAX_BYTES (not imported here: it loads Rerun)
         help="refuse, or stop, a recording larger than this (default 2G; 0: no limit)",
     )
 

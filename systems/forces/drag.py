@@ -26,9 +26,12 @@ class DragForce(PerParticleModel):
         self.k2 = np.array([d.k2 for d in items], dtype=np.float64)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        v = velocity[self.rows]
-        speed = np.sqrt(np.einsum("ij,ij->i", v, v))
-        force[self.rows] -= (self.k1 + self.k2 * speed)[:, None] * v
+        # A trial state may be non-finite (an adaptive stage that will be rejected, a step the
+        # guard will stop): its force is then non-finite too, expected and handled, not a warning.
+        with np.errstate(over="ignore", invalid="ignore"):
+            v = velocity[self.rows]
+            speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+            force[self.rows] -= (self.k1 + self.k2 * speed)[:, None] * v
 
     def decay_rows(self, inverse_mass: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         # d|f|/d|v| = k1 + 2 k2 |v|: the linear term is exact, the quadratic one holds at the

@@ -33,6 +33,8 @@ from motes.ecs.replay.reader import read_recording
 from motes.ecs.replay.replay import recorded_scene
 from motes.ecs.world import World
 
+pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
+
 EXAMPLES = int(os.environ.get("MOTES_FUZZ_EXAMPLES", "200"))
 FUZZ = settings(
     max_examples=EXAMPLES,

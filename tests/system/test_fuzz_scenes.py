@@ -42,6 +42,8 @@ from motes.ecs.registry import integrators
 from motes.ecs.replay.reader import read_recording
 from motes.ecs.world import World
 
+pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
+
 EXAMPLES = int(os.environ.get("MOTES_FUZZ_EXAMPLES", "200"))
 ALL_INTEGRATORS = os.environ.get("MOTES_FUZZ_ALL_INTEGRATORS") == "1"
 INTEGRATORS = sorted(integrators())
@@ -190,7 +192,7 @@ def mutate(draw, scene: dict[str, Any]) -> None:
         entries.append(scene["pairwise_gravity"])
     for particle in scene["particles"]:
         entries += [particle[k] for k in ("anchor", "buoyancy", "drag") if k in particle]
-    entry = draw(st.sampled_from(entries))
+    entry = draw(st.sampled_from([e for e in entries if isinstance(e, dict)]))  # not mutated away
     action = draw(st.sampled_from(["set", "set", "set", "delete", "unknown", "duplicate"]))
     keys = sorted(entry)
     if action == "set" and keys:
@@ -201,7 +203,7 @@ def mutate(draw, scene: dict[str, Any]) -> None:
     elif action == "unknown":
         entry[draw(names)] = draw(hostile_values)
     elif action == "duplicate" and len(scene["particles"]) > 1:
-        scene["particles"][-1]["name"] = scene["particles"][0]["name"]
+        scene["particles"][-1]["name"] = scene["particles"][0].get("name", "p0")
 
 
 # frames and record_every: invalid or small, never a valid huge count that would run for hours

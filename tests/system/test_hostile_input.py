@@ -297,3 +297,22 @@ def test_argument_errors_are_one_line_with_a_hint(args, capsys):
     err = capsys.readouterr().err.splitlines()
     assert status == 2 and len(err) == 1, err
     assert err[0].startswith("error: motes") and "--help" in err[0]
+
+
+def test_drag_on_a_rejected_adaptive_stage_warns_nothing(tmp_path, capsys):
+    """Found by the scene fuzzer: two gravitating particles on one spot (no softening) pull
+    apart so hard that a dopri5 trial stage is non-finite, and drag's numpy force on it warned
+    'invalid value encountered in multiply' on stderr before the blow-up's one line."""
+    text = (
+        '[world]\ndt = 0.001\nframes = 1\nintegrator = "dopri5"\n\n'
+        "[pairwise_gravity]\nG = 1.0\n\n"
+        '[[particles]]\nname = "p1"\nposition = [0.0, 0.0, 0.0]\nmass = 1.0\n'
+        "buoyancy = { volume = 0.01, max_depth = 0.1 }\ndrag = { k1 = 0.1, k2 = 0.05 }\n"
+        "gravitating = true\n\n"
+        '[[particles]]\nname = "p2"\nposition = [0.0, 0.0, 0.0]\nmass = 1.0\n'
+        "anchor = { point = [0.0, 0.0, 0.0], stiffness = 20.0, rest_length = 0.5 }\n"
+        "buoyancy = { volume = 0.01, max_depth = 0.1 }\ngravitating = true\n"
+    )
+    scene = scene_file(tmp_path, text)
+    status, _, err = motes(["run", str(scene), "--out", str(tmp_path / "x.rrd")], capsys)
+    assert status == 3 and len(err) == 1 and "blew up at frame 1" in err[0]

@@ -291,3 +291,10 @@ def test_recording_bytes_are_counted_exactly(tmp_path, capsys):
     where = recording.finish(completed=True)
     assert where == out and out.stat().st_size == recording.written > 0
     assert verified(out)
+
+
+def test_the_max_bytes_default_is_the_documented_one():
+    from motes.ecs.cli.main import build_parser
+    from motes.ecs.cli.run import DEFAULT_MAX_BYTES
+
+    assert build_parser().parse_args(["run"]).max_bytes == DEFAULT_MAX_BYTES == 2_000_000_000
