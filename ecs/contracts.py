@@ -242,6 +242,10 @@ class Integrator:
     explicit_omega_dt: ClassVar[float] = math.inf
     """For an implicit method (``stable_omega_dt`` inf): the limit of omega dt, and of decay rate
     times dt, of the forces it treats explicitly (those without a differential)."""
+    stable_decay_dt: ClassVar[float] = 2.0
+    """Largest lambda * dt for which the method is stable on a velocity decay v' = -lambda v
+    (linear drag): 2 for a step that updates v from the force at the step's start (the Euler
+    methods), more for methods that re-evaluate the force within a step."""
     adaptive: ClassVar[bool] = False
     """True if a step divides itself into substeps sized to a tolerance: then no frame dt is
     unstable, and ``stable_omega_dt`` (one substep's limit) is for information only."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from motes.ecs.errors import BlowUpError
+from motes.ecs.errors import BlowUpError, SceneError
 from motes.ecs.registry import register_system
 from motes.ecs.schedule import Stage
 from motes.ecs.stability import estimate
@@ -19,13 +19,23 @@ from motes.systems.integrators.kernels import STATE_LIMIT, first_bad
 def stiffest_part(world: World) -> tuple[float, str] | None:
     """The highest angular frequency (rad/s) among the active force models, and its source."""
     found = [model.stiffest() for model in world.force_models()]
-    candidates = [c for c in found if c is not None and np.isfinite(c[0])]
+    # omega = 0 (a spring of k = 0) oscillates at no frequency: it cannot explain a blow-up.
+    candidates = [c for c in found if c is not None and np.isfinite(c[0]) and c[0] > 0.0]
     return max(candidates, key=lambda c: c[0]) if candidates else None
 
 
 def likely_cause(world: World, dt: float) -> str:
-    """A phrase comparing omega dt of the stiffest part with the integrator's stability limit."""
+    """A phrase comparing omega dt of the stiffest part (or lambda dt of the strongest drag) with
+    the integrator's stability limit."""
     integrator = world.active_integrator()
+    # Drag linearised at rest: the blown-up speeds would make any quadratic drag look guilty.
+    whole = estimate(world, dt, np.zeros_like(world.columns.state.velocity))
+    if whole.limiting.startswith("drag") and not whole.stable:
+        return (
+            f"likely cause: dt = {dt:g} s against {whole.limiting}: lambda dt = "
+            f"{whole.decay_max * dt:.3g}, {integrator.name} is stable below "
+            f"{integrator.stable_decay_dt:.3g} (dt < {whole.dt_max:.3g} s; motes check)"
+        )
     stiffest = stiffest_part(world)
     if stiffest is None:
         return f"dt = {dt:g} s; no spring or other oscillating model explains it"
@@ -47,12 +57,32 @@ def likely_cause(world: World, dt: float) -> str:
             f"{integrator.name} is unstable on any undamped oscillation; the stiffest is {what}, "
             f"omega dt = {omega * dt:.3g} (try semi-implicit-euler)"
         )
-    whole = estimate(world, dt)
     return (
         f"likely cause: dt = {dt:g} s against {what}: omega dt = {omega * dt:.3g}, "
         f"{integrator.name} is stable below {limit:.3g} (dt < {limit / omega:.3g} s); "
         f"the whole model's predicted limit is dt_max = {whole.dt_max:.3g} s (motes check)"
     )
+
+
+def check_initial_state(world: World, source: str | None = None) -> None:
+    """Frame 0 guarded like every other frame: :class:`~motes.ecs.errors.BlowUpError` at frame
+    0 if the initial state is non-finite or beyond float32 (what a recording holds).
+
+    With ``source`` (a scene file) the error is a :class:`~motes.ecs.errors.SceneError` naming
+    it: such a state is bad input, not a blow-up.
+    """
+    state = world.columns.state
+    row, which = first_bad(state.position, state.velocity, STATE_LIMIT, 0, state.count)
+    if row < 0:
+        return
+    entity = int(world.columns.entity_ids[row])
+    quantity = "position" if which == 0 else "velocity"
+    cause = f"the initial state; |{quantity}| must be finite and <= {STATE_LIMIT:.4g} (float32)"
+    error = BlowUpError(world.frame, entity, int(row), quantity, cause)
+    if source is not None:
+        raise SceneError(f"{source}: {error.message(world.label(entity))}")
+    error.args = (error.message(world.label(entity)),)
+    raise error
 
 
 @register_system

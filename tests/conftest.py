@@ -11,8 +11,14 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
+
+# As motes' command line does before Rerun loads (motes.ecs.cli.main.quiet_native_logs): the
+# in-process tests then see what a user of the command would, without Rerun's native log lines.
+os.environ.setdefault("RUST_LOG", "off")
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import esper
 import numpy as np
@@ -125,3 +131,141 @@ def big_cloth() -> Callable[..., World]:
         return Cloth(grid, pins="top").world(integrator)
 
     return build
+
+
+@pytest.fixture
+def recorded_values() -> Callable[[Path], tuple[int, list[str]]]:
+    """``recorded_values(path)``: how many floating-point values the recording at ``path``
+    holds in all its entities (static ones too), and ``entity column`` for each column with a
+    non-finite one."""
+    import pyarrow as pa
+    import rerun.chunk as rrc
+
+    def scan(path: Path) -> tuple[int, list[str]]:
+        count, bad = 0, []
+        for chunk in rrc.RrdReader(path).stream():
+            batch = chunk.to_record_batch()
+            for name, column in zip(batch.schema.names, batch.columns, strict=True):
+                array = column
+                while pa.types.is_list(array.type) or pa.types.is_fixed_size_list(array.type):
+                    array = array.flatten()
+                if pa.types.is_floating(array.type):
+                    values = array.to_numpy(zero_copy_only=False)
+                    count += values.size
+                    if not np.all(np.isfinite(values)):
+                        bad.append(f"{chunk.entity_path} {name}")
+        return count, bad
+
+    return scan
+
+
+@pytest.fixture
+def rewrite_recording() -> Callable[..., Path]:
+    """``rewrite_recording(recording, path, **edits)``: write ``path``, a copy of a read
+    :class:`~motes.ecs.replay.reader.Recording` laid out as motes records, with edits: ``scene``
+    (text), ``settings`` (a dict, or text written as it is), ``frames`` (a list of indices into
+    the recording's frames, in the order and numbering given by ``numbers``), ``state_field``,
+    ``state_extra`` (values appended to each packed state), ``nudge`` (index, row, axis, metres
+    added to that recorded position: its float32 point, and its exact state on a keyframe). The
+    exact state goes on the recording's keyframes only, as format 2 has it. For
+    crafted-recording tests."""
+    import json as json_module
+
+    import rerun as rr
+
+    from motes.systems.record import layout
+
+    def rewrite(recording, path: Path, **edits) -> Path:
+        stream = rr.RecordingStream("motes", recording_id="crafted", send_properties=False)
+        stream.set_log_time_enabled(False)
+        stream.save(path)
+        scene = edits.get("scene", recording.scene_text)
+        settings = edits.get("settings", recording.settings)
+        if not isinstance(settings, str):
+            settings = json_module.dumps(settings)
+        stream.log(layout.SCENE, rr.TextDocument(scene), static=True)
+        stream.log(layout.SETTINGS, rr.TextDocument(settings), static=True)
+        indices = edits.get("frames", list(range(len(recording.frames))))
+        numbers = edits.get("numbers", [int(recording.frames[i]) for i in indices])
+        field = edits.get("state_field", layout.STATE_FIELD)
+        extra = np.asarray(edits.get("state_extra", []), dtype=np.float64)
+        springs = spring_count(Path(recording.path))
+        for index, number in zip(indices, numbers, strict=True):
+            points = np.array(recording.points[index], dtype=np.float32)
+            nudge = edits.get("nudge")
+            nudged = nudge is not None and nudge[0] == index
+            if nudged:
+                points[nudge[1], nudge[2]] += np.float32(nudge[3])
+            stream.set_time(layout.FRAME, sequence=number)
+            stream.set_time(layout.SIM_TIME, duration=float(recording.sim_time[index]))
+            stream.log(layout.PARTICLES, rr.Points3D(points))
+            if springs:
+                ends = np.zeros((springs, 2, 3))
+                stream.log(layout.SPRINGS, rr.LineStrips3D(ends))
+            if not recording.is_keyframe(index):  # format 2: the exact state on keyframes only
+                continue
+            position, velocity = recording.exact_state(index)
+            position = position.copy()
+            if nudged:
+                position[nudge[1], nudge[2]] += nudge[3]
+            time = float(recording.state_time[recording.keyframe(index)])
+            packed = np.concatenate([layout.pack_state(position, velocity, time), extra])
+            stream.log(layout.STATE, rr.AnyValues(**{field: packed}))
+        stream.flush()
+        stream.disconnect()
+        return path
+
+    return rewrite
+
+
+def spring_count(path: Path) -> int:
+    """Segments in the first ``/world/springs`` row of the recording at ``path`` (0: none)."""
+    import rerun.chunk as rrc
+
+    for chunk in rrc.RrdReader(path).stream():
+        if chunk.entity_path == "/world/springs" and not chunk.is_static:
+            return len(chunk.to_record_batch().column("LineStrips3D:strips")[0].as_py())
+    return 0
+
+
+_FUZZ_TALLY: dict[str, dict[str, int]] = {}
+
+
+@pytest.fixture(scope="session")
+def fuzz_tally() -> dict[str, dict[str, int]]:
+    """What the fuzzers generated and ran, by fuzzer: printed at the end of the session."""
+    return _FUZZ_TALLY
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    for fuzzer, counts in sorted(_FUZZ_TALLY.items()):
+        shown = ", ".join(f"{key} {value}" for key, value in sorted(counts.items()))
+        terminalreporter.write_line(f"fuzz {fuzzer}: {shown}")
+
+
+@pytest.fixture
+def native_stderr() -> Callable[[], Any]:
+    """``with native_stderr() as read: ...; read()``: capture file descriptor 2 itself, so that
+    what Rerun's native code logs (it writes there, past sys.stderr) is seen as a user would."""
+    import contextlib
+    import os
+    import sys
+    import tempfile
+
+    @contextlib.contextmanager
+    def capture():
+        text: list[str] = []
+        with tempfile.TemporaryFile() as sink:
+            sys.stderr.flush()
+            saved = os.dup(2)
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield lambda: "".join(text)
+            finally:
+                sys.stderr.flush()
+                os.dup2(saved, 2)
+                os.close(saved)
+                sink.seek(0)
+                text.append(sink.read().decode("utf-8", errors="replace"))
+
+    return capture

@@ -31,18 +31,6 @@ from motes.ecs.replay.session import has_display
 SCHEMES = ("rerun://", "rerun+http://", "rerun+https://")
 
 
-def add_live_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--live", action="store_true", help="stream to the native viewer while running (spawned)"
-    )
-    parser.add_argument("--connect", metavar="URL", help="stream to a running viewer's gRPC URL")
-    parser.add_argument(
-        "--serve", action="store_true", help="serve the web viewer on 127.0.0.1 while running"
-    )
-    parser.add_argument("--grpc-port", type=int, default=9876, help="gRPC port of --live/--serve")
-    parser.add_argument("--web-port", type=int, default=9090, help="HTTP port of --serve")
-
-
 @dataclass
 class Watch:
     """How a run is watched: ``kind`` (live, connect or serve), the gRPC ``url`` streamed to,
@@ -110,14 +98,20 @@ def live_stream(key: str, watch: Watch) -> rr.RecordingStream:
 
 class LiveRecording:
     """What :func:`~motes.ecs.cli.run.simulate` finishes for ``--no-record`` with a watch:
-    the stream, no file (``out`` None)."""
+    the stream, no file (``out`` None, nothing written, no write error)."""
 
     def __init__(self, key: str, watch: Watch) -> None:
         self.out = None
+        self.written = 0
+        self.error: OSError | None = None
         self.stream = live_stream(key, watch)
 
-    def commit(self) -> None:
+    def finish(self, completed: bool) -> None:
+        """Flush and close the stream (``completed`` or not: a viewer keeps what it got)."""
         self.stream.flush()
+        self.stream.disconnect()
+
+    def abandon(self) -> None:
         self.stream.disconnect()
 
 
@@ -134,12 +128,18 @@ def finish(watch: Watch | None) -> None:
         return
     print(f"still serving {watch.address} (Ctrl-C to stop)", file=sys.stderr, flush=True)
     stopped = threading.Event()
-    previous = signal.signal(signal.SIGTERM, lambda *_: stopped.set())
+    # The run's own handling (motes.ecs.cli.signals) notes or ignores signals by now: serving
+    # is a wait of its own, ended by the next SIGINT or SIGTERM.
+    kinds = (signal.SIGINT, signal.SIGTERM)
+    previous = {kind: signal.signal(kind, lambda *_: stopped.set()) for kind in kinds}
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, kinds)
     try:
         while not stopped.wait(0.2) and watch.server.poll() is None:
             pass
     except KeyboardInterrupt:
         pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        for kind, handler in previous.items():
+            signal.signal(kind, handler)
         stop(watch)

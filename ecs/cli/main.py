@@ -3,22 +3,49 @@
 
 The only place that parses arguments. Exit statuses are those of
 :class:`~motes.ecs.cli.status.Exit`; errors are one line on stderr, never a traceback.
+Rerun's native code logs to stderr on its own (a damaged file read by ``replay`` gave lines of
+``ERROR re_log_encoding ...`` before the one line of the error); every command but ``view``
+turns those logs off before Rerun loads, unless ``RUST_LOG`` says otherwise.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
+import signal
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
-from motes.ecs.cli.live import add_live_options
+from motes.ecs.cli import signals
 from motes.ecs.cli.pool_options import add_pool_options
-from motes.ecs.cli.status import Exit
+from motes.ecs.cli.signals import Interrupted, blocked, signal_name
+from motes.ecs.cli.status import Exit, one_line
 from motes.ecs.errors import MotesError
+
+SIZE_UNITS = {"": 1, "k": 10**3, "m": 10**6, "g": 10**9, "t": 10**12}
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``error: motes run: ...; see motes run --help``, status 2
+    (argparse's own prints the whole usage block first)."""
+
+    def error(self, message: str) -> NoReturn:
+        line = one_line(f"error: {self.prog}: {message} (see {self.prog} --help)")
+        self.exit(Exit.BAD_INPUT, line + "\n")
+
+
+def byte_size(text: str) -> int:
+    """``--max-bytes``: a byte count, with an optional k, M, G or T (powers of 1000); 0: none."""
+    match = re.fullmatch(r"\s*(\d{1,15})\s*([kKmMgGtT]?)[bB]?\s*", text)
+    if match is None:
+        raise argparse.ArgumentTypeError(f"not a size like 500M or 2G: {text!r}")
+    return int(match[1]) * SIZE_UNITS[match[2].lower()]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="motes", description="Compose particle worlds, run them, record them to Rerun."
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -42,12 +69,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="what to record, comma-separated: points,springs,energy,state (state always)",
     )  # fmt: skip
     run.add_argument("--no-record", action="store_true", help="simulate without recording")
-    add_live_options(run)
+    run.add_argument(
+        "--live", action="store_true", help="stream to the native viewer while running (spawned)"
+    )
+    run.add_argument("--connect", metavar="URL", help="stream to a running viewer's gRPC URL")
+    run.add_argument(
+        "--serve", action="store_true", help="serve the web viewer on 127.0.0.1 while running"
+    )
+    run.add_argument("--grpc-port", type=int, default=9876, help="gRPC port of --live/--serve")
+    run.add_argument("--web-port", type=int, default=9090, help="HTTP port of --serve")
     run.add_argument(
         "--tolerance", type=float, help="dopri5's per-step tolerance, m (overrides the scene)"
     )
     run.add_argument(
-        "--explain", action="store_true", help="print the active models and their cost per frame"
+        "--explain",
+        action="store_true",
+        help="print the active models, their cost per frame and the recording's expected size",
+    )
+    run.add_argument(
+        "--max-bytes",
+        type=byte_size,
+        default="2G",  # run.DEFAULT_MAX_BYTES (not imported here: it loads Rerun)
+        help="refuse, or stop, a recording larger than this (default 2G; 0: no limit)",
     )
 
     commands.add_parser("scenes", help="list the built-in scenes")
@@ -111,7 +154,8 @@ def layer_list(text: str) -> list[str]:
 def dispatch(args: argparse.Namespace) -> int:
     """Run the subcommand of parsed ``args`` (each module is imported only when used)."""
     if args.command == "run":
-        from motes.ecs.cli.run import run_command
+        with blocked():  # threads Rerun and numba start as they load inherit a blocked mask
+            from motes.ecs.cli.run import run_command
 
         return run_command(args)
     if args.command == "check":
@@ -145,17 +189,39 @@ def dispatch(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``motes`` and ``python -m motes``; returns the exit status."""
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:  # --help, or a bad argument (one line printed)
+        return exit_.code if isinstance(exit_.code, int) else Exit.BAD_INPUT
+    if args.command != "view":  # the viewer's own logs are for its user
+        quiet_native_logs()
     try:
         return int(dispatch(args))
     except MotesError as error:
-        print(f"error: {error}", file=sys.stderr)
+        print(one_line(f"error: {error}"), file=sys.stderr)
         return Exit.BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted (SIGINT)", file=sys.stderr)
         return Exit.SIGINT
+    except Interrupted as interrupted:
+        print(f"interrupted ({signal_name(interrupted.signum)})", file=sys.stderr)
+        return Exit.SIGINT if interrupted.signum == signal.SIGINT else Exit.SIGTERM
+    except OSError as error:  # the file system refused (each command names its own paths first)
+        where = f"{error.filename}: " if error.filename is not None else ""
+        print(one_line(f"error: {where}{error.strerror or error}"), file=sys.stderr)
+        return Exit.BAD_INPUT
+
+
+def quiet_native_logs() -> None:
+    """Turn off the logs of Rerun's native code, unless the user set ``RUST_LOG``: they are read
+    once, when Rerun loads, so this works only before (``dispatch`` imports it later)."""
+    os.environ.setdefault("RUST_LOG", "off")
 
 
 def entry_point() -> None:
-    """Console-script wrapper: exit with :func:`main`'s status."""
-    sys.exit(main())
+    """Console-script wrapper: exit with :func:`main`'s status. motes owns this process, so
+    signal handlers a command sets stay until it exits (:mod:`motes.ecs.cli.signals`)."""
+    signals.owns_process = True
+    status = main()
+    signals.ignore_from_now()  # the status is decided: a signal while Python exits changes nothing
+    sys.exit(status)

@@ -21,6 +21,6 @@ def replay_command(args: argparse.Namespace) -> int:
 
         return batch_command(files, args)
     args.file = files[0]
-    result = replay(read_recording(args.file), args.from_frame)
+    result = replay(read_recording(args.file, verify=True), args.from_frame)
     print(result_line(args.file, result))
     return Exit.OK if result.identical else Exit.DIFFERS

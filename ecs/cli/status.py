@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from motes.ecs.errors import printable
+
 
 class Exit(IntEnum):
     """What a ``motes`` command's exit status means."""
@@ -17,3 +19,9 @@ class Exit(IntEnum):
     """The run blew up; the frames recorded before are kept."""
     SIGINT = 130
     SIGTERM = 143
+
+
+def one_line(text: str) -> str:
+    """``text`` as one line safe for a terminal (:func:`motes.ecs.errors.printable`): every
+    message the command prints goes through it, whatever names and paths it quotes."""
+    return printable(text)

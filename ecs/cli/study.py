@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import tempfile
 from pathlib import Path
 
 from motes.ecs.cli.pool_options import listed, pool_for
@@ -33,6 +34,7 @@ def problems_study(args: argparse.Namespace) -> int:
         if getattr(args, option) is not None:
             raise MotesError(f"--{option}: needs a SCENE (the five problems set their own)")
     with pool_for(args) as pool, TaskBar("study") as bar:
+        check_output_directory(args.out)  # now, not after minutes of study
         result = study(args.quick, pool, bar)
     paths = report.write_outputs(result, Path(args.out))
     print(f"wrote {', '.join(str(p) for p in paths)} ({result.seconds:.0f} s)")
@@ -55,9 +57,26 @@ def scene_study(args: argparse.Namespace) -> int:
         args.horizon,
     )
     with pool_for(args) as pool, TaskBar(f"study {scene.name}") as bar:
+        check_output_directory(args.out)  # now, not after minutes of study
         result = study_scene(sweep, pool, bar)
     paths = scene_report.write_outputs(result, Path(args.out))
     runs = len(result.rows)
     print(f"wrote {', '.join(str(p) for p in paths)} ({runs} runs, {result.seconds:.1f} s)")
     print("\n".join(scene_report.summary(result)))
     return Exit.OK
+
+
+def check_output_directory(argument: str) -> None:
+    """MotesError unless ``--out`` names a directory the study can write into, or can make; a
+    directory made here stays (the study writes into it)."""
+    if not argument.strip():
+        raise MotesError(f"--out {argument!r}: empty; name a directory")
+    out = Path(argument)
+    try:
+        if out.exists() and not out.is_dir():
+            raise MotesError(f"--out {out}: is a file, not a directory")
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as error:
+        raise MotesError(f"--out {out}: cannot write there: {error.strerror or error}") from None

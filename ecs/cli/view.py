@@ -1,62 +1,51 @@
 """``motes view FILE.rrd``: open a recording in the Rerun viewer, native or web (``--web``).
 
 The web viewer is served on 127.0.0.1 only, for machines without a display; the command prints
-the address to open and runs until interrupted.
+the address to open and runs until interrupted. The native viewer's own server binds to
+127.0.0.1 too (Rerun's default is every interface). The file goes to the viewer as an absolute
+path after ``--``, so no file name (``./--version``) is taken for an option.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import sys
 from pathlib import Path
+from urllib.parse import quote
 
 from motes.ecs.replay.reader import RecordingError
-
-
-def rerun_executable() -> str:
-    """The Rerun viewer binary installed with rerun-sdk.
-
-    The ``rerun`` script on PATH is a Python wrapper that runs the binary as a child; exec'ing
-    the binary itself lets signals reach the viewer (see :func:`view_command`).
-    """
-    try:
-        import rerun_cli
-
-        binary = Path(rerun_cli.__file__).parent / "rerun"
-        if binary.is_file():
-            return str(binary)
-    except ImportError:
-        pass
-    beside = Path(sys.executable).parent / "rerun"
-    if beside.is_file():
-        return str(beside)
-    found = shutil.which("rerun")
-    if found is None:
-        raise RecordingError(
-            "rerun: the Rerun viewer command is not installed (pip install rerun-sdk)"
-        )
-    return found
+from motes.ecs.replay.rerun_binary import rerun_executable
 
 
 def viewer_command(path: Path, web: bool, port: int, web_port: int) -> list[str]:
-    """The command line that opens ``path``: ``rerun FILE`` or a loopback-only web server."""
-    command = [rerun_executable()]
+    """The command line that opens ``path``: the native viewer or a web server, loopback only."""
+    command = [rerun_executable(), "--bind", "127.0.0.1"]
     if web:
-        command += ["--serve-web", "--bind", "127.0.0.1", "--port", str(port)]
-        command += ["--web-viewer-port", str(web_port)]
-    return [*command, str(path)]
+        command += ["--serve-web", "--port", str(port), "--web-viewer-port", str(web_port)]
+    return [*command, "--", str(path.absolute())]
+
+
+def web_address(port: int, web_port: int) -> str:
+    """The address that opens the served recording: the web viewer told where the data is (the
+    bare web viewer address shows Rerun's welcome page, with nothing loaded)."""
+    data = quote(f"rerun+http://127.0.0.1:{port}/proxy", safe="")
+    return f"http://127.0.0.1:{web_port}/?url={data}"
 
 
 def view_command(args: argparse.Namespace) -> int:
     """Carry out ``motes view``; returns the viewer's exit status."""
     path = Path(args.file)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as error:  # a name too long, a directory that cannot be searched
+        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
+    if not found:
         raise RecordingError(f"{path}: no such recording")
     command = viewer_command(path, args.web, args.port, args.web_port)
     if args.web:
-        print(f"serving {path} at http://127.0.0.1:{args.web_port} (Ctrl-C to stop)", flush=True)
+        address = web_address(args.port, args.web_port)
+        print(f"serving {path}: open {address} (Ctrl-C to stop)", flush=True)
     if args.print_command:
         print(" ".join(command))
         return 0

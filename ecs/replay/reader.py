@@ -1,11 +1,18 @@
 """Read a motes recording (``.rrd``) back into numpy arrays, through ``rerun.chunk.RrdReader``.
 
 The layout written by :mod:`motes.systems.record.recorder` is documented there and in the README.
+A file that is not laid out that way (damaged, crafted, edited) is a :class:`RecordingError`
+with a one-line message, never another exception: frames numbered twice or below 0, frames of
+different particle counts, a state array of the wrong length or under another name, settings
+that are not a JSON object. Rerun's own warnings about the file are not printed.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +22,7 @@ import pyarrow as pa
 import rerun.chunk as rrc
 
 from motes.ecs.errors import MotesError
+from motes.ecs.replay.rerun_binary import rerun_executable
 from motes.systems.record.layout import (
     DYNAMIC_FIELD,
     FRAME,
@@ -24,6 +32,7 @@ from motes.systems.record.layout import (
     SCENE,
     SETTINGS,
     SIM_TIME,
+    SPRINGS,
     STATE,
     STATE_FIELD,
     TOTAL,
@@ -53,6 +62,8 @@ class Recording:
     scene TOML, or None. ``settings``: the effective settings, or {}; ``format``: the format
     version (1 or 2, see :data:`~motes.systems.record.layout.FORMAT_VERSION`).
     ``static_text``: every static text document, by entity path.
+    ``spring_count``: the segments of the first recorded ``/world/springs`` frame (0 when there
+    is none).
     """
 
     path: str
@@ -68,6 +79,7 @@ class Recording:
     dynamic: list[DynamicState] | None = None
     keyframes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     ids: list[np.ndarray] | None = None
+    spring_count: int = 0
 
     @property
     def format(self) -> int:
@@ -113,15 +125,65 @@ class Recording:
         return int(self.keyframes[at])
 
 
-def read_recording(path: str | Path) -> Recording:
-    """Load ``path``; :class:`RecordingError` (one line) if it is missing or unreadable."""
+def read_recording(path: str | Path, verify: bool = False) -> Recording:
+    """Load ``path``; :class:`RecordingError` (one line) if it is missing or unreadable.
+
+    ``verify``: first check the file with ``rerun rrd verify`` in a process of its own (about
+    0.1 s). Some damaged files (one bit flip in sixty, measured) make Rerun's reader abort the
+    process it runs in, which no exception can catch; the command line verifies, so that a
+    damaged file is one line and exit 2, never a crash."""
     path = Path(path)
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such recording")
     try:
-        chunks = list(rrc.RrdReader(path).stream())
+        found = path.is_file()
+    except OSError as error:  # a name too long, a directory that cannot be searched
+        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
+    if not found:
+        raise RecordingError(f"{path}: no such recording")
+    if verify:
+        _verify(path)
+    try:
+        with warnings.catch_warnings():  # Rerun warns about footer-less files: not ours to say
+            warnings.simplefilter("ignore")
+            chunks = list(rrc.RrdReader(path).stream())
     except Exception as error:  # the reader raises several types for damaged files
-        raise RecordingError(f"{path}: cannot read as a Rerun recording: {error}") from None
+        raise RecordingError(
+            f"{path}: cannot read as a Rerun recording: {first_line(error)}"
+        ) from None
+    try:
+        return _recording(path, chunks)
+    except (KeyError, IndexError, TypeError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: not laid out as motes writes it: {first_line(error)}"
+        ) from None
+
+
+def _verify(path: Path) -> None:
+    """RecordingError unless ``rerun rrd verify`` accepts ``path`` (see :func:`read_recording`)."""
+    command = [rerun_executable(), "rrd", "verify", "--", str(path.absolute())]
+    keep = ("PATH", "HOME", "LANG", "LC_ALL", "TMPDIR", "SYSTEMROOT")  # not what a caller set
+    environment = {k: os.environ[k] for k in keep if k in os.environ} | {"RUST_LOG": "off"}
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, env=environment, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise RecordingError(f"{path}: cannot verify: {first_line(error)}") from None
+    if done.returncode != 0:
+        said = [line.strip() for line in (done.stderr + done.stdout).splitlines() if line.strip()]
+        telling = [
+            line for line in said if "panicked at" in line or line.lower().startswith("error")
+        ]
+        why = first_line(RuntimeError((telling or said or [f"exit {done.returncode}"])[0]))
+        raise RecordingError(f"{path}: cannot read as a Rerun recording: damaged ({why})")
+
+
+def first_line(error: BaseException, limit: int = 200) -> str:
+    """The first line of an exception's message, cut to ``limit`` characters (Arrow's messages
+    can span a whole schema)."""
+    lines = str(error).strip().splitlines() or [type(error).__name__]
+    line = lines[0]
+    return line if len(line) <= limit else line[: limit - 3] + "..."
+
+
+def _recording(path: Path, chunks: list[Any]) -> Recording:
     static_text: dict[str, str] = {}
     per_frame: dict[str, list[pa.RecordBatch]] = {}
     for chunk in chunks:
@@ -135,9 +197,9 @@ def read_recording(path: str | Path) -> Recording:
             per_frame.setdefault(chunk.entity_path, []).append(batch)
     if not {PARTICLES, STATE} & set(per_frame):
         raise RecordingError(f"{path}: holds no {PARTICLES} frames (not a motes recording?)")
-    settings_text = static_text.get(SETTINGS)
-    settings = json.loads(settings_text) if settings_text else {}
+    settings = _settings(path, static_text.get(SETTINGS))
     frames, sim_time, points, ids = _picture(path, per_frame)
+    _check_frames(path, frames)
     position = velocity = state_time = dynamic = None
     keyframes = np.zeros(0, dtype=np.int64)
     if STATE in per_frame:
@@ -154,6 +216,7 @@ def read_recording(path: str | Path) -> Recording:
     return Recording(
         str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
         static_text, state_time, dynamic, keyframes, ids,
+        _first_count(per_frame.get(SPRINGS), "LineStrips3D:strips"),
     )  # fmt: skip
 
 
@@ -193,6 +256,39 @@ def _exact(
         raise RecordingError(
             f"{path}: {STATE} is not laid out as motes writes it ({error})"
         ) from None
+
+
+def _check_frames(path: Path, frames: np.ndarray) -> None:
+    """RecordingError unless the frame numbers are distinct and not negative."""
+    if frames.size and frames[0] < 0:
+        raise RecordingError(f"{path}: frame {int(frames[0])} is negative")
+    repeated = np.flatnonzero(np.diff(frames) == 0)
+    if repeated.size:
+        raise RecordingError(f"{path}: frame {int(frames[repeated[0]])} is recorded twice")
+
+
+def _settings(path: Path, text: str | None) -> dict[str, Any]:
+    """The settings JSON object; RecordingError when it is not one."""
+    if not text:
+        return {}
+    try:
+        settings = json.loads(text)
+    except (ValueError, RecursionError) as error:
+        raise RecordingError(f"{path}: {SETTINGS} is not JSON: {first_line(error)}") from None
+    if not isinstance(settings, dict):
+        raise RecordingError(f"{path}: {SETTINGS} is not a JSON object")
+    return settings
+
+
+def _first_count(batches: list[pa.RecordBatch] | None, column: str) -> int:
+    """How many items the first frame of ``column`` holds (0 without the entity)."""
+    if not batches:
+        return 0
+    table = _sorted_table(batches)
+    if column not in table.column_names:
+        return 0
+    first = table.column(column).combine_chunks()[0]
+    return len(first.as_py() or [])
 
 
 def _sorted_table(batches: list[pa.RecordBatch]) -> pa.Table:

@@ -13,6 +13,7 @@ from typing import Any
 
 from motes.components import ContactSettings
 from motes.ecs.errors import SceneError
+from motes.systems.record.layout import FLOAT32_MAX
 
 # The schema's checker and particle entries are passed in (the schema imports this module, so
 # naming their types here would be an import cycle).
@@ -93,7 +94,7 @@ def planes(checker: _Checker, data: dict[str, Any]) -> tuple[PlaneSpec, ...]:
             PlaneSpec(
                 name,
                 normal,
-                checker.number(entry, "offset", where, 0.0),
+                checker.number(entry, "offset", where, 0.0, maximum=FLOAT32_MAX),
                 fraction(checker, entry, "restitution", where),
                 checker.number(entry, "friction", where, 0.0, minimum=0.0),
                 checker.entry_id(entry, where),
@@ -120,7 +121,9 @@ def bonds(
         if ("b" in entry) == ("point" in entry):
             raise checker.fail(where, "b", "give exactly one of b and point")
         b = end(checker, entry, "b", where, by_name) if "b" in entry else None
-        point = checker.vector(entry, "point", where, None) if "point" in entry else None
+        point = None
+        if "point" in entry:
+            point = checker.vector(entry, "point", where, None, maximum=FLOAT32_MAX)
         if b == a:
             raise checker.fail(where, "b", f"joins {a!r} to itself")
         other = by_name[b].position if b is not None else point

@@ -27,7 +27,7 @@ class ReplayOutcome:
 def replay_file(path: str, from_frame: int | None) -> ReplayOutcome:
     """Task: replay ``path`` (from ``from_frame``, if given); a bad file is an outcome."""
     try:
-        return ReplayOutcome(path, replay(read_recording(path), from_frame))
+        return ReplayOutcome(path, replay(read_recording(path, verify=True), from_frame))
     except MotesError as error:
         return ReplayOutcome(path, None, str(error))
 

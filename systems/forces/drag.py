@@ -46,5 +46,17 @@ class DragForce(PerParticleModel):
         rates[rows] = inverse_mass[rows] * (k1 + 2.0 * k2 * speed)
         return rates
 
+    def stable_speed(self, inverse_mass: np.ndarray, dt: float, limit: float) -> float:
+        """The speed (m/s) below which the quadratic term keeps every particle's decay rate
+        times dt under ``limit``: (limit / (w dt) - k1) / (2 k2) at the least favourable
+        particle; inf if no particle has a quadratic term."""
+        rows = self.table.rows
+        k1, k2, w = self.table.field("k1"), self.table.field("k2"), inverse_mass[rows]
+        quadratic = (k2 > 0.0) & (w > 0.0)
+        if not quadratic.any():
+            return float("inf")
+        k1, k2, w = k1[quadratic], k2[quadratic], w[quadratic]
+        return max(0.0, float(np.min((limit / (w * dt) - k1) / (2.0 * k2))))
+
     def describe(self) -> str:
         return f"{self.table.count} particles with drag"

@@ -129,6 +129,7 @@ class ImplicitEuler(Integrator):
     convergence_order = 1
     stable_omega_dt = math.inf
     explicit_omega_dt = 2.0  # pairwise gravity and drag are stepped by semi-implicit Euler in it
+    stable_decay_dt = 2.0  # drag is in f0 only (explicit): v1 = v0 + h f0 / m, as in Euler
     summary = (
         "order 1, 1 force evaluation + a CG solve on df/dx, not symplectic: energy decays, "
         "stable at any dt for springs, anchors and buoyancy (Baraff-Witkin)"

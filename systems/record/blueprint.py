@@ -13,6 +13,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from motes.systems.record import layout
+from motes.systems.record.layout import FLOAT32_MAX
 
 LOOK_FROM = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
 """Direction from the target to the eye: in front (-y), a little right (+x) and above (+z)."""
@@ -31,15 +32,19 @@ LEGEND = "/legend"
 """Static ``TextDocument`` (markdown): what the colours mean."""
 
 
-def eye(bounds: np.ndarray) -> rrb.EyeControls3D:
+def eye(bounds: np.ndarray) -> rrb.EyeControls3D | None:
     """An orbital eye framing ``bounds`` (float64 (2, 3): lower and upper corner, m): looking at
     their centre along :data:`LOOK_FROM`, from the distance at which all eight corners fit
-    :data:`FIELD_OF_VIEW`, times :data:`MARGIN`."""
+    :data:`FIELD_OF_VIEW`, times :data:`MARGIN`. None (the viewer's own camera) when the eye
+    would stand beyond what the blueprint's float32 holds."""
     lower, upper = bounds
-    target = 0.5 * (lower + upper)
+    target = 0.5 * lower + 0.5 * upper
+    position = target + distance(bounds) * LOOK_FROM
+    if not np.all(np.abs(position) <= FLOAT32_MAX):
+        return None
     return rrb.EyeControls3D(
-        kind=rrb.Eye3DKind.Orbital, position=target + distance(bounds) * LOOK_FROM,
-        look_target=target, eye_up=[0.0, 0.0, 1.0],
+        kind=rrb.Eye3DKind.Orbital, position=position, look_target=target,
+        eye_up=[0.0, 0.0, 1.0],
     )  # fmt: skip
 
 
@@ -56,8 +61,11 @@ def distance(bounds: np.ndarray) -> float:
     return MARGIN * max(float(needed.max()), 0.1)
 
 
-def default_blueprint(bounds: np.ndarray | None = None, energy: bool = True) -> rrb.Blueprint:
-    """The 3D world (framing ``bounds`` if given) beside the energy plot over the legend."""
+def default_blueprint(
+    bounds: np.ndarray | None = None, energy: bool = True, contacts: bool = False
+) -> rrb.Blueprint:
+    """The 3D world (framing ``bounds`` if given) beside the energy plot, the contact plot (with
+    ``contacts``: the count, and the deepest overlap) and the legend."""
     world = rrb.Spatial3DView(
         origin=layout.WORLD, name="world", eye_controls=None if bounds is None else eye(bounds)
     )
@@ -68,8 +76,11 @@ def default_blueprint(bounds: np.ndarray | None = None, energy: bool = True) -> 
                 origin=layout.ENERGY, name="energy (J)", plot_legend=rrb.PlotLegend(visible=True)
             )
         )
+    if contacts:  # two plots: a count and a length do not share an axis
+        side.append(rrb.TimeSeriesView(origin=layout.CONTACT_COUNT, name="contacts"))
+        side.append(rrb.TimeSeriesView(origin=layout.MAX_PENETRATION, name="deepest overlap (m)"))
     side.append(rrb.TextDocumentView(origin=LEGEND, name="legend"))
-    shares = [3, 1] if energy else [1]
+    shares = [3] * (len(side) - 1) + [1]
     return rrb.Blueprint(
         rrb.Horizontal(world, rrb.Vertical(*side, row_shares=shares), column_shares=[3, 2]),
         collapse_panels=True,

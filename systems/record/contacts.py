@@ -38,10 +38,10 @@ def constraint_system(world: World) -> object | None:
 
 def plane_boxes(normal: np.ndarray, offset: np.ndarray, position: np.ndarray) -> rr.Boxes3D:
     """One thin box per plane, centred on the particles' centroid projected onto it, spanning
-    1.5 times their extent (at least 2 m) in the plane: float64 (P, 3) unit normals, (P,) m."""
+    1.5 times their extent (at least 0.2 m) in the plane: float64 (P, 3) unit normals, (P,) m."""
     centroid = position.mean(axis=0) if position.shape[0] else np.zeros(3)
     extent = float(np.ptp(position, axis=0).max()) if position.shape[0] > 1 else 0.0
-    half = max(0.75 * extent, 1.0)
+    half = max(0.75 * extent, 0.1)  # around the particles, not across the whole scene
     centres = centroid - ((normal @ centroid) - offset)[:, None] * normal
     # The rotation that takes +z to the normal: axis z x n, angle acos(n_z), as a quaternion.
     axis = np.column_stack([-normal[:, 1], normal[:, 0], np.zeros(normal.shape[0])])

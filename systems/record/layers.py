@@ -14,11 +14,12 @@ import numpy as np
 import pyarrow as pa
 import rerun as rr
 
-from motes.components import Buoyancy, Cable, Emitter, Gravitating, Plane, Radius, Rod
+from motes.components import Anchor, Buoyancy, Cable, Emitter, Gravitating, Plane, Radius, Rod
 from motes.ecs.world import World
 from motes.systems.record import layout
 from motes.systems.record.columns import POINT
 from motes.systems.record.figure import Figure, LinkSet
+from motes.systems.record.layout import FLOAT32_MAX
 
 MOVABLE = 0x8CC8FFFF
 IMMOVABLE = 0x5A5F6EFF
@@ -36,10 +37,40 @@ def points_array(position: np.ndarray) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(flat, type=POINT)
 
 
+def static_geometry_problem(world: World) -> str | None:
+    """What in the static geometry a recording draws (radii, anchor points, liquid surfaces,
+    planes, rod and cable points) float32 cannot hold, naming the entity; None when it all fits."""
+    radii, _ = particle_looks(world, exact=True)
+    bad = np.flatnonzero(~(np.abs(radii) <= FLOAT32_MAX))
+    if bad.size:
+        label = world.label(int(world.entity_ids[bad[0]]))
+        return f"{label}: its drawn radius {radii[bad[0]]:.3g} m is beyond float32"
+    for entity, anchor in world.query(Anchor):
+        if not np.all(np.abs(anchor.point) <= FLOAT32_MAX):
+            return f"{world.label(entity)}: anchor: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
+    for entity, plane in world.query(Plane):
+        if not abs(plane.offset) <= FLOAT32_MAX:
+            return f"{world.label(entity)}: plane: offset: beyond float32 ({FLOAT32_MAX:.3g} m)"
+    for kind in (Rod, Cable):
+        for entity, bond in world.query(kind):
+            if bond.point is not None and not np.all(np.abs(bond.point) <= FLOAT32_MAX):
+                what = f"{kind.kind}: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
+                return f"{world.label(entity)}: {what}"
+    surfaces = liquid_surfaces(world)
+    if surfaces is not None and not np.all(np.abs(surfaces[0]) <= FLOAT32_MAX):
+        return f"buoyancy: liquid_height: a liquid surface is beyond float32 ({FLOAT32_MAX:.3g} m)"
+    return None
+
+
 def log_static(stream: rr.RecordingStream, world: World, figure: Figure, dynamic: bool) -> None:
     """View coordinates, particle sizes and colours, anchor points and liquid surfaces.
 
-    A changing world's particles come and go, so they share one size and colour."""
+    A changing world's particles come and go, so they share one size and colour. ``ValueError``
+    if float32 cannot hold them (:func:`static_geometry_problem`): a recording never holds a
+    non-finite value."""
+    problem = static_geometry_problem(world)
+    if problem is not None:
+        raise ValueError(f"cannot record: {problem}")
     stream.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     radii, colours = particle_looks(world)
     if dynamic:
@@ -63,9 +94,9 @@ def log_static(stream: rr.RecordingStream, world: World, figure: Figure, dynamic
         )
 
 
-def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
-    """Radii (m, float32 (N,)) and packed colours (uint32 (N,)) of the live particles, in
-    entity-id order.
+def particle_looks(world: World, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Radii (m, float32 (N,); float64 with ``exact``) and packed colours (uint32 (N,)) of the
+    live particles, in entity-id order.
 
     A sphere (:class:`~motes.components.Radius`) is drawn true to size, a buoyant particle as
     the sphere of its volume; others scale with the cube root of their mass relative to the
@@ -82,13 +113,17 @@ def particle_looks(world: World) -> tuple[np.ndarray, np.ndarray]:
     mass = columns.mass[rows]
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
-    scale = np.cbrt(np.where(finite, mass, median) / median)
+    with np.errstate(over="ignore", under="ignore"):  # a mass ratio beyond float64 is clipped
+        scale = np.cbrt(np.where(finite, mass, median) / median)
     radii = np.where(finite, base * np.clip(scale, 0.5, 2.0), base * IMMOVABLE_SCALE)
     buoys = world.table(Buoyancy)
-    radii[order[buoys.rows]] = np.cbrt(3.0 * buoys.field("volume") / (4.0 * np.pi))
+    volume = buoys.field("volume")
+    radii[order[buoys.rows]] = np.cbrt(volume * (3.0 / (4.0 * np.pi)))  # 3 V could overflow
     spheres = world.table(Radius)
     sized = spheres.field("metres") > 0.0
     radii[order[spheres.rows[sized]]] = spheres.field("metres")[sized]  # true to size
+    if exact:
+        return radii, np.zeros(0, dtype=np.uint32)
     colours = np.full(rows.shape[0], MOVABLE, dtype=np.uint32)
     colours[~finite] = IMMOVABLE
     colours[order[world.table(Gravitating).rows]] = GRAVITATING
@@ -107,9 +142,10 @@ def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
         rows = buoys.rows[heights == height]
         lo, hi = position[rows, :2].min(axis=0), position[rows, :2].max(axis=0)
         margin = 0.5 * max(float((hi - lo).max()), 1.0)
-        centres.append([*(0.5 * (lo + hi)), height])
+        centres.append([*(0.5 * lo + 0.5 * hi), height])
         half_sizes.append([*(0.5 * (hi - lo) + margin), 0.0])
-    return np.array(centres), np.array(half_sizes)
+    # A surface wider than float32 holds is drawn as wide as it can be (centres are checked).
+    return np.array(centres), np.minimum(np.array(half_sizes), FLOAT32_MAX)
 
 
 def scene_bounds(world: World, figure: Figure, particles: bool = True) -> np.ndarray | None:

@@ -29,6 +29,7 @@ import rerun as rr
 from motes.components import Emitter, Lifetime
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
+from motes.systems.guard import check_initial_state
 from motes.systems.record import blueprint, layout
 from motes.systems.record.contacts import ContactLayer
 from motes.systems.record.figure import Figure, structure_key
@@ -109,6 +110,7 @@ class RerunRecorder:
     def begin(self, world: World, scene_text: str | None, settings: dict[str, Any]) -> None:
         """Log the static scene (when there is one), the settings, the geometry, the legend and
         the blueprint, then the current state as a keyframe."""
+        check_initial_state(world)  # a recording never holds a non-finite value
         stream = self.stream
         if scene_text is not None:
             stream.log(
@@ -163,6 +165,12 @@ class RerunRecorder:
         if self._error is not None:
             self.close()
         assert self._ring is not None, "begin() first"
+        frame, time = world.frame, world.time
+        if not (0 <= frame <= layout.MAX_FRAME and abs(time) <= layout.MAX_SIM_TIME_S):
+            raise ValueError(
+                f"cannot record frame {frame} at t = {time:g} s: beyond the recording's "
+                f"timelines (frames <= {layout.MAX_FRAME}, |t| <= {layout.MAX_SIM_TIME_S:.3g} s)"
+            )
         figure = self._refresh(world)
         slot = self._ring.take(world)
         slot.keyframe = self.frames_logged % self.keyframe_every == 0
@@ -265,7 +273,41 @@ class RerunRecorder:
         framed = None
         if boxes:
             framed = np.array([np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)])
-        blueprint.send(self.stream, blueprint.default_blueprint(framed, "energy" in self.layers))
+        energy, contacts = "energy" in self.layers, self._contacts is not None
+        blueprint.send(self.stream, blueprint.default_blueprint(framed, energy, contacts))
 
 
-__all__ = ["DEFAULT_KEYFRAME_EVERY", "LAYERS", "RerunRecorder", "checked_layers"]
+STATIC_BYTES = 60_000
+"""About what a recording holds before its first frame, besides the scene text: the blueprint,
+settings, legend, view and static geometry, and the footer."""
+
+
+def estimated_frame_bytes(
+    world: World, layers: Iterable[str] = LAYERS, keyframe_every: int = DEFAULT_KEYFRAME_EVERY
+) -> int:
+    """About how many bytes one recorded frame of ``world`` adds to a recording.
+
+    From the layout: float32 points (12 B a particle) and, in a changing world, int64 ids (8 B);
+    a float32 segment and a colour per spring and anchor (28 B); the float64 exact state (48 B a
+    particle, 80 B in a changing world) on one frame in ``keyframe_every``; the energies; plus
+    Rerun's framing, shared by the frames of a chunk. Rerun's LZ4 compresses some of it
+    (colours, ids), so this errs high; ``tests/system/test_run_output.py`` checks it against
+    what the built-in scenes write.
+    """
+    chosen = checked_layers(layers)
+    figure = Figure.of(world)
+    particles = world.particle_count()
+    changing = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
+    size = 64  # the energies and the chunk framing a frame shares
+    if "points" in chosen:
+        size += (20 if changing else 12) * particles
+    if "springs" in chosen:
+        size += 28 * (figure.springs.count + figure.anchors.count)
+    size += ((80 if changing else 48) * particles + 8) // max(keyframe_every, 1)
+    return size
+
+
+__all__ = [
+    "DEFAULT_KEYFRAME_EVERY", "LAYERS", "STATIC_BYTES", "RerunRecorder", "checked_layers",
+    "estimated_frame_bytes",
+]  # fmt: skip

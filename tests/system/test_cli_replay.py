@@ -127,6 +127,7 @@ def test_running_a_builtin_scene_never_touches_its_golden_file(tmp_path, monkeyp
 def test_interrupted_run_keeps_a_valid_recording(tmp_path, sig, status):
     out = tmp_path / "long.rrd"
     args = ["run", "cloth", "--frames", "10000000", "--record-every", "50", "--out", str(out)]
+    args += ["--max-bytes", "0"]  # a run left going, as a user might
     process = subprocess.Popen([*MOTES, *args], stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list(tmp_path.glob(".long.rrd.*.tmp")) and time.monotonic() < deadline:
@@ -149,6 +150,8 @@ def test_view_serves_the_web_viewer_on_loopback(recording, tmp_path):
         [*MOTES, "view", str(recording), "--web", "--print-command"], capture_output=True, text=True
     )
     assert "--bind 127.0.0.1" in printed.stdout and "--serve-web" in printed.stdout
+    # the address printed loads the recording (the bare one shows Rerun's welcome page)
+    assert "?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A9876%2Fproxy" in printed.stdout
     process = subprocess.Popen(
         [*MOTES, "view", str(recording), "--web", "--port", "19876", "--web-port", "19090"],
         stdout=subprocess.PIPE,
