@@ -80,7 +80,8 @@ def default_blueprint(
         side.append(rrb.TimeSeriesView(origin=layout.CONTACT_COUNT, name="contacts"))
         side.append(rrb.TimeSeriesView(origin=layout.MAX_PENETRATION, name="deepest overlap (m)"))
     side.append(rrb.TextDocumentView(origin=LEGEND, name="legend"))
-    shares = [3] * (len(side) - 1) + [1]
+    # the energy plot tallest, the contact plots small, the legend tall enough to read
+    shares = ([3] if energy else []) + ([1, 1] if contacts else []) + [2 if contacts else 1]
     return rrb.Blueprint(
         rrb.Horizontal(world, rrb.Vertical(*side, row_shares=shares), column_shares=[3, 2]),
         collapse_panels=True,
