@@ -26,7 +26,7 @@ import numba
 import numpy as np
 import rerun as rr
 
-from motes.components import Emitter, Lifetime
+from motes.components import Emitter, Lifetime, Plane, Radius
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.guard import check_initial_state
@@ -98,6 +98,7 @@ class RerunRecorder:
         self._worker: threading.Thread | None = None
         self._contacts: ContactLayer | None = None
         self._contacts_version = -1  # the world version the contact layer was gathered at
+        self._collides = False  # the world has had spheres or planes (the contact plots)
         self._threads: int | None = None  # the thread count to give back on close
         self._fixed_bounds: np.ndarray | None = None  # of anchor points and emitters
 
@@ -214,6 +215,9 @@ class RerunRecorder:
         ends may have moved); with ``static``, its planes are logged too."""
         if static or world.version != self._contacts_version:
             self._contacts, self._contacts_version = ContactLayer.of(world), world.version
+            if self._contacts is not None and not self._collides:  # spheres or planes yet?
+                spheres = world.table(Radius).field("metres")
+                self._collides = bool(world.query(Plane)) or bool((spheres > 0.0).any())
             if static and self._contacts is not None:
                 self._contacts.log_static(self.stream, world)
         return self._contacts
@@ -273,7 +277,8 @@ class RerunRecorder:
         framed = None
         if boxes:
             framed = np.array([np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)])
-        energy, contacts = "energy" in self.layers, self._contacts is not None
+        # contact plots for a world where contacts can happen (rods and cables alone: none)
+        energy, contacts = "energy" in self.layers, self._contacts is not None and self._collides
         blueprint.send(self.stream, blueprint.default_blueprint(framed, energy, contacts))
 
 

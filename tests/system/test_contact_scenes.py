@@ -166,3 +166,36 @@ def test_check_reports_the_tunnelling_limit_and_warns_above_it(capsys):
     assert main(["check", "bounce"]) == 0
     captured = capsys.readouterr()
     assert "no tunnelling" in captured.out and "warning" not in captured.err
+
+
+@pytest.mark.parametrize(("name", "plots"), [("box", True), ("rope-bridge", False)])
+def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
+    name, plots, tmp_path, monkeypatch
+):
+    """Spheres or planes: the contact count and overlap plots; rods and cables alone: none."""
+    import rerun as rr
+
+    from motes.ecs.scene import builtin
+    from motes.ecs.scene.build import build_world
+    from motes.ecs.scene.schema import load_scene
+    from motes.systems.record import blueprint
+    from motes.systems.record.recorder import RerunRecorder
+
+    asked: list[bool] = []
+    original = blueprint.default_blueprint
+
+    def spy(bounds=None, energy=True, contacts=False):
+        asked.append(contacts)
+        return original(bounds, energy, contacts)
+
+    monkeypatch.setattr(blueprint, "default_blueprint", spy)
+    world, _ = build_world(load_scene(builtin.resolve(name)))
+    stream = rr.RecordingStream("motes-test")
+    stream.save(tmp_path / "b.rrd")
+    recorder = RerunRecorder(stream)
+    world.add_system(recorder)
+    recorder.begin(world, None, {})
+    world.run(3, 1 / 600)
+    recorder.close()
+    stream.disconnect()
+    assert asked == [plots]
