@@ -23,10 +23,49 @@ from typing import Any
 import esper
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 from motes.ecs import World
 from motes.ecs.scene.cloth import Cloth
 from motes.ecs.study.problems import oscillator as oscillator_world
+
+settings.register_profile(
+    "motes-fuzz",
+    max_examples=int(os.environ.get("MOTES_FUZZ_EXAMPLES", "200")),
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[
+        HealthCheck.too_slow,
+        HealthCheck.data_too_large,
+        HealthCheck.function_scoped_fixture,  # the fuzzers' fixtures are pure functions
+    ],
+)
+"""The fuzzers' settings (``settings.get_profile("motes-fuzz")``; not loaded for other tests):
+derandomised, ``MOTES_FUZZ_EXAMPLES`` examples (default 200)."""
+
+STIFF_SCENE = """\
+[world]
+dt = 0.05
+frames = 500
+gravity = [0.0, 0.0, 0.0]
+
+[[particles]]
+name = "wall"
+position = [0.0, 0.0, 0.0]
+mass = inf
+
+[[particles]]
+name = "bead"
+position = [1.2, 0.0, 0.0]
+mass = 1.0
+
+[[springs]]
+a = "wall"
+b = "bead"
+stiffness = 10000.0
+rest_length = 1.0
+"""
 
 REPOSITORY = Path(__file__).resolve().parent.parent
 GOLDEN_DIR = REPOSITORY / "replays" / "golden"
@@ -157,6 +196,13 @@ def recorded_values() -> Callable[[Path], tuple[int, list[str]]]:
         return count, bad
 
     return scan
+
+
+@pytest.fixture
+def stiff_scene() -> str:
+    """A scene that blows up within a few frames (k = 10,000 N/m on 1 kg at dt = 0.05 s, far
+    above its stable dt of 0.02 s), with a warning first."""
+    return STIFF_SCENE
 
 
 @pytest.fixture

@@ -20,11 +20,10 @@ import threading
 import uuid
 from dataclasses import dataclass
 from typing import Any
-from urllib.parse import quote
 
 import rerun as rr
 
-from motes.ecs.cli.view import rerun_executable
+from motes.ecs.cli.view import grpc_url, rerun_executable, web_address
 from motes.ecs.errors import SceneError
 from motes.ecs.replay.session import has_display
 
@@ -54,7 +53,7 @@ def watch_from(args: argparse.Namespace) -> Watch | None:
         raise SceneError(f"--{chosen[0]} and --{chosen[1]}: choose one way to watch")
     if not chosen:
         return None
-    local = f"rerun+http://127.0.0.1:{args.grpc_port}/proxy"
+    local = grpc_url(args.grpc_port)
     if chosen[0] == "connect":
         if not args.connect.startswith(SCHEMES):
             raise SceneError(
@@ -82,7 +81,7 @@ def start(watch: Watch, grpc_port: int) -> None:
         watch.server = subprocess.Popen(
             command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
         )
-        watch.address = f"http://127.0.0.1:{watch.web_port}/?url={quote(watch.url, safe='')}"
+        watch.address = web_address(grpc_port, watch.web_port)
         print(f"watch live at {watch.address}", flush=True)
 
 

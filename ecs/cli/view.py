@@ -26,11 +26,16 @@ def viewer_command(path: Path, web: bool, port: int, web_port: int) -> list[str]
     return [*command, "--", str(path.absolute())]
 
 
+def grpc_url(port: int) -> str:
+    """The Rerun gRPC URL of a server on 127.0.0.1 at ``port``."""
+    return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
 def web_address(port: int, web_port: int) -> str:
-    """The address that opens the served recording: the web viewer told where the data is (the
-    bare web viewer address shows Rerun's welcome page, with nothing loaded)."""
-    data = quote(f"rerun+http://127.0.0.1:{port}/proxy", safe="")
-    return f"http://127.0.0.1:{web_port}/?url={data}"
+    """The address that opens what a server serves (gRPC ``port``, web viewer ``web_port``): the
+    web viewer told where the data is (the bare web viewer address shows Rerun's welcome page,
+    with nothing loaded)."""
+    return f"http://127.0.0.1:{web_port}/?url={quote(grpc_url(port), safe='')}"
 
 
 def view_command(args: argparse.Namespace) -> int:

@@ -306,9 +306,17 @@ def plot_problem(axis: Axes, result: StudyResult, problem: str) -> None:
 
 def write_outputs(result: StudyResult, out: Path) -> list[Path]:
     """Write study.csv, study.md and study.png into ``out`` (made if missing)."""
+    return write_study_files(result.rows, markdown(result), lambda path: plot(result, path), out)
+
+
+def write_study_files(
+    rows: Iterable[StudyRow], text: str, draw: Callable[[Path], None], out: Path
+) -> list[Path]:
+    """``rows`` to study.csv, ``text`` to study.md and ``draw(path)`` to study.png in ``out``
+    (made if missing), for the five problems' study and a scene's alike; the three paths."""
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / "study.csv", out / "study.md", out / "study.png"]
-    write_csv(result.rows, paths[0])
-    paths[1].write_text(markdown(result))
-    plot(result, paths[2])
+    write_csv(rows, paths[0])
+    paths[1].write_text(text)
+    draw(paths[2])
     return paths

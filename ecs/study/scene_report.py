@@ -12,8 +12,8 @@ import math
 from collections.abc import Iterable
 from pathlib import Path
 
-from motes.ecs.study.report import sci, table_row, workers
-from motes.ecs.study.rows import StudyRow, write_csv
+from motes.ecs.study.report import sci, table_row, workers, write_study_files
+from motes.ecs.study.rows import StudyRow
 from motes.ecs.study.scene_study import ROUNDING, SceneStudyResult
 
 TARGETS = (1e-3, 1e-5)
@@ -181,12 +181,7 @@ def plot(result: SceneStudyResult, path: Path) -> None:
 
 def write_outputs(result: SceneStudyResult, out: Path) -> list[Path]:
     """Write study.csv, study.md and study.png into ``out`` (made if missing)."""
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [out / "study.csv", out / "study.md", out / "study.png"]
-    write_csv(result.rows, paths[0])
-    paths[1].write_text(markdown(result))
-    plot(result, paths[2])
-    return paths
+    return write_study_files(result.rows, markdown(result), lambda path: plot(result, path), out)
 
 
 def summary(result: SceneStudyResult) -> list[str]:

@@ -13,11 +13,13 @@ from dataclasses import dataclass
 import numpy as np
 import rerun as rr
 
+from motes.components import Plane
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.constraints.solver import Links
 from motes.systems.constraints.system import gather_links, gather_planes
 from motes.systems.record import layout
+from motes.systems.record.layout import FLOAT32_MAX
 
 PLANE_COLOUR = [150, 150, 160, 70]
 ROD_COLOUR = 0xB4B4B4FF
@@ -92,7 +94,20 @@ class ContactLayer:
         return None if system is None else cls(system, gather_links(world)[0])
 
     def log_static(self, stream: rr.RecordingStream, world: World) -> None:
+        """The planes' boxes; ``ValueError`` if a plane or the fixed point of a rod or cable is
+        beyond what float32 holds (a recording never holds a non-finite value)."""
         planes = gather_planes(world)
+        far_bonds = ~(np.abs(self.links.point) <= FLOAT32_MAX).all(axis=1)
+        if far_bonds.any():
+            entity = int(gather_links(world)[1][far_bonds][0])
+            kind = "cable" if self.links.is_cable[far_bonds][0] else "rod"
+            what = f"{kind}: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
+            raise ValueError(f"cannot record: {world.label(entity)}: {what}")
+        far_planes = ~(np.abs(planes.offset) <= FLOAT32_MAX)
+        if far_planes.any():
+            entity = world.query(Plane)[int(np.flatnonzero(far_planes)[0])][0]
+            what = f"plane: offset: beyond float32 ({FLOAT32_MAX:.3g} m)"
+            raise ValueError(f"cannot record: {world.label(entity)}: {what}")
         if not planes.offset.shape[0]:
             return
         position = world.positions

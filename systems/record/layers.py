@@ -38,24 +38,19 @@ def points_array(position: np.ndarray) -> pa.Array:
 
 
 def static_geometry_problem(world: World) -> str | None:
-    """What in the static geometry a recording draws (radii, anchor points, liquid surfaces,
-    planes, rod and cable points) float32 cannot hold, naming the entity; None when it all fits."""
+    """What in the static geometry a recording draws (radii, anchor points, liquid surfaces)
+    float32 cannot hold, naming the entity; None when it all fits. (Planes and the fixed points
+    of rods and cables: :meth:`~motes.systems.record.contacts.ContactLayer.log_static`.)"""
     radii, _ = particle_looks(world, exact=True)
     bad = np.flatnonzero(~(np.abs(radii) <= FLOAT32_MAX))
     if bad.size:
         label = world.label(int(world.entity_ids[bad[0]]))
         return f"{label}: its drawn radius {radii[bad[0]]:.3g} m is beyond float32"
-    for entity, anchor in world.query(Anchor):
-        if not np.all(np.abs(anchor.point) <= FLOAT32_MAX):
-            return f"{world.label(entity)}: anchor: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
-    for entity, plane in world.query(Plane):
-        if not abs(plane.offset) <= FLOAT32_MAX:
-            return f"{world.label(entity)}: plane: offset: beyond float32 ({FLOAT32_MAX:.3g} m)"
-    for kind in (Rod, Cable):
-        for entity, bond in world.query(kind):
-            if bond.point is not None and not np.all(np.abs(bond.point) <= FLOAT32_MAX):
-                what = f"{kind.kind}: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
-                return f"{world.label(entity)}: {what}"
+    anchors = world.table(Anchor)
+    far = ~(np.abs(anchors.field("point")) <= FLOAT32_MAX).all(axis=1)
+    if far.any():
+        entity = int(anchors.entities[far].min())
+        return f"{world.label(entity)}: anchor: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
     surfaces = liquid_surfaces(world)
     if surfaces is not None and not np.all(np.abs(surfaces[0]) <= FLOAT32_MAX):
         return f"buoyancy: liquid_height: a liquid surface is beyond float32 ({FLOAT32_MAX:.3g} m)"

@@ -26,9 +26,10 @@ import numba
 import numpy as np
 import rerun as rr
 
-from motes.components import Emitter, Lifetime, Plane, Radius
+from motes.components import Plane, Radius
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
+from motes.systems.emit.system import Emit
 from motes.systems.guard import check_initial_state
 from motes.systems.record import blueprint, layout
 from motes.systems.record.contacts import ContactLayer
@@ -120,7 +121,7 @@ class RerunRecorder:
         self.log_settings(settings)
         world.columns  # noqa: B018  (builds the world, which calls rebuild() on its systems)
         if self._changing is None:
-            self.dynamic = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
+            self.dynamic = Emit.wanted(world)  # emitters or lifetimes: particles come and go
         figure = self._refresh(world)
         strain = strain_scale(world, figure)
         self.writer = FrameWriter(stream, self.layers, Strain(strain))
@@ -302,7 +303,7 @@ def estimated_frame_bytes(
     chosen = checked_layers(layers)
     figure = Figure.of(world)
     particles = world.particle_count()
-    changing = world.table(Lifetime).count > 0 or bool(world.query(Emitter))
+    changing = Emit.wanted(world)
     size = 64  # the energies and the chunk framing a frame shares
     if "points" in chosen:
         size += (20 if changing else 12) * particles

@@ -181,34 +181,8 @@ def test_bad_override_is_rejected_before_running(tmp_path, capsys):
     assert not (tmp_path / "x.rrd").exists()
 
 
-STIFF = textwrap.dedent(
-    """\
-    [world]
-    dt = 0.05
-    frames = 500
-    gravity = [0.0, 0.0, 0.0]
-
-    [[particles]]
-    name = "wall"
-    position = [0.0, 0.0, 0.0]
-    mass = inf
-
-    [[particles]]
-    name = "bead"
-    position = [1.2, 0.0, 0.0]
-    mass = 1.0
-
-    [[springs]]
-    a = "wall"
-    b = "bead"
-    stiffness = 10000.0
-    rest_length = 1.0
-    """
-)
-
-
-def test_blow_up_stops_with_one_line_and_keeps_a_valid_recording(tmp_path, capsys):
-    scene, out = write(tmp_path, STIFF), tmp_path / "boom.rrd"
+def test_blow_up_stops_with_one_line_and_keeps_a_valid_recording(tmp_path, capsys, stiff_scene):
+    scene, out = write(tmp_path, stiff_scene), tmp_path / "boom.rrd"
     status, _, err = run([str(scene), "--out", str(out)], capsys)
     assert status == 3
     lines = err.strip().splitlines()

@@ -18,13 +18,12 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import os
 import tempfile
 import warnings
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from motes.ecs.cli.main import main
@@ -35,18 +34,8 @@ from motes.ecs.world import World
 
 pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
 
-EXAMPLES = int(os.environ.get("MOTES_FUZZ_EXAMPLES", "200"))
-FUZZ = settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[
-        HealthCheck.too_slow,
-        HealthCheck.data_too_large,
-        HealthCheck.function_scoped_fixture,  # the fixtures used are pure functions, safe to share
-    ],
-)
+FUZZ = settings(settings.get_profile("motes-fuzz"))  # registered in tests/conftest.py
+EXAMPLES = FUZZ.max_examples
 MAX_STEPS = 10_000
 """More steps than any scene here asks for (the settings strategies keep frames <= 400)."""
 

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from motes.ecs.cli.main import main
@@ -44,20 +44,10 @@ from motes.ecs.world import World
 
 pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
 
-EXAMPLES = int(os.environ.get("MOTES_FUZZ_EXAMPLES", "200"))
+FUZZ = settings(settings.get_profile("motes-fuzz"))  # registered in tests/conftest.py
+EXAMPLES = FUZZ.max_examples
 ALL_INTEGRATORS = os.environ.get("MOTES_FUZZ_ALL_INTEGRATORS") == "1"
 INTEGRATORS = sorted(integrators())
-FUZZ = settings(
-    max_examples=EXAMPLES,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[
-        HealthCheck.too_slow,
-        HealthCheck.data_too_large,
-        HealthCheck.function_scoped_fixture,  # recorded_values: a pure function, safe to share
-    ],
-)
 PREVIOUS = b"a recording from an earlier run"
 
 # --- values ----------------------------------------------------------------------------------

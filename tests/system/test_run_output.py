@@ -12,7 +12,6 @@ import os
 import signal
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -24,31 +23,6 @@ from motes.ecs.world import World
 from motes.systems.record.recorder import RerunRecorder
 
 RERUN = Path(sys.executable).parent / "rerun"
-
-STIFF = textwrap.dedent(
-    """\
-    [world]
-    dt = 0.05
-    frames = 500
-    gravity = [0.0, 0.0, 0.0]
-
-    [[particles]]
-    name = "wall"
-    position = [0.0, 0.0, 0.0]
-    mass = inf
-
-    [[particles]]
-    name = "bead"
-    position = [1.2, 0.0, 0.0]
-    mass = 1.0
-
-    [[springs]]
-    a = "wall"
-    b = "bead"
-    stiffness = 10000.0
-    rest_length = 1.0
-    """
-)
 
 
 def verified(path: Path) -> bool:
@@ -77,10 +51,10 @@ def leftovers(directory: Path) -> list[str]:
     return sorted(p.name for p in directory.iterdir() if p.name.startswith("."))
 
 
-def test_a_blow_up_never_replaces_an_existing_recording(tmp_path, previous, capsys):
+def test_a_blow_up_never_replaces_an_existing_recording(tmp_path, previous, capsys, stiff_scene):
     before = previous.read_bytes()
     scene = tmp_path / "stiff.toml"
-    scene.write_text(STIFF)
+    scene.write_text(stiff_scene)
     partial = tmp_path / "golden.partial.rrd"
     partial.write_bytes(b"an older partial recording")
     status, _, err = run([str(scene), "--out", str(previous)], capsys)
@@ -88,7 +62,7 @@ def test_a_blow_up_never_replaces_an_existing_recording(tmp_path, previous, caps
     assert previous.read_bytes() == before
     assert verified(partial)
     kept = read_recording(partial)
-    assert kept.scene_text == STIFF and len(kept.frames) > 3
+    assert kept.scene_text == stiff_scene and len(kept.frames) > 3
     assert err[0].startswith("warning: ")
     assert len(err) == 2, err  # the warning, then the one line of the blow-up
     assert "blew up at frame" in err[1] and f"kept {len(kept.frames)} recorded frames" in err[1]
@@ -96,9 +70,11 @@ def test_a_blow_up_never_replaces_an_existing_recording(tmp_path, previous, caps
     assert leftovers(tmp_path) == []
 
 
-def test_a_blow_up_with_nothing_at_the_output_path_keeps_its_frames_there(tmp_path, capsys):
+def test_a_blow_up_with_nothing_at_the_output_path_keeps_its_frames_there(
+    tmp_path, capsys, stiff_scene
+):
     scene, out = tmp_path / "stiff.toml", tmp_path / "new.rrd"
-    scene.write_text(STIFF)
+    scene.write_text(stiff_scene)
     status, _, err = run([str(scene), "--out", str(out)], capsys)
     assert status == 3
     assert verified(out) and not (tmp_path / "new.partial.rrd").exists()
