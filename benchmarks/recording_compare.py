@@ -72,7 +72,12 @@ def timed(world, steps: int, every: int | None, path: Path):
 def main() -> None:
     grid, steps, repeats = (int(a) for a in sys.argv[1:4])
     numba.set_num_threads(max(1, numba.config.NUMBA_NUM_THREADS - 1))  # as while recording
-    folder = Path(tempfile.mkdtemp())
+    with tempfile.TemporaryDirectory(prefix="motes-bench-") as name:
+        compare(grid, steps, repeats, Path(name))
+
+
+def compare(grid: int, steps: int, repeats: int, folder: Path) -> None:
+    """Plain against recorded runs of the cloth, every 10th and 60th step."""
     print(f"motes from {next(iter(motes.__path__))}")
     for every in (10, 60):
         plain, recorded = [], []

@@ -29,6 +29,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 DT = 1 / 600
 
 
+# Removed when the process exits (a frame writer left running fills a disk quickly).
+SCRATCH = tempfile.TemporaryDirectory(prefix="motes-bench-")
+
+
 def writer_setup(grid: int):
     """A cloth world stepped once, a snapshot of it and a writer logging to a temporary file."""
     import rerun as rr
@@ -44,7 +48,7 @@ def writer_setup(grid: int):
     snapshot = Ring(1).take(world)
     snapshot.figure = Figure.of(world)
     stream = rr.RecordingStream("motes-bench")
-    stream.save(Path(tempfile.mkdtemp()) / "worker.rrd")
+    stream.save(Path(SCRATCH.name) / "worker.rrd")
     return world, snapshot, FrameWriter(stream, frozenset(LAYERS), Strain(0.05))
 
 
