@@ -1,7 +1,8 @@
 """What a recording draws of the ``constrain`` stage: planes, rods and cables, and two scalars.
 
 Planes are thin translucent boxes around the particles' extent (a plane is infinite; the box is
-what a viewer can show), rods grey lines, cables lines that are green while slack and orange
+what a viewer can show), rods grey lines, the fixed points they or cables hold to grey dots,
+cables lines that are green while slack and orange
 while taut; ``/contacts/count`` and ``/contacts/max_penetration`` (m) come from the solver's
 latest step.
 """
@@ -19,6 +20,7 @@ from motes.ecs.world import World
 from motes.systems.constraints.solver import Links
 from motes.systems.constraints.system import gather_links, gather_planes
 from motes.systems.record import layout
+from motes.systems.record.layers import particle_looks, points_array
 from motes.systems.record.layout import FLOAT32_MAX
 
 PLANE_COLOUR = [150, 150, 160, 70]
@@ -38,9 +40,12 @@ def constraint_system(world: World) -> object | None:
     return None
 
 
-def plane_boxes(normal: np.ndarray, offset: np.ndarray, position: np.ndarray) -> rr.Boxes3D:
+def plane_boxes(
+    normal: np.ndarray, offset: np.ndarray, position: np.ndarray
+) -> tuple[rr.Boxes3D, np.ndarray]:
     """One thin box per plane, centred on the particles' centroid projected onto it, spanning
-    1.5 times their extent (at least 0.2 m) in the plane: float64 (P, 3) unit normals, (P,) m."""
+    1.5 times their extent (at least 0.2 m) in the plane: float64 (P, 3) unit normals, (P,) m.
+    Also the boxes' in-plane corners, float64 (4 P, 3), m (what the camera must frame)."""
     centroid = position.mean(axis=0) if position.shape[0] else np.zeros(3)
     extent = float(np.ptp(position, axis=0).max()) if position.shape[0] > 1 else 0.0
     half = max(0.75 * extent, 0.1)  # around the particles, not across the whole scene
@@ -52,10 +57,24 @@ def plane_boxes(normal: np.ndarray, offset: np.ndarray, position: np.ndarray) ->
     axis = np.where(s[:, None] > 0.0, axis / np.where(s > 0.0, s, 1.0)[:, None], [1.0, 0.0, 0.0])
     quaternions = np.column_stack([axis * np.sin(angle / 2)[:, None], np.cos(angle / 2)])
     sizes = np.tile([half, half, 0.002], (normal.shape[0], 1))
-    return rr.Boxes3D(
+    boxes = rr.Boxes3D(
         centers=centres, half_sizes=sizes, quaternions=quaternions, colors=PLANE_COLOUR,
         fill_mode="solid",
     )  # fmt: skip
+    corners = [centres + rotated(quaternions, half * np.array(c)) for c in CORNERS]
+    return boxes, np.concatenate(corners)
+
+
+CORNERS = ((1.0, 1.0, 0.0), (1.0, -1.0, 0.0), (-1.0, 1.0, 0.0), (-1.0, -1.0, 0.0))
+"""A plane box's in-plane corners, in units of its half size, before its rotation."""
+
+
+def rotated(quaternions: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """``vector`` (3,) turned by each unit quaternion (float64 (P, 4), x y z w): v + 2 w (q x v)
+    + 2 q x (q x v), float64 (P, 3)."""
+    q, w = quaternions[:, :3], quaternions[:, 3:]
+    turn = np.cross(q, vector)
+    return vector + 2.0 * w * turn + 2.0 * np.cross(q, turn)
 
 
 @dataclass
@@ -93,9 +112,12 @@ class ContactLayer:
         system = constraint_system(world)
         return None if system is None else cls(system, gather_links(world)[0])
 
-    def log_static(self, stream: rr.RecordingStream, world: World) -> None:
+    def log_static(self, stream: rr.RecordingStream, world: World) -> np.ndarray | None:
         """The planes' boxes; ``ValueError`` if a plane or the fixed point of a rod or cable is
-        beyond what float32 holds (a recording never holds a non-finite value)."""
+        beyond what float32 holds (a recording never holds a non-finite value).
+
+        Returns the lower and upper corner (float64 (2, 3), m) of what is fixed in the drawing,
+        the boxes and the rods' and cables' fixed points, for the camera; None without any."""
         planes = gather_planes(world)
         far_bonds = ~(np.abs(self.links.point) <= FLOAT32_MAX).all(axis=1)
         if far_bonds.any():
@@ -108,10 +130,20 @@ class ContactLayer:
             entity = world.query(Plane)[int(np.flatnonzero(far_planes)[0])][0]
             what = f"plane: offset: beyond float32 ({FLOAT32_MAX:.3g} m)"
             raise ValueError(f"cannot record: {world.label(entity)}: {what}")
-        if not planes.offset.shape[0]:
-            return
-        position = world.positions
-        stream.log(layout.PLANES, plane_boxes(planes.normal, planes.offset, position), static=True)
+        fixed = [self.links.point[self.links.b < 0]]
+        if fixed[0].shape[0]:
+            radii = particle_looks(world)[0]
+            radius = float(np.median(radii)) * 1.2 if radii.size else 0.01
+            ends = rr.Points3D(points_array(fixed[0]), colors=[ROD_COLOUR], radii=radius)
+            stream.log(layout.FIXED_ENDS, ends, static=True)
+        if planes.offset.shape[0]:
+            boxes, corners = plane_boxes(planes.normal, planes.offset, world.positions)
+            stream.log(layout.PLANES, boxes, static=True)
+            fixed.append(corners)
+        points = np.concatenate(fixed)
+        if not points.shape[0]:
+            return None
+        return np.array([points.min(axis=0), points.max(axis=0)])
 
     def snapshot(self, position: np.ndarray, links_drawn: bool = True) -> ContactFrame:
         """The latest step's figures and (if ``links_drawn``) the links at ``position``

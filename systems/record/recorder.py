@@ -101,7 +101,8 @@ class RerunRecorder:
         self._contacts_version = -1  # the world version the contact layer was gathered at
         self._collides = False  # the world has had spheres or planes (the contact plots)
         self._threads: int | None = None  # the thread count to give back on close
-        self._fixed_bounds: np.ndarray | None = None  # of anchor points and emitters
+        self._fixed_bounds: np.ndarray | None = None  # of anchor points, emitters, planes...
+        self._drawn: np.ndarray | None = None  # of the planes and fixed ends of rods, cables
 
     def __enter__(self) -> RerunRecorder:
         return self
@@ -127,7 +128,7 @@ class RerunRecorder:
         self.writer = FrameWriter(stream, self.layers, Strain(strain))
         log_static(stream, world, figure, self.dynamic)
         self._refresh_contacts(world, static=True)
-        self._fixed_bounds = scene_bounds(world, figure, particles=False)
+        self._fixed_bounds = union(scene_bounds(world, figure, particles=False), self._drawn)
         blueprint.log_legend(stream, legend(world, figure, strain, self.dynamic))
         if "energy" in self.layers:
             blueprint.log_series_styles(stream)
@@ -139,7 +140,7 @@ class RerunRecorder:
         self._worker.start()
         self.log_frame(world)
         if self.live:  # a file gets its blueprint at close(), framing every frame drawn
-            self._send_blueprint(scene_bounds(world, figure))
+            self._send_blueprint(scene_bounds(world, figure), self._fixed_bounds)
 
     def log_settings(self, settings: dict[str, Any]) -> None:
         """Log (again: the last one logged counts) the settings, with the recording's format."""
@@ -155,8 +156,10 @@ class RerunRecorder:
     def rebuild(self, world: World) -> None:
         """Refresh what is drawn after the world's model changed (called by the world)."""
         if self.writer is not None:
-            log_static(self.stream, world, self._refresh(world), self.dynamic)
+            figure = self._refresh(world)
+            log_static(self.stream, world, figure, self.dynamic)
             self._refresh_contacts(world, static=True)
+            self._fixed_bounds = union(scene_bounds(world, figure, particles=False), self._drawn)
 
     def observe(self, world: World) -> None:
         if world.frame % self.every == 0:
@@ -220,7 +223,7 @@ class RerunRecorder:
                 spheres = world.table(Radius).field("metres")
                 self._collides = bool(world.query(Plane)) or bool((spheres > 0.0).any())
             if static and self._contacts is not None:
-                self._contacts.log_static(self.stream, world)
+                self._drawn = self._contacts.log_static(self.stream, world)
         return self._contacts
 
     def _refresh(self, world: World) -> Figure:
@@ -274,13 +277,19 @@ class RerunRecorder:
     def _send_blueprint(self, bounds: np.ndarray | None, also: np.ndarray | None = None) -> None:
         """Send the blueprint framing ``bounds`` and ``also`` ((2, 3) lower and upper corners, m;
         None or non-finite ones are left out)."""
-        boxes = [b for b in (bounds, also) if b is not None and np.all(np.isfinite(b))]
-        framed = None
-        if boxes:
-            framed = np.array([np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)])
+        framed = union(bounds, also)
         # contact plots for a world where contacts can happen (rods and cables alone: none)
         energy, contacts = "energy" in self.layers, self._contacts is not None and self._collides
         blueprint.send(self.stream, blueprint.default_blueprint(framed, energy, contacts))
+
+
+def union(*bounds: np.ndarray | None) -> np.ndarray | None:
+    """The lower and upper corner (float64 (2, 3), m) holding every finite one of ``bounds``
+    (each (2, 3) or None); None when there is none."""
+    boxes = [b for b in bounds if b is not None and np.all(np.isfinite(b))]
+    if not boxes:
+        return None
+    return np.array([np.min([b[0] for b in boxes], 0), np.max([b[1] for b in boxes], 0)])
 
 
 STATIC_BYTES = 60_000

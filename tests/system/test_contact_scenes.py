@@ -143,6 +143,8 @@ def test_recording_draws_spheres_planes_rods_cables_and_contact_scalars(tmp_path
     assert main(["run", str(scene), "--out", str(out)]) == 0
     assert entity(out, "/world/planes") is not None
     assert entity(out, "/world/rods") is not None and entity(out, "/world/cables") is not None
+    ends = entity(out, "/world/fixed_ends")  # the cable's fixed point; the rod has none
+    assert ends is not None and ends.column("Points3D:positions")[0].as_py() == [[0, 0, 3]]
     counts = entity(out, "/contacts/count")
     penetration = entity(out, "/contacts/max_penetration")
     assert counts is not None and penetration is not None
@@ -199,3 +201,62 @@ def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
     recorder.close()
     stream.disconnect()
     assert asked == [plots]
+
+
+@pytest.mark.parametrize("name", ["box", "rope-bridge", "bounce"])
+def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeypatch):
+    """The bounds the blueprint frames hold every plane box's corners and every fixed end of a
+    rod or cable, not only the particles' path (the box's walls and the bridge's supports)."""
+    import rerun as rr
+
+    from motes.ecs.scene import builtin
+    from motes.ecs.scene.build import build_world
+    from motes.ecs.scene.schema import load_scene
+    from motes.systems.constraints.system import gather_links, gather_planes
+    from motes.systems.record import blueprint
+    from motes.systems.record.contacts import plane_boxes
+    from motes.systems.record.recorder import RerunRecorder
+
+    framed: list[np.ndarray] = []
+    original = blueprint.default_blueprint
+
+    def spy(bounds=None, energy=True, contacts=False):
+        framed.append(bounds)
+        return original(bounds, energy, contacts)
+
+    monkeypatch.setattr(blueprint, "default_blueprint", spy)
+    world, _ = build_world(load_scene(builtin.resolve(name)))
+    planes, links = gather_planes(world), gather_links(world)[0]
+    fixed = [links.point[links.b < 0]]
+    if planes.offset.shape[0]:
+        fixed.append(plane_boxes(planes.normal, planes.offset, world.positions)[1])
+    points = np.concatenate(fixed)
+    assert points.shape[0] > 0
+    stream = rr.RecordingStream("motes-test")
+    stream.save(tmp_path / "c.rrd")
+    recorder = RerunRecorder(stream)
+    world.add_system(recorder)
+    recorder.begin(world, None, {})
+    world.run(3, 1 / 600)
+    recorder.close()
+    stream.disconnect()
+    (bounds,) = framed
+    assert np.all(points >= bounds[0] - 1e-12) and np.all(points <= bounds[1] + 1e-12)
+
+
+def test_a_plane_box_corner_lies_on_its_plane():
+    """The corners the camera frames are where the drawn box is: on the plane, half a diagonal
+    from the box's centre, for a tilted normal too."""
+    from motes.systems.record.contacts import plane_boxes
+
+    normal = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, -1.0, 0.0]])
+    offset = np.array([0.0, 0.5, -2.0])
+    position = np.array([[0.0, 0.0, 1.0], [1.0, 0.4, 2.0]])
+    _, corners = plane_boxes(normal, offset, position)
+    planes = np.tile(np.arange(3), 4)
+    assert np.allclose(np.einsum("ij,ij->i", corners, normal[planes]), offset[planes])
+    half = 0.75 * float(np.ptp(position, axis=0).max())
+    centroid = position.mean(axis=0)
+    centres = centroid - ((normal @ centroid) - offset)[:, None] * normal
+    distance = np.linalg.norm(corners - centres[planes], axis=1)
+    assert np.allclose(distance, half * np.sqrt(2.0))
