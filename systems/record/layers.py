@@ -238,6 +238,8 @@ def legend(world: World, figure: Figure, full_strain: float, dynamic: bool) -> s
         lines.append("- **grey lines**: rods (fixed lengths).")
     if world.query(Cable):
         lines.append("- **cables**: green while slack, orange when taut.")
+    if any(b.point is not None for kind in (Rod, Cable) for _, b in world.query(kind)):
+        lines.append("- **grey points**: the fixed points that rods and cables hold to.")
     if dynamic:
         lines.append("- particles come and go: all are drawn alike; `/world/ids` names them.")
     lines.append("- **energy**: kinetic, potential and total (J) at each recorded frame.")
