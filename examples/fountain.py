@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from typing import Any
 
 import numpy as np
 
@@ -64,9 +65,9 @@ def draw(pixels: np.ndarray, positions: np.ndarray) -> None:
     pixels[columns[seen], rows[seen]] = 0xFFD070
 
 
-def run(frames: int | None, fixed: bool, rate: float) -> dict[str, float]:
-    """The game loop; returns the frames drawn, the sparks at the end and the median frame
-    time (s, simulating and drawing, not waiting)."""
+def run(frames: int | None, fixed: bool, rate: float) -> dict[str, Any]:
+    """The game loop; returns the frames drawn, the sparks at the end, the median frame time
+    (s, simulating and drawing, not waiting), and each frame's time (s) and sparks alive."""
     import pygame
 
     pygame.init()
@@ -74,7 +75,7 @@ def run(frames: int | None, fixed: bool, rate: float) -> dict[str, float]:
     pygame.display.set_caption("motes fountain: move the mouse to aim")
     clock = pygame.time.Clock()
     world, emitter = make_world(rate)
-    costs, drawn = [], 0
+    costs, alive, drawn = [], [], 0
     last = time.perf_counter()
     while frames is None or drawn < frames:
         for event in pygame.event.get():
@@ -92,6 +93,7 @@ def run(frames: int | None, fixed: bool, rate: float) -> dict[str, float]:
         del pixels  # unlock the surface
         pygame.display.flip()
         costs.append(time.perf_counter() - started)
+        alive.append(world.particle_count())
         drawn += 1
         if not fixed:
             clock.tick(60)
@@ -100,6 +102,8 @@ def run(frames: int | None, fixed: bool, rate: float) -> dict[str, float]:
         "frames": drawn,
         "sparks": world.particle_count(),
         "frame_time": float(np.median(costs)),
+        "frame_times": costs,
+        "alive": alive,
     }
 
 
