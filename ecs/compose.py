@@ -33,6 +33,7 @@ from motes.components import (
 from motes.components.base import Field, Parameters
 from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
 from motes.ecs.errors import UnknownEntityError
+from motes.ecs.pages import small_pages
 from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE
 
 if TYPE_CHECKING:
@@ -148,6 +149,26 @@ class Composing:
         bit-identical to spawning them one at a time. ``ids`` is for restarts only: ids passed
         over by :meth:`skip_ids` to give these particles.
         """
+        with small_pages():  # the batch's columns may be large (ecs/pages.py)
+            return self._spawn_particles(
+                positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
+                radii, components, ids,
+            )  # fmt: skip
+
+    def _spawn_particles(
+        self,
+        positions: Any,
+        velocities: Any,
+        masses: Any,
+        damping: Any,
+        drag: Any,
+        gravitating: Any,
+        names: Sequence[str] | None,
+        lifetimes: Any,
+        radii: Any,
+        components: dict[type[Parameters], dict[str, Any]] | None,
+        ids: Any,
+    ) -> np.ndarray:
         position = POSITION_FIELD.coerce(positions, np.shape(positions)[0], "positions")
         n = position.shape[0]
         batch = ParticleSpawn(

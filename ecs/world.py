@@ -38,6 +38,7 @@ from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.handles import link_slot, particle_row
+from motes.ecs.pages import small_pages
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
@@ -639,6 +640,11 @@ class World(Composing):
         edits = self._structure.mass_changed
         if self._stepping or not (self._changes or edits):
             return
+        with small_pages():  # a batch may grow every column (ecs/pages.py)
+            self._apply(edits)
+
+    def _apply(self, edits: list[int]) -> None:
+        """Apply the queue (see :meth:`_flush`); ``edits``: rows of mass edits since."""
         touched = Touched()
         if edits:
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
@@ -760,6 +766,10 @@ class World(Composing):
     def _wire(self) -> None:
         """Make the systems the components want (keeping those already made), the integrator
         for the rows in use, the schedule and the force evaluator."""
+        with small_pages():  # the integrator's scratch and the models' arrays (ecs/pages.py)
+            self._wire_now()
+
+    def _wire_now(self) -> None:
         self._layout_dirty = False
         store = self._structure.store
         columns = store.columns

@@ -1,0 +1,40 @@
+"""Ordinary memory pages for the arrays a world allocates while it builds or changes.
+
+numpy asks the kernel for transparent huge pages (``madvise(MADV_HUGEPAGE)``) on every array of
+4 MB and more. Where the kernel honours that (``/sys/kernel/mm/transparent_hugepage/enabled``
+set to ``madvise``, the common default), the first write to each 2 MB page faults, zeroes the
+whole page and may compact memory to find one: on the 2-core VM motes is measured on,
+building a 1,000,000-particle world took 0.36 s that way and 0.085 s on 4 KB pages, and its
+first step 0.10 s against 0.05 s (docs/speed.md). The kernels stream over the columns, so huge
+pages buy them nothing measurable here.
+
+:class:`small_pages` turns numpy's request off for a block and restores it after, so only the
+arrays a world makes inside it (its store, tables, scratch) are affected, never the caller's.
+Where numpy has no such switch the block changes nothing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+_switch: Callable[[bool], bool] | None = getattr(
+    getattr(getattr(np, "_core", None), "multiarray", None), "_set_madvise_hugepage", None
+)
+
+
+class small_pages:  # noqa: N801  (used as a context manager, like a function)
+    """``with small_pages(): ...``: numpy allocates without asking for huge pages inside.
+
+    Re-entrant: an inner block restores what the outer one set.
+    """
+
+    __slots__ = ("_before",)
+
+    def __enter__(self) -> None:
+        self._before = _switch(False) if _switch is not None else False
+
+    def __exit__(self, *exc: object) -> None:
+        if _switch is not None:
+            _switch(self._before)
