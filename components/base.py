@@ -182,6 +182,12 @@ class Parameters:
             value = values.get(name, field.default)
             if value is None:
                 raise ValueError(f"{cls.__name__.lower()} {name}: missing")
+            if isinstance(value, float | int) and field.dtype is np.float64 and not field.shape:
+                # One plain number for all: checked once, not per entity (a bulk spawn's common
+                # case, where the column checks cost more than the spawn itself).
+                number = field.scalar(value, f"{cls.__name__.lower()} {name}")
+                out[name] = np.full(count, number)
+                continue
             out[name] = cls.check(name, field.coerce(value, count, f"{cls.__name__}.{name}"))
         return out
 

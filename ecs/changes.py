@@ -73,14 +73,19 @@ class Changes:
     spawns: list[ParticleSpawn | Single | tuple[int, list[Any]]] = field(default_factory=list)
     edits: list[tuple[str, int, Any]] = field(default_factory=list)
     links: list[LinkSpawn] = field(default_factory=list)
-    pending: set[int] = field(default_factory=set)
-    """Despawns queued (so a second despawn of the same id fails at once)."""
+    marked: int = 0
+    """Ids marked as despawning in the id table (``Ids.marked``), so a second despawn of the
+    same id fails at once; the world unmarks them when it applies the queue."""
+    cancels: bool = False
+    """Whether some queued despawn names a queued spawn (which is then dropped, not applied)."""
 
     def __bool__(self) -> bool:
         return bool(self.despawns or self.despawn_arrays or self.spawns or self.edits or self.links)
 
     def despawned_ids(self) -> np.ndarray:
         """Every queued despawn, sorted by id (each once: a second despawn fails when asked)."""
+        if not self.despawns and len(self.despawn_arrays) == 1:
+            return np.sort(self.despawn_arrays[0])
         arrays = [np.array(self.despawns, dtype=np.int64), *self.despawn_arrays]
         return np.sort(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
 
@@ -90,7 +95,8 @@ class Changes:
         self.spawns.clear()
         self.edits.clear()
         self.links.clear()
-        self.pending.clear()
+        self.marked = 0
+        self.cancels = False
 
 
 def merged_links(batches: list[LinkSpawn]) -> LinkSpawn | None:

@@ -31,10 +31,11 @@ from motes.components import (
     Velocity,
 )
 from motes.components.base import Field, Parameters
+from motes.ecs.bookkeeping import mark_despawns
 from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.pages import small_pages
-from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE
+from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE, QUEUED
 
 if TYPE_CHECKING:
     from motes.ecs.structure import Structure
@@ -184,16 +185,22 @@ class Composing:
             if value is not None:
                 batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
         if drag is not None:
-            pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
-            batch.tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
+            if np.shape(drag) == (2,):  # one (k1, k2) for all: checked as two numbers
+                k1, k2 = (float(k) for k in drag)
+                batch.tables[Drag] = (None, Drag.columns(n, {"k1": k1, "k2": k2}))
+            else:
+                pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
+                columns = {"k1": pairs[:, 0], "k2": pairs[:, 1]}
+                batch.tables[Drag] = (None, Drag.columns(n, columns))
         for key, values in (components or {}).items():
             cls = _component_class(key)
             batch.tables[cls] = (None, cls.columns(n, values))
-        flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
-        if np.any(flags & np.isinf(batch.mass)):
-            raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
-        if flags.any():
-            batch.tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+        if gravitating is not False:  # (the default: nothing to check)
+            flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
+            if np.any(flags & np.isinf(batch.mass)):
+                raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
+            if flags.any():
+                batch.tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
         if names is not None:
             if len(names) != n:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
@@ -214,24 +221,21 @@ class Composing:
 
     def despawn(self, entity: int) -> None:
         """Despawn ``entity``; a particle takes the springs attached to it along."""
-        self._check_alive(entity, "despawn")
-        self._changes.pending.add(int(entity))
+        kind = self._check_alive(entity, "despawn")
+        self._structure.store.ids.marked[int(entity)] = 1
+        self._changes.marked += 1
+        self._changes.cancels |= kind in QUEUED
         self._changes.despawns.append(int(entity))
 
     def despawn_many(self, ids: Any) -> None:
         """Despawn every entity of ``ids`` (int (K,), unique); as many :meth:`despawn` calls."""
         ids = np.asarray(ids, dtype=np.int64).reshape(-1)
-        kinds = self._structure.store.ids.kinds(ids)
-        pending = self._changes.pending
-        bad = kinds == GONE
-        if pending:
-            bad |= np.isin(ids, np.fromiter(pending, np.int64, len(pending)))
-        order = np.sort(ids)
-        if np.any(order[1:] == order[:-1]):
-            bad |= _repeated(ids)
-        if bad.any():
-            raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "despawn")
-        pending.update(ids.tolist())
+        table = self._structure.store.ids
+        bad, queued = mark_despawns(ids, table.kind, table.next_id, table.marked)
+        if bad >= 0:
+            raise UnknownEntityError(int(ids[bad]), "despawn")
+        self._changes.marked += ids.shape[0]
+        self._changes.cancels |= queued > 0
         self._changes.despawn_arrays.append(ids)
 
     def compact(self) -> None:
@@ -436,7 +440,7 @@ class Composing:
 
     def _check_alive(self, entity: int, what: str) -> int:
         kind = self._structure.kind(int(entity))
-        if kind == GONE or int(entity) in self._changes.pending:
+        if kind == GONE or self._structure.store.ids.marked[int(entity)]:
             raise UnknownEntityError(int(entity), what)
         return kind
 
@@ -444,8 +448,8 @@ class Composing:
         """Whether each id is a particle or a particle queued for spawning, and not despawning."""
         kinds = self._structure.store.ids.kinds(ids)
         ok = (kinds == PARTICLE) | (kinds == PENDING_PARTICLE)
-        if self._changes.pending:
-            ok &= ~np.isin(ids, np.fromiter(self._changes.pending, np.int64))
+        if self._changes.marked:  # ok ids are in the table's range
+            ok[ok] = self._structure.store.ids.marked[ids[ok]] == 0
         return ok
 
 
@@ -453,13 +457,6 @@ def _component_class(kind: Any) -> type[Parameters]:
     if isinstance(kind, type) and issubclass(kind, Parameters):
         return kind
     raise TypeError(f"{kind!r}: spawn_particles takes parameter components by class")
-
-
-def _repeated(ids: np.ndarray) -> np.ndarray:
-    order = np.argsort(ids, kind="stable")
-    again = np.zeros(ids.shape[0], dtype=bool)
-    again[order[1:]] = ids[order[1:]] == ids[order[:-1]]
-    return again
 
 
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from motes.ecs.bookkeeping import fill_rows, free_rows, kinds_of
 from motes.ecs.storage import Columns, State
 
 GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
@@ -34,12 +35,14 @@ MIN_COMPACT_ROWS = 64
 class Ids:
     """Entity id -> (kind, index): the row of a particle, the slot of a spring, -1 otherwise.
 
-    Dense arrays indexed by id, grown by doubling: 9 bytes an id ever made.
+    Dense arrays indexed by id, grown by doubling: 10 bytes an id ever made.
     """
 
     def __init__(self, capacity: int = 64) -> None:
         self.kind = np.zeros(capacity, dtype=np.int8)
         self.index = np.full(capacity, -1, dtype=np.int64)
+        self.marked = np.zeros(capacity, dtype=np.uint8)
+        """1 for an id whose despawn is queued (a second despawn fails at once)."""
         self.next_id = 1  # esper's convention: entity ids start at 1
 
     def allocate_one(self, kind: int) -> int:
@@ -89,16 +92,17 @@ class Ids:
         capacity = max(size, 2 * self.kind.shape[0])
         kind = np.zeros(capacity, dtype=np.int8)
         index = np.full(capacity, -1, dtype=np.int64)
+        marked = np.zeros(capacity, dtype=np.uint8)
         kind[: self.kind.shape[0]] = self.kind
         index[: self.index.shape[0]] = self.index
-        self.kind, self.index = kind, index
+        marked[: self.marked.shape[0]] = self.marked
+        self.kind, self.index, self.marked = kind, index, marked
 
     def kinds(self, ids: np.ndarray) -> np.ndarray:
         """The kind of each id (int8); ids out of range are GONE."""
-        out = np.full(ids.shape, GONE, dtype=np.int8)
-        known = (ids > 0) & (ids < self.next_id)
-        out[known] = self.kind[ids[known]]
-        return out
+        flat = ids.reshape(-1).astype(np.int64, copy=False)
+        out: np.ndarray = kinds_of(flat, self.kind, self.next_id)
+        return out.reshape(ids.shape)
 
 
 class ParticleStore:
@@ -187,33 +191,20 @@ class ParticleStore:
         """
         n = ids.shape[0]
         reused = min(n, self._free_count)
-        top = self._free_count
-        rows = np.empty(n, dtype=np.int64)
-        rows[:reused] = self._free[top - reused : top][::-1]
-        self._free_count -= reused
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        rows[reused:] = np.arange(self.rows, self.rows + fresh)
-        where: np.ndarray | slice = rows
-        if not reused:  # new rows only: a slice writes them several times faster
-            where = slice(self.rows, self.rows + fresh)
+        born_column = np.asarray(born, dtype=np.float64).reshape(-1)  # (n,) or (1,) for all
+        rows: np.ndarray = fill_rows(
+            ids, position, velocity, mass, born_column, self.ids.kind, self.ids.index,
+            self.row_entity, self.position, self.velocity, self.force, self.born, self.mass,
+            self.inverse_mass, self.inverse_mass_xyz, self._free, self._free_count, self.rows,
+        )  # fmt: skip
+        self._free_count -= reused
+        self.mass_version += 1
         if fresh:
             self.rows += fresh
             self._columns = None
-        self.position[where] = position
-        self.velocity[where] = velocity
-        if reused:  # rows past the ones in use are zero already (made so, or zeroed when freed)
-            self.force[where] = 0.0
-        if reused or born != 0.0:
-            self.born[where] = born
-        self.row_entity[where] = ids
-        self.set_mass(where, mass)
-        at: np.ndarray | slice = ids
-        if n and ids[-1] - ids[0] == n - 1:  # consecutive ids, as handed out: a slice again
-            at = slice(int(ids[0]), int(ids[-1]) + 1)
-        self.ids.kind[at] = PARTICLE
-        self.ids.index[at] = rows
         if reused or (
             fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
         ):
@@ -223,22 +214,16 @@ class ParticleStore:
 
     def remove(self, rows: np.ndarray) -> None:
         """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
-        entities = self.row_entity[rows]
-        self.ids.kind[entities] = GONE
-        self.ids.index[entities] = -1
-        self.row_entity[rows] = -1
-        for column in (self.position, self.velocity, self.force):
-            column[rows] = 0.0
-        self.born[rows] = 0.0
-        self.mass[rows] = math.inf
-        self.inverse_mass[rows] = 0.0
-        self.inverse_mass_xyz[rows] = 0.0
         count = rows.shape[0]
         if self._free_count + count > self._free.shape[0]:
             grown = np.zeros(max(self._free_count + count, 2 * self._free.shape[0]), np.int64)
             grown[: self._free_count] = self._free[: self._free_count]
             self._free = grown
-        self._free[self._free_count : self._free_count + count] = np.sort(rows)
+        free_rows(
+            rows, self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
+            self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
+            self._free, self._free_count,
+        )  # fmt: skip
         self._free_count += count
         self.live -= count
 

@@ -20,6 +20,7 @@ import numpy as np
 from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters
 from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
+from motes.ecs.bookkeeping import particle_rows
 from motes.ecs.changes import LinkSpawn, ParticleSpawn
 from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
 from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
@@ -85,6 +86,12 @@ class Structure:
 
     def despawn(self, ids: np.ndarray, touched: Touched) -> None:
         """Despawn ``ids`` (sorted): particles with their springs, springs, other entities."""
+        if not (self.links.live or self.names or self._esper_of or self.bonds_of):
+            table = self.store.ids
+            only = particle_rows(ids, table.kind, table.index, table.next_id)
+            if only is not None:  # particles only, nothing joined to them: just their rows
+                self._free(only, touched)
+                return
         kinds = self.store.ids.kinds(ids)
         particles, springs = ids[kinds == PARTICLE], ids[kinds == LINK]
         rows = self.store.ids.index[particles]
@@ -97,16 +104,10 @@ class Structure:
             self.store.ids.kind[dead] = GONE
             self.store.ids.index[dead] = -1
         if rows.size:
-            self.links.forget_rows(rows)
-            for table in self.tables.values():
-                if table.count:
-                    table.remove(rows)
-                    touched.kinds |= table.count == 0
             if self.names:
                 for entity in particles.tolist():
                     self.names.pop(entity, None)
-            self.store.remove(rows)
-            touched.mass_rows.append(rows)
+            self._free(rows, touched)
         # A particle takes its rods and cables along, like its springs.
         bonds: set[int] = set()
         if self.bonds_of:
@@ -121,6 +122,17 @@ class Structure:
         if self._esper_of:  # particles with user components
             for entity in particles.tolist():
                 self._forget_esper(entity)
+
+    def _free(self, rows: np.ndarray, touched: Touched) -> None:
+        """Make the particles' ``rows`` holes, their table entries and spring lists gone."""
+        if self.links.count:  # (dead springs too: a reused row must start with no list)
+            self.links.forget_rows(rows)
+        for table in self.tables.values():
+            if table.count:
+                table.remove(rows)
+                touched.kinds |= table.count == 0
+        self.store.remove(rows)
+        touched.mass_rows.append(rows)
 
     def spawn(self, batch: ParticleSpawn, born: float, touched: Touched) -> None:
         """Give ``batch``'s particles rows, table entries, names and esper components."""

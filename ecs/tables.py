@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from motes.components.base import Parameters
+from motes.ecs.bookkeeping import table_remove, table_slots
 
 
 def _grow(array: np.ndarray, size: int, fill: Any = 0) -> np.ndarray:
@@ -85,21 +86,18 @@ class RowTable:
     def put(self, rows: np.ndarray, entities: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Give ``rows`` (int64 (n,), unique) entries with checked ``values`` (n, *shape) per
         field; a row that has one already gets its values replaced."""
-        slots = self.slot_of_row[rows]
-        new = slots < 0
-        fresh = int(np.count_nonzero(new))
-        if fresh:
-            end = self.count + fresh
+        end = self.count + rows.shape[0]  # at most: some rows may have entries already
+        if end > self._rows.shape[0]:
             self._rows = _grow(self._rows, end)
             self._entity = _grow(self._entity, end)
             for name in self._fields:
                 self._fields[name] = _grow(self._fields[name], end)
-            slots[new] = np.arange(self.count, end)
-            self._rows[slots[new]] = rows[new]
-            self.slot_of_row[rows[new]] = slots[new]
-            self.count = end
+        slots, fresh = table_slots(
+            rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+        )
+        if fresh:
+            self.count += fresh
             self.version += 1
-        self._entity[slots] = entities
         for name, array in self._fields.items():
             array[slots] = values[name]
         if fresh < rows.shape[0]:
@@ -107,22 +105,15 @@ class RowTable:
 
     def remove(self, rows: np.ndarray) -> None:
         """Take the entries of ``rows`` out (rows without one are ignored)."""
-        slots = self.slot_of_row[rows]
-        slots = np.sort(slots[slots >= 0])  # rows are unique, and so are their slots
-        if not slots.size:
+        if self._slot_of_row is None:
+            return  # no entry was ever made
+        holes, movers, end = table_remove(
+            rows, self._slot_of_row, self._rows, self._entity, self.count
+        )
+        if end == self.count:
             return
-        end = self.count - slots.size
-        # Entries beyond the new end that stay move into the holes below it, in order.
-        holes = slots[slots < end]
-        leaving = np.zeros(self.count - end, dtype=bool)
-        leaving[slots[slots >= end] - end] = True
-        movers = np.arange(end, self.count)[~leaving]
-        self.slot_of_row[self._rows[slots]] = -1
-        self._rows[holes] = self._rows[movers]
-        self._entity[holes] = self._entity[movers]
         for array in self._fields.values():
             array[holes] = array[movers]
-        self.slot_of_row[self._rows[holes]] = holes
         self.count = end
         self.version += 1
 

@@ -651,10 +651,15 @@ class World(Composing):
             edits.clear()
         changes, structure = self._changes, self._structure
         despawned = changes.despawned_ids()
-        queued = structure.store.ids.pending(despawned)
-        self._cancel(despawned[queued])
-        structure.despawn(despawned[~queued], touched)
-        self._drop_links_to(despawned)
+        structure.store.ids.marked[despawned] = 0
+        if changes.cancels:
+            queued = structure.store.ids.pending(despawned)
+            self._cancel(despawned[queued])
+            structure.despawn(despawned[~queued], touched)
+        else:
+            structure.despawn(despawned, touched)
+        if changes.links:
+            self._drop_links_to(despawned)
         self._drop_bonds_to(despawned)
         for batch in _batches(changes.spawns):
             if isinstance(batch, ParticleSpawn):

@@ -327,7 +327,7 @@ class _Checker:
         if "id" not in entry:
             return None
         entity = self.integer(entry, "id", where, 1, minimum=1)
-        if entity > MAX_ID:  # a world's id table is dense: 9 bytes per id ever made
+        if entity > MAX_ID:  # a world's id table is dense: 10 bytes per id ever made
             raise self.fail(where, "id", f"must be <= {MAX_ID}, got {entity}")
         return entity
 

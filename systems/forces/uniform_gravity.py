@@ -3,9 +3,23 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from motes.ecs.contracts import ForceModel, WorldView
 from motes.ecs.registry import register_system
+
+
+@njit(cache=True, nogil=True)
+def weights(rows, mass, inverse_mass, gravity):
+    """m g (N, float64 (K, 3)) of ``rows`` (int64 (K,)); 0 for immovable ones (inverse mass 0).
+    The same products as ``np.where(w > 0, m, 0)[:, None] * g``, so the same bits."""
+    out = np.empty((rows.shape[0], 3))
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        m = mass[r] if inverse_mass[r] > 0 else 0.0
+        for c in range(3):
+            out[i, c] = m * gravity[c]
+    return out
 
 
 @register_system
@@ -30,6 +44,9 @@ class UniformGravity(ForceModel):
 
     def constant_force(self, rows: np.ndarray | slice) -> np.ndarray:
         columns = self.world.columns
+        if isinstance(rows, np.ndarray):  # a batch's rows: one call, not five numpy ones
+            out: np.ndarray = weights(rows, columns.mass, columns.inverse_mass, self.gravity)
+            return out
         mass = np.where(columns.inverse_mass[rows] > 0, columns.mass[rows], 0.0)
         return mass[:, None] * self.gravity[None, :]
 

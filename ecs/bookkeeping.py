@@ -1,0 +1,191 @@
+"""The compiled bookkeeping of a batch of changes: ids looked up, rows freed and filled, table
+entries removed and put.
+
+Each kernel does in one call what :mod:`motes.ecs.store` and :mod:`motes.ecs.tables` once did in
+a dozen or two numpy calls, so that a changing frame costs a few microseconds of fixed work and
+then what changed (a numpy call on a hundred rows costs about as much as the work on them). They
+write exactly what those numpy calls wrote, in the same order, so nothing of a world's layout
+(which row a particle gets, which slot an entry takes) and no bit of its state differs.
+
+Arrays are the store's and the tables' own (not views of the rows in use); callers grow them
+first, so no kernel allocates more than its result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# The kinds of id, as in motes.ecs.store (kept here as literals numba folds; store imports
+# this module, not the other way round).
+_GONE, _PARTICLE, _PENDING, _PENDING_PARTICLE = 0, 1, 4, 6
+
+
+@njit(cache=True, nogil=True)
+def kinds_of(ids, kind, next_id):
+    """The kind of each id (int8 (n,)); ids outside [1, next_id) are GONE."""
+    out = np.zeros(ids.shape[0], dtype=np.int8)
+    for i in range(ids.shape[0]):
+        entity = ids[i]
+        if 0 < entity < next_id:
+            out[i] = kind[entity]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def particle_rows(ids, kind, index, next_id):
+    """The rows of ``ids`` (int64 (n,)) if every one is a particle, else None."""
+    rows = np.empty(ids.shape[0], dtype=np.int64)
+    for i in range(ids.shape[0]):
+        entity = ids[i]
+        if not (0 < entity < next_id) or kind[entity] != _PARTICLE:
+            return None
+        rows[i] = index[entity]
+    return rows
+
+
+@njit(cache=True, nogil=True)
+def mark_despawns(ids, kind, next_id, marked):
+    """Check a despawn of ``ids`` and mark them (``marked``, uint8 per id) if it is allowed.
+
+    An id is allowed if it was made and is not gone, is not marked already (a despawn queued)
+    and appears once. Returns (the index in ``ids`` of the first id that is not allowed, -1 if
+    all are; how many of them are queued spawns). Every id is marked if all are allowed, else
+    none is.
+    """
+    bad = -1
+    queued = 0
+    done = 0
+    for i in range(ids.shape[0]):
+        entity = ids[i]
+        if not (0 < entity < next_id) or kind[entity] == _GONE or marked[entity] != 0:
+            bad = i
+            break
+        marked[entity] = 1
+        k = kind[entity]
+        if k in (_PENDING, _PENDING_PARTICLE):
+            queued += 1
+        done = i + 1
+    if bad >= 0:
+        for i in range(done):
+            marked[ids[i]] = 0
+    return bad, queued
+
+
+@njit(cache=True, nogil=True)
+def free_rows(
+    rows, kind, index, row_entity, position, velocity, force, born, mass, inverse_mass,
+    inverse_mass_xyz, free, free_count,
+):  # fmt: skip
+    """Make ``rows`` (int64 (k,), unique) holes: their ids GONE, their rows inert (zero state,
+    inverse mass 0, mass inf), pushed on the ``free`` stack (ascending) from ``free_count``."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        entity = row_entity[r]
+        kind[entity] = _GONE
+        index[entity] = -1
+        row_entity[r] = -1
+        for c in range(3):
+            position[r, c] = 0.0
+            velocity[r, c] = 0.0
+            force[r, c] = 0.0
+            inverse_mass_xyz[r, c] = 0.0
+        born[r] = 0.0
+        mass[r] = np.inf
+        inverse_mass[r] = 0.0
+    free[free_count : free_count + rows.shape[0]] = np.sort(rows)
+
+
+@njit(cache=True, nogil=True)
+def fill_rows(
+    ids, position, velocity, mass, born, kind, index, row_entity, store_position,
+    store_velocity, store_force, store_born, store_mass, inverse_mass, inverse_mass_xyz,
+    free, free_count, rows_in_use,
+):  # fmt: skip
+    """Give the particles ``ids`` (int64 (n,)) rows: holes first, most recently freed first
+    (the top of ``free``, ``free_count`` deep), then new rows from ``rows_in_use``. Writes their
+    state, mass (kg; inf: immovable) and inverse mass, birth time (``born``: (n,) or (1,) for
+    all, s) and the id table. Returns the rows (int64 (n,)); the caller moves its counters."""
+    n = ids.shape[0]
+    reused = min(n, free_count)
+    rows = np.empty(n, dtype=np.int64)
+    for i in range(reused):
+        rows[i] = free[free_count - 1 - i]
+    for i in range(reused, n):
+        rows[i] = rows_in_use + i - reused
+    every = born.shape[0] == 1
+    for i in range(n):
+        r = rows[i]
+        for c in range(3):
+            store_position[r, c] = position[i, c]
+            store_velocity[r, c] = velocity[i, c]
+            store_force[r, c] = 0.0
+        store_born[r] = born[0] if every else born[i]
+        row_entity[r] = ids[i]
+        m = mass[i]
+        store_mass[r] = m
+        inverse = 0.0 if np.isinf(m) else 1.0 / m
+        inverse_mass[r] = inverse
+        for c in range(3):
+            inverse_mass_xyz[r, c] = inverse
+        kind[ids[i]] = _PARTICLE
+        index[ids[i]] = r
+    return rows
+
+
+@njit(cache=True, nogil=True)
+def table_remove(rows, slot_of_row, entry_rows, entry_entity, count):
+    """Take the entries of store ``rows`` (unique; rows without one are ignored) out of a table
+    of ``count`` entries: the entries past the new end that stay move, in order, into the holes
+    below it. Moves ``entry_rows``, ``entry_entity`` and ``slot_of_row``; returns (holes,
+    movers, new count) so the caller moves each field ``field[holes] = field[movers]``."""
+    slots = np.empty(rows.shape[0], dtype=np.int64)
+    k = 0
+    for i in range(rows.shape[0]):
+        s = slot_of_row[rows[i]]
+        if s >= 0:
+            slots[k] = s
+            k += 1
+    slots = np.sort(slots[:k])
+    end = count - k
+    leaving = np.zeros(count - end, dtype=np.bool_)
+    n_holes = 0
+    for i in range(k):
+        if slots[i] < end:
+            n_holes += 1
+        else:
+            leaving[slots[i] - end] = True
+    holes = slots[:n_holes].copy()  # sorted: the holes below the new end come first
+    movers = np.empty(n_holes, dtype=np.int64)
+    m = 0
+    for j in range(count - end):
+        if not leaving[j]:
+            movers[m] = end + j
+            m += 1
+    for i in range(k):
+        slot_of_row[entry_rows[slots[i]]] = -1
+    for i in range(n_holes):
+        entry_rows[holes[i]] = entry_rows[movers[i]]
+        entry_entity[holes[i]] = entry_entity[movers[i]]
+        slot_of_row[entry_rows[holes[i]]] = holes[i]
+    return holes, movers, end
+
+
+@njit(cache=True, nogil=True)
+def table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, count):
+    """Slots for entries of store ``rows`` (unique) of a table of ``count`` entries: a row's
+    own if it has one, else the next new one, in order. Writes ``entry_rows`` and
+    ``slot_of_row`` of the new ones and ``entry_entity`` of all (the caller grew them to
+    ``count + len(rows)``). Returns (slots, how many are new)."""
+    slots = np.empty(rows.shape[0], dtype=np.int64)
+    end = count
+    for i in range(rows.shape[0]):
+        s = slot_of_row[rows[i]]
+        if s < 0:
+            s = end
+            end += 1
+            entry_rows[s] = rows[i]
+            slot_of_row[rows[i]] = s
+        slots[i] = s
+        entry_entity[s] = entities[i]
+    return slots, end - count
