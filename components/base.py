@@ -158,9 +158,15 @@ class Parameters:
         own = {}
         for name, field in self.FIELDS.items():
             value = values[name]
-            if field.dtype is np.float64 and not field.shape and type(value) in (float, int):
-                own[name] = field.scalar(value, f"{type(self).__name__.lower()} {name}")
-                continue  # a plain number: checked without numpy, as spawn() makes many
+            if type(value) in (float, int) and field.dtype is np.float64 and not field.shape:
+                # A plain number, checked without numpy (spawn() calls make many): the bounds
+                # test of Field.scalar, inline, its message made only when it fails.
+                number = float(value)
+                low, high = field._bounds_cached
+                if not low <= number <= high:
+                    field.scalar(number, f"{type(self).__name__.lower()} {name}")  # raises
+                own[name] = np.float64(number)
+                continue
             array = field.coerce(value, 1, f"{type(self).__name__}.{name}")
             own[name] = self.check(name, array)[0]
         object.__setattr__(self, "_values", own)
@@ -246,8 +252,11 @@ class StateVector:
     __slots__ = ("_handle", "_value")
 
     def __init__(self, x: Any = 0.0, y: float = 0.0, z: float = 0.0) -> None:
-        source = x if np.ndim(x) == 1 else (x, y, z)
-        self._value = vector3(source, type(self).__name__)
+        if type(x) is np.ndarray and x.shape == (3,):  # a row of an array: the common case
+            self._value = x.astype(np.float64)  # (a copy, as vector3 makes)
+        else:
+            source = x if np.ndim(x) == 1 else (x, y, z)
+            self._value = vector3(source, type(self).__name__)
         self._handle: StateHandle | None = None
 
     @property

@@ -125,9 +125,10 @@ def gather_singles(singles: list[Single]) -> ParticleSpawn:
         mass=np.fromiter((s.mass for s in singles), dtype=np.float64, count=n),
     )
     for kind in {type(p) for p in singles[0].parameters}:
+        own = [_parameter(s, kind) for s in singles]
         spawn.tables[kind] = (
             None,
-            {name: np.array([_field(s, kind, name) for s in singles]) for name in kind.FIELDS},
+            {name: np.array([_value(p, name) for p in own]) for name in kind.FIELDS},
         )
     if any(s.name is not None for s in singles):
         spawn.names = [s.name for s in singles]  # type: ignore[misc]
@@ -136,8 +137,16 @@ def gather_singles(singles: list[Single]) -> ParticleSpawn:
     return spawn
 
 
-def _field(single: Single, kind: type, name: str) -> Any:
+def _parameter(single: Single, kind: type) -> Any:
     for parameter in single.parameters:
         if type(parameter) is kind:
-            return getattr(parameter, name)
+            return parameter
     raise AssertionError(kind)
+
+
+def _value(parameter: Any, name: str) -> Any:
+    """A field of a parameter component: its own checked value while it is bound to nothing
+    (as it is until its spawn is applied), else what its binding reads."""
+    if parameter._binding is None:
+        return parameter._values[name]
+    return getattr(parameter, name)

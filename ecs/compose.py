@@ -69,9 +69,12 @@ class Composing:
         its components in the world's esper world. Components given here become live: after
         the change is applied, reading a field reads the world, assigning one writes it.
         """
+        single = _particle(components)
+        if single is not None:  # a particle: its values kept as they are until applied
+            single.entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
+            self._changes.spawns.append(single)
+            return single.entity
         kinds = [type(c) for c in components]
-        if Position in kinds and Mass in kinds:
-            return self._spawn_one(components)
         if Spring in kinds:
             spring = components[kinds.index(Spring)]
             return int(self._connect([spring.a], [spring.b], spring.field_values(), [spring])[0])
@@ -80,37 +83,6 @@ class Composing:
                 self._check_bond(bond)
         entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
-        return entity
-
-    def _spawn_one(self, components: Sequence[Any]) -> int:
-        position = velocity = None
-        mass = 1.0
-        name = None
-        parameters, others, bind = [], [], []
-        for component in components:
-            kind = type(component)
-            if kind is Position:
-                position = component.value
-                bind.append(component)
-            elif kind is Velocity:
-                velocity = component.value
-                bind.append(component)
-            elif kind is Force:
-                bind.append(component)
-            elif kind is Mass:
-                mass = component.kg
-                bind.append(component)
-            elif kind is Name:
-                name = component.text
-            elif isinstance(component, Parameters):
-                parameters.append(component)
-                bind.append(component)
-            else:
-                others.append(component)
-        entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
-        single = Single(entity, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
-                        mass, parameters, name, others, bind)  # fmt: skip
-        self._changes.spawns.append(single)
         return entity
 
     def spawn_particle(
@@ -451,6 +423,38 @@ class Composing:
         if self._changes.marked:  # ok ids are in the table's range
             ok[ok] = self._structure.store.ids.marked[ids[ok]] == 0
         return ok
+
+
+def _particle(components: Sequence[Any]) -> Single | None:
+    """A particle's spawn (id still 0) from ``spawn``'s components, or None if they hold no
+    :class:`Position` or no :class:`Mass` (then they are no particle)."""
+    position = velocity = mass = None
+    name = None
+    parameters, others, bind = [], [], []
+    for component in components:
+        kind = type(component)
+        if kind is Position:
+            position = component.value
+            bind.append(component)
+        elif kind is Velocity:
+            velocity = component.value
+            bind.append(component)
+        elif kind is Force:
+            bind.append(component)
+        elif kind is Mass:
+            mass = component.kg
+            bind.append(component)
+        elif kind is Name:
+            name = component.text
+        elif isinstance(component, Parameters):
+            parameters.append(component)
+            bind.append(component)
+        else:
+            others.append(component)
+    if position is None or mass is None:
+        return None
+    return Single(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
+                  mass, parameters, name, others, bind)  # fmt: skip
 
 
 def _component_class(kind: Any) -> type[Parameters]:

@@ -152,8 +152,22 @@ class Structure:
             self.names.update(zip(batch.ids.tolist(), batch.names, strict=True))
         for entity, components in batch.others:
             self._add_esper(entity, components)
-        for entity, obj in batch.bind:
-            self.bind(entity, obj)
+        if batch.bind:
+            self._bind_all(batch.bind)
+
+    def _bind_all(self, pairs: list[tuple[int, Any]]) -> None:
+        """:meth:`bind` each (entity, component) of a spawn, the common kinds inline (a
+        one-at-a-time spawn binds four or so: a call saved on each counts)."""
+        store, changed, bind = self.store, self.mass_changed.append, self.bind
+        for entity, obj in pairs:
+            kind = type(obj)
+            column = STATE_COLUMNS.get(kind)
+            if column is not None:
+                obj._bind(ColumnHandle(store, entity, column))
+            elif kind is Mass:
+                obj._bind(MassBinding(store, entity, changed))
+            else:
+                bind(entity, obj)
 
     def spawn_other(self, entity: int, components: list[Any], touched: Touched) -> None:
         """An entity that is not a particle nor a spring: its components live in esper (and

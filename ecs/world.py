@@ -852,11 +852,14 @@ def _batches(items: list[Any]) -> list[Any]:
     :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
     out: list[Any] = []
     run: list[Single] = []
+    kinds: set[type] = set()  # the parameter types of the run's singles
     for item in items:
         if isinstance(item, Single):
-            if run and {type(p) for p in run[0].parameters} != {type(p) for p in item.parameters}:
+            mine = {type(p) for p in item.parameters}
+            if run and kinds != mine:
                 out.append(gather_singles(run))
                 run = []
+            kinds = mine
             run.append(item)
             continue
         if run:
