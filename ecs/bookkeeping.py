@@ -189,3 +189,42 @@ def table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, count):
         slots[i] = s
         entry_entity[s] = entities[i]
     return slots, end - count
+
+
+@njit(cache=True, nogil=True)
+def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, count):
+    """:func:`table_remove` of store rows ``removed``, then :func:`table_slots` of ``rows``
+    (with ``entities``), in one call: a batch's despawns and spawns on one table. Returns
+    (holes, movers, slots, new count, how many slots are new); the caller moves the fields
+    of the removal first, then writes the new values."""
+    holes, movers, end = table_remove(removed, slot_of_row, entry_rows, entry_entity, count)
+    slots, fresh = table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, end)
+    return holes, movers, slots, end + fresh, fresh
+
+
+@njit(cache=True, nogil=True)
+def churn_rows(
+    removed_ids, ids, position, velocity, mass, born, kind, index, next_id, row_entity,
+    store_position, store_velocity, store_force, store_born, store_mass, inverse_mass,
+    inverse_mass_xyz, free, free_count, rows_in_use,
+):  # fmt: skip
+    """A batch's despawn of the particles ``removed_ids`` (:func:`free_rows` of their rows),
+    then its spawn of ``ids`` (:func:`fill_rows`), in one call. Changes nothing and returns
+    (False, ...) if some id of ``removed_ids`` is not a particle; else (True, the freed rows
+    (int64 (k,)), the filled rows (int64 (n,))). The caller grew ``free`` and the columns."""
+    removed = np.empty(removed_ids.shape[0], dtype=np.int64)
+    for i in range(removed_ids.shape[0]):  # (particle_rows, without its optional result)
+        entity = removed_ids[i]
+        if not (0 < entity < next_id) or kind[entity] != _PARTICLE:
+            return False, removed[:0], removed[:0]
+        removed[i] = index[entity]
+    free_rows(
+        removed, kind, index, row_entity, store_position, store_velocity, store_force,
+        store_born, store_mass, inverse_mass, inverse_mass_xyz, free, free_count,
+    )  # fmt: skip
+    rows = fill_rows(
+        ids, position, velocity, mass, born, kind, index, row_entity, store_position,
+        store_velocity, store_force, store_born, store_mass, inverse_mass, inverse_mass_xyz,
+        free, free_count + removed.shape[0], rows_in_use,
+    )  # fmt: skip
+    return True, removed, rows

@@ -150,16 +150,22 @@ class Composing:
             velocity=VELOCITY_FIELD.coerce(
                 0.0 if velocities is None else velocities, n, "velocities"
             ),
-            mass=Mass.columns(n, {"kg": masses})["kg"],
+            mass=_plain_column(Mass, "kg", masses, n),
         )  # fmt: skip
         optional = {Damping: damping, Lifetime: lifetimes, Radius: radii}
         for kind, value in optional.items():
             if value is not None:
                 batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
         if drag is not None:
-            if np.shape(drag) == (2,):  # one (k1, k2) for all: checked as two numbers
-                k1, k2 = (float(k) for k in drag)
-                batch.tables[Drag] = (None, Drag.columns(n, {"k1": k1, "k2": k2}))
+            if (
+                type(drag) in (tuple, list)
+                and len(drag) == 2
+                and all(type(k) in (float, int) for k in drag)
+            ):  # one plain (k1, k2) for all: checked as two numbers
+                k1, k2 = drag
+                columns = {"k1": _plain_column(Drag, "k1", k1, n)}
+                columns["k2"] = _plain_column(Drag, "k2", k2, n)
+                batch.tables[Drag] = (None, columns)
             else:
                 pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
                 columns = {"k1": pairs[:, 0], "k2": pairs[:, 1]}
@@ -455,6 +461,18 @@ def _particle(components: Sequence[Any]) -> Single | None:
         return None
     return Single(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
                   mass, parameters, name, others, bind)  # fmt: skip
+
+
+def _plain_column(kind: type[Parameters], name: str, value: Any, count: int) -> np.ndarray:
+    """Field ``name`` (a float64 scalar field) of ``kind`` as a checked column of ``count``,
+    from one plain number for all (checked once) or anything :meth:`Parameters.columns`
+    takes."""
+    if type(value) in (float, int):
+        field = kind.FIELDS[name]
+        column = np.empty(count)
+        column.fill(field.scalar(value, f"{kind.__name__.lower()} {name}"))
+        return column
+    return kind.columns(count, {name: value})[name]
 
 
 def _component_class(kind: Any) -> type[Parameters]:

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from motes.ecs.bookkeeping import fill_rows, free_rows, kinds_of
+from motes.ecs.bookkeeping import churn_rows, fill_rows, free_rows, kinds_of
 from motes.ecs.storage import Columns, State
 
 GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
@@ -226,6 +226,48 @@ class ParticleStore:
         )  # fmt: skip
         self._free_count += count
         self.live -= count
+
+    def churn(
+        self,
+        removed: np.ndarray,
+        ids: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        mass: np.ndarray,
+        born: float,
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """:meth:`remove` the particles ``removed`` (ids, int64 (k,), sorted), then :meth:`add`
+        ``ids``, in one kernel call; return (freed rows, filled rows). None, with nothing
+        changed but perhaps the capacity, if some id of ``removed`` is not a particle."""
+        k, n = removed.shape[0], ids.shape[0]
+        if self._free_count + k > self._free.shape[0]:
+            grown = np.zeros(max(self._free_count + k, 2 * self._free.shape[0]), np.int64)
+            grown[: self._free_count] = self._free[: self._free_count]
+            self._free = grown
+        reused = min(n, self._free_count + k)
+        fresh = n - reused
+        if self.rows + fresh > self.capacity:
+            self._allocate(max(self.rows + fresh, 2 * self.capacity))
+        ids_table = self.ids
+        done, freed, rows = churn_rows(
+            removed, ids, position, velocity, mass, np.array([born], dtype=np.float64),
+            ids_table.kind, ids_table.index, ids_table.next_id, self.row_entity, self.position,
+            self.velocity, self.force, self.born, self.mass, self.inverse_mass,
+            self.inverse_mass_xyz, self._free, self._free_count, self.rows,
+        )  # fmt: skip
+        if not done:
+            return None
+        self._free_count += k - reused
+        self.live += n - k
+        self.mass_version += 1
+        if fresh:
+            self.rows += fresh
+            self._columns = None
+        if reused or (
+            fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
+        ):
+            self.ordered = False  # as add(): a hole refilled, or a lower id after higher ones
+        return freed, rows
 
     def set_mass(self, rows: np.ndarray | slice, mass: np.ndarray) -> None:
         """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""

@@ -155,6 +155,42 @@ class Structure:
         if batch.bind:
             self._bind_all(batch.bind)
 
+    def churn(
+        self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: Touched
+    ) -> bool:
+        """:meth:`despawn` of ``despawned`` (sorted ids), then :meth:`spawn` of ``batch``, with
+        a kernel call for the store and one per table, when both are of the plain kind a
+        churning frame makes: particles only, with no springs, names, esper components or
+        partial tables. Returns False, having changed nothing, otherwise."""
+        if self.links.live or self.names or self._esper_of or self.bonds_of:
+            return False
+        if batch.names is not None or batch.others or batch.bind:
+            return False
+        if any(subset is not None for subset, _ in batch.tables.values()):
+            return False
+        store = self.store
+        before, rows_before = store.capacity, store.rows
+        done = store.churn(despawned, batch.ids, batch.position, batch.velocity, batch.mass, born)
+        grew = self._follow_capacity(before)
+        touched.grew |= grew
+        if done is None:
+            return False
+        freed, rows = done
+        touched.grew |= store.rows != rows_before
+        touched.mass_rows += (freed, rows)
+        if self.links.count:  # as _free(): a reused row starts with no list
+            self.links.forget_rows(freed)
+        for kind in batch.tables:
+            self.table(kind)  # made empty if new
+        for kind, table in self.tables.items():
+            spawned = batch.tables.get(kind)
+            if spawned is not None:  # as remove() then put(), which asks if it was empty
+                touched.kinds |= table.churn(freed, rows, batch.ids, spawned[1]) == 0
+            elif table.count:
+                table.remove(freed)
+                touched.kinds |= table.count == 0
+        return True
+
     def _bind_all(self, pairs: list[tuple[int, Any]]) -> None:
         """:meth:`bind` each (entity, component) of a spawn, the common kinds inline (a
         one-at-a-time spawn binds four or so: a call saved on each counts)."""

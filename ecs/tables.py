@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from motes.components.base import Parameters
-from motes.ecs.bookkeeping import table_remove, table_slots
+from motes.ecs.bookkeeping import table_churn, table_remove, table_slots
 
 
 def _grow(array: np.ndarray, size: int, fill: Any = 0) -> np.ndarray:
@@ -116,6 +116,35 @@ class RowTable:
             array[holes] = array[movers]
         self.count = end
         self.version += 1
+
+    def churn(
+        self,
+        removed: np.ndarray,
+        rows: np.ndarray,
+        entities: np.ndarray,
+        values: dict[str, np.ndarray],
+    ) -> int:
+        """:meth:`remove` of ``removed``, then :meth:`put` of ``rows`` (unique), in one kernel
+        call: a batch's despawns and spawns. Returns the count between the two."""
+        end = self.count + rows.shape[0]
+        if end > self._rows.shape[0]:
+            self._rows = _grow(self._rows, end)
+            self._entity = _grow(self._entity, end)
+            for name in self._fields:
+                self._fields[name] = _grow(self._fields[name], end)
+        holes, movers, slots, count, fresh = table_churn(
+            removed, rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+        )
+        for name, array in self._fields.items():
+            if holes.shape[0]:
+                array[holes] = array[movers]
+            array[slots] = values[name]
+        # As remove() then put() count: one structural change each, if it changed anything.
+        self.version += int(count - fresh != self.count) + int(fresh > 0)
+        if fresh < rows.shape[0]:
+            self.edits += 1
+        self.count = count
+        return int(count - fresh)
 
     def has(self, row: int) -> bool:
         return self._slot_of_row is not None and bool(self._slot_of_row[row] >= 0)

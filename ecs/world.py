@@ -652,6 +652,15 @@ class World(Composing):
         changes, structure = self._changes, self._structure
         despawned = changes.despawned_ids()
         structure.store.ids.marked[despawned] = 0
+        spawns = changes.spawns
+        if (
+            not (changes.cancels or changes.edits or changes.links)
+            and len(spawns) == 1
+            and type(spawns[0]) is ParticleSpawn
+            and structure.churn(despawned, spawns[0], self.time, touched)
+        ):  # a churning frame's batch: particles out, particles in, nothing else
+            self._applied(touched)
+            return
         if changes.cancels:
             queued = structure.store.ids.pending(despawned)
             self._cancel(despawned[queued])
@@ -681,7 +690,12 @@ class World(Composing):
         links = merged_links(changes.links)
         if links is not None:
             structure.connect(links)
-        changes.clear()
+        self._applied(touched)
+
+    def _applied(self, touched: Touched) -> None:
+        """The end of a batch: empty the queue, compact if holes abound, update the model."""
+        structure = self._structure
+        self._changes.clear()
         self.version += 1
         if structure.store.wants_compaction():
             structure.compact(touched)
