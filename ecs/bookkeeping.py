@@ -193,13 +193,92 @@ def table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, count):
 
 @njit(cache=True, nogil=True)
 def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, count):
-    """:func:`table_remove` of store rows ``removed``, then :func:`table_slots` of ``rows``
-    (with ``entities``), in one call: a batch's despawns and spawns on one table. Returns
-    (holes, movers, slots, new count, how many slots are new); the caller moves the fields
-    of the removal first, then writes the new values."""
-    holes, movers, end = table_remove(removed, slot_of_row, entry_rows, entry_entity, count)
-    slots, fresh = table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, end)
-    return holes, movers, slots, end + fresh, fresh
+    """A batch's despawns and spawns on one table, keeping its order: the entries of store
+    rows ``removed`` go, and store ``rows`` (unique, with ``entities``) get entries; a new
+    entry takes the slot its row's old entry had if that row was just freed (a churning
+    world refills its holes, so its table keeps the order it had, and a model walking it
+    keeps walking the rows in order), then the other holes in order, then new slots at the
+    end; holes left over are filled from the end, in order, as :func:`table_remove` does.
+
+    Moves ``entry_rows``, ``entry_entity`` and ``slot_of_row`` (grown by the caller to
+    ``count + len(rows)``). Returns (holes, movers, slots, new count, how many entries are
+    new): the caller moves each field ``field[holes] = field[movers]`` first, then writes the
+    new values ``field[slots] = values``. Each entry adds its own row's term only, so which
+    slot it holds changes no bit of any model's result.
+    """
+    k, n = removed.shape[0], rows.shape[0]
+    freed = np.empty(k, dtype=np.int64)  # the slots the removed rows' entries held
+    h = 0
+    for i in range(k):
+        r = removed[i]
+        s = slot_of_row[r]
+        if s >= 0:
+            slot_of_row[r] = -2 - s  # freed here, had slot s: for a new entry of the same row
+            entry_rows[s] = -1  # a hole
+            freed[h] = s
+            h += 1
+    slots = np.empty(n, dtype=np.int64)
+    fresh = 0
+    for i in range(n):
+        r = rows[i]
+        code = slot_of_row[r]
+        if code <= -2:  # its row's old slot
+            s = -2 - code
+            entry_rows[s] = r
+            slot_of_row[r] = s
+            fresh += 1
+        elif code >= 0:  # the row has an entry already: its values are replaced
+            s = code
+        else:
+            s = -1  # a slot below
+        slots[i] = s
+        if s >= 0:
+            entry_entity[s] = entities[i]
+    for i in range(k):
+        r = removed[i]
+        if slot_of_row[r] <= -2:
+            slot_of_row[r] = -1  # freed and not refilled
+    holes = np.sort(freed[:h])
+    left = 0
+    for i in range(h):
+        if entry_rows[holes[i]] == -1:
+            holes[left] = holes[i]
+            left += 1
+    holes = holes[:left]  # the holes no row took back, ascending
+    j = 0
+    end = count
+    for i in range(n):
+        if slots[i] < 0:
+            if j < left:
+                s = holes[j]
+                j += 1
+            else:
+                s = end
+                end += 1
+            slots[i] = s
+            entry_rows[s] = rows[i]
+            entry_entity[s] = entities[i]
+            slot_of_row[rows[i]] = s
+            fresh += 1
+    holes = holes[j:]  # still holes: fill them from the end, in order
+    new_end = end - holes.shape[0]
+    below = 0
+    while below < holes.shape[0] and holes[below] < new_end:
+        below += 1
+    movers = np.empty(below, dtype=np.int64)
+    m = 0
+    for s in range(new_end, end):
+        if m < below and entry_rows[s] != -1:
+            movers[m] = s
+            m += 1
+    for i in range(below):
+        target, source = holes[i], movers[i]
+        entry_rows[target] = entry_rows[source]
+        entry_entity[target] = entry_entity[source]
+        slot_of_row[entry_rows[target]] = target
+    for i in range(n):  # an entry that moved down is a new one's too
+        slots[i] = slot_of_row[rows[i]]
+    return holes[:below].copy(), movers, slots, new_end, fresh
 
 
 @njit(cache=True, nogil=True)
@@ -228,3 +307,22 @@ def churn_rows(
         free, free_count + removed.shape[0], rows_in_use,
     )  # fmt: skip
     return True, removed, rows
+
+
+@njit(cache=True, nogil=True)
+def table_churn_floats(
+    removed, rows, entities, slot_of_row, entry_rows, entry_entity, count, fields, values
+):  # fmt: skip
+    """:func:`table_churn` for a table whose fields are all float64 scalars, moving and writing
+    them too: ``fields`` the table's arrays, ``values`` the new entries' (n,), in one order
+    (tuples of 1-D float64 arrays). Returns (new count, how many entries are new)."""
+    holes, movers, slots, end, fresh = table_churn(
+        removed, rows, entities, slot_of_row, entry_rows, entry_entity, count
+    )
+    for j in range(len(fields)):
+        field, value = fields[j], values[j]
+        for i in range(holes.shape[0]):
+            field[holes[i]] = field[movers[i]]
+        for i in range(slots.shape[0]):
+            field[slots[i]] = value[i]
+    return end, fresh

@@ -151,7 +151,11 @@ class ForceModel:
         return 0.0
 
     def constant_force(self, rows: np.ndarray | slice) -> np.ndarray:
-        """A constant model's force (N, float64 (K, 3)) on ``rows`` (int64 (K,), or a slice)."""
+        """A constant model's force (N, float64 (K, 3)) on ``rows`` (int64 (K,), or a slice).
+
+        A model may also have ``write_constant_force(rows, out)``, writing the same values
+        into ``out[rows]`` (float64 (capacity, 3)): the world then uses it for a batch's rows,
+        which saves the array in between (a changing frame's fixed cost is mostly calls)."""
         raise NotImplementedError
 
     def sync(self, world: WorldView) -> None:

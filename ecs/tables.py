@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from motes.components.base import Parameters
-from motes.ecs.bookkeeping import table_churn, table_remove, table_slots
+from motes.ecs.bookkeeping import table_churn, table_churn_floats, table_remove, table_slots
 
 
 def _grow(array: np.ndarray, size: int, fill: Any = 0) -> np.ndarray:
@@ -51,6 +51,9 @@ class RowTable:
             name: np.zeros((capacity, *f.shape), dtype=f.dtype)
             for name, f in component.FIELDS.items()
         }
+        self._floats = bool(component.FIELDS) and all(
+            f.dtype is np.float64 and not f.shape for f in component.FIELDS.values()
+        )  # every field one float64 number: see churn()
         self._row_capacity = row_capacity
         self._slot_of_row: np.ndarray | None = (
             None  # made on the first entry: most tables stay empty
@@ -124,27 +127,39 @@ class RowTable:
         entities: np.ndarray,
         values: dict[str, np.ndarray],
     ) -> int:
-        """:meth:`remove` of ``removed``, then :meth:`put` of ``rows`` (unique), in one kernel
-        call: a batch's despawns and spawns. Returns the count between the two."""
+        """A batch's despawns and spawns in one kernel call: the entries of ``removed`` go,
+        ``rows`` (unique) get entries with ``values``; a new entry takes back its row's old
+        slot if that row was just freed, so a churning table keeps its order (see
+        :func:`~motes.ecs.bookkeeping.table_churn`). Returns the count there would be between
+        the removal and the new entries (0: the table emptied, or was empty)."""
         end = self.count + rows.shape[0]
         if end > self._rows.shape[0]:
             self._rows = _grow(self._rows, end)
             self._entity = _grow(self._entity, end)
             for name in self._fields:
                 self._fields[name] = _grow(self._fields[name], end)
-        holes, movers, slots, count, fresh = table_churn(
-            removed, rows, entities, self.slot_of_row, self._rows, self._entity, self.count
-        )
-        for name, array in self._fields.items():
-            if holes.shape[0]:
-                array[holes] = array[movers]
-            array[slots] = values[name]
-        # As remove() then put() count: one structural change each, if it changed anything.
-        self.version += int(count - fresh != self.count) + int(fresh > 0)
+        floats = tuple(values[name] for name in self._fields) if self._floats else ()
+        if floats and all(v.flags.c_contiguous for v in floats):
+            # Every field a float64 number (drag, damping, lifetimes): the fields in the kernel
+            # too, for a frame's fixed cost is mostly calls.
+            count, fresh = table_churn_floats(
+                removed, rows, entities, self.slot_of_row, self._rows, self._entity,
+                self.count, tuple(self._fields.values()), floats,
+            )  # fmt: skip
+        else:
+            holes, movers, slots, count, fresh = table_churn(
+                removed, rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+            )
+            for name, array in self._fields.items():
+                if holes.shape[0]:
+                    array[holes] = array[movers]
+                array[slots] = values[name]
+        if count != self.count or fresh or removed.shape[0]:
+            self.version += 1
         if fresh < rows.shape[0]:
             self.edits += 1
-        self.count = count
-        return int(count - fresh)
+        self.count = int(count)
+        return self.count - int(fresh)
 
     def has(self, row: int) -> bool:
         return self._slot_of_row is not None and bool(self._slot_of_row[row] >= 0)

@@ -10,16 +10,15 @@ from motes.ecs.registry import register_system
 
 
 @njit(cache=True, nogil=True)
-def weights(rows, mass, inverse_mass, gravity):
-    """m g (N, float64 (K, 3)) of ``rows`` (int64 (K,)); 0 for immovable ones (inverse mass 0).
-    The same products as ``np.where(w > 0, m, 0)[:, None] * g``, so the same bits."""
-    out = np.empty((rows.shape[0], 3))
+def write_weights(rows, mass, inverse_mass, gravity, out):
+    """out[rows] = m g (N; ``out`` float64 (capacity, 3), ``rows`` int64 (K,)), 0 for immovable
+    rows (inverse mass 0): the products of ``np.where(w > 0, m, 0)[:, None] * g``, so the same
+    bits; a row named twice (freed, then filled) ends with its last mass."""
     for i in range(rows.shape[0]):
         r = rows[i]
         m = mass[r] if inverse_mass[r] > 0 else 0.0
         for c in range(3):
-            out[i, c] = m * gravity[c]
-    return out
+            out[r, c] = m * gravity[c]
 
 
 @register_system
@@ -44,11 +43,14 @@ class UniformGravity(ForceModel):
 
     def constant_force(self, rows: np.ndarray | slice) -> np.ndarray:
         columns = self.world.columns
-        if isinstance(rows, np.ndarray):  # a batch's rows: one call, not five numpy ones
-            out: np.ndarray = weights(rows, columns.mass, columns.inverse_mass, self.gravity)
-            return out
         mass = np.where(columns.inverse_mass[rows] > 0, columns.mass[rows], 0.0)
         return mass[:, None] * self.gravity[None, :]
+
+    def write_constant_force(self, rows: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`constant_force` of ``rows`` written into ``out[rows]``, in one kernel call
+        (the world calls it as it applies a batch: the columns are those it just wrote)."""
+        columns = self.world.built_columns
+        write_weights(rows, columns.mass, columns.inverse_mass, self.gravity, out)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         columns = self.world.columns

@@ -97,6 +97,30 @@ def test_a_churned_world_steps_bit_for_bit_like_one_built_from_scratch():
     assert np.array_equal(out_a[world.live_rows()], out_b[fresh.live_rows()])
 
 
+def test_a_world_churned_frame_after_frame_in_bulk_steps_like_one_built_from_scratch():
+    """The churning frames' own path (despawn_many then spawn_particles, nothing else: one
+    kernel for the store and one per table) keeps the promise too."""
+    rng = np.random.default_rng(8)
+    world = World()
+    ids = world.spawn_particles(rng.normal(0, 1, (80, 3)), rng.normal(0, 1, (80, 3)), 0.5,
+                                drag=(0.01, 0.002), damping=0.95)  # fmt: skip
+    queue = [ids[i : i + 10] for i in range(0, 80, 10)]
+    for frame in range(30):
+        world.despawn_many(queue.pop(int(rng.integers(0, len(queue)))))
+        n = int(rng.integers(5, 15))  # the live count wanders, so tables grow and shrink
+        queue.append(world.spawn_particles(rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3)),
+                                           0.5 + 0.01 * frame, drag=(0.01, 0.002),
+                                           damping=0.95))  # fmt: skip
+        world.step(0.01)
+    assert not world._structure.store.in_id_order()
+    fresh = rebuilt(world, snapshot(world))
+    for _ in range(20):
+        world.step(0.01)
+        fresh.step(0.01)
+    assert np.array_equal(world.positions, fresh.positions)
+    assert np.array_equal(world.velocities, fresh.velocities)
+
+
 def test_the_same_script_twice_gives_the_same_bits():
     first, _ = churned()
     again, _ = churned()
