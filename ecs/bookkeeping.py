@@ -283,30 +283,36 @@ def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, 
 
 @njit(cache=True, nogil=True)
 def churn_rows(
-    removed_ids, ids, position, velocity, mass, born, kind, index, next_id, row_entity,
+    removed_ids, ids, position, velocity, mass, born, kind, index, next_id, marked, row_entity,
     store_position, store_velocity, store_force, store_born, store_mass, inverse_mass,
     inverse_mass_xyz, free, free_count, rows_in_use,
 ):  # fmt: skip
-    """A batch's despawn of the particles ``removed_ids`` (:func:`free_rows` of their rows),
-    then its spawn of ``ids`` (:func:`fill_rows`), in one call. Changes nothing and returns
-    (False, ...) if some id of ``removed_ids`` is not a particle; else (True, the freed rows
-    (int64 (k,)), the filled rows (int64 (n,))). The caller grew ``free`` and the columns."""
-    removed = np.empty(removed_ids.shape[0], dtype=np.int64)
-    for i in range(removed_ids.shape[0]):  # (particle_rows, without its optional result)
+    """A batch's despawn of the particles ``removed_ids`` (unique, any order; their despawn
+    marks are cleared) by :func:`free_rows`, then its spawn of ``ids`` by :func:`fill_rows`,
+    in one call. Changes nothing and returns (False, empty) if some id of ``removed_ids`` is
+    not a particle; else (True, the rows it changed: the k freed ones, then the n filled
+    ones, int64 (k + n,)). The caller grew ``free`` and the columns.
+
+    The order of ``removed_ids`` changes nothing: the freed rows go on the stack sorted."""
+    k = removed_ids.shape[0]
+    changed = np.empty(k + ids.shape[0], dtype=np.int64)
+    for i in range(k):  # (particle_rows, without its optional result)
         entity = removed_ids[i]
         if not (0 < entity < next_id) or kind[entity] != _PARTICLE:
-            return False, removed[:0], removed[:0]
-        removed[i] = index[entity]
+            return False, changed[:0]
+        changed[i] = index[entity]
+    for i in range(k):
+        marked[removed_ids[i]] = 0
     free_rows(
-        removed, kind, index, row_entity, store_position, store_velocity, store_force,
+        changed[:k], kind, index, row_entity, store_position, store_velocity, store_force,
         store_born, store_mass, inverse_mass, inverse_mass_xyz, free, free_count,
     )  # fmt: skip
-    rows = fill_rows(
+    changed[k:] = fill_rows(
         ids, position, velocity, mass, born, kind, index, row_entity, store_position,
         store_velocity, store_force, store_born, store_mass, inverse_mass, inverse_mass_xyz,
-        free, free_count + removed.shape[0], rows_in_use,
+        free, free_count + k, rows_in_use,
     )  # fmt: skip
-    return True, removed, rows
+    return True, changed
 
 
 @njit(cache=True, nogil=True)

@@ -235,9 +235,10 @@ class ParticleStore:
         velocity: np.ndarray,
         mass: np.ndarray,
         born: float,
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """:meth:`remove` the particles ``removed`` (ids, int64 (k,), sorted), then :meth:`add`
-        ``ids``, in one kernel call; return (freed rows, filled rows). None, with nothing
+    ) -> np.ndarray | None:
+        """:meth:`remove` the particles ``removed`` (ids, int64 (k,), unique, in any order;
+        their despawn marks cleared), then :meth:`add` ``ids``, in one kernel call; return the
+        rows changed: the k freed, then the n filled (int64 (k + n,)). None, with nothing
         changed but perhaps the capacity, if some id of ``removed`` is not a particle."""
         k, n = removed.shape[0], ids.shape[0]
         if self._free_count + k > self._free.shape[0]:
@@ -248,11 +249,11 @@ class ParticleStore:
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        ids_table = self.ids
-        done, freed, rows = churn_rows(
+        table = self.ids
+        done, changed = churn_rows(
             removed, ids, position, velocity, mass, np.array([born], dtype=np.float64),
-            ids_table.kind, ids_table.index, ids_table.next_id, self.row_entity, self.position,
-            self.velocity, self.force, self.born, self.mass, self.inverse_mass,
+            table.kind, table.index, table.next_id, table.marked, self.row_entity,
+            self.position, self.velocity, self.force, self.born, self.mass, self.inverse_mass,
             self.inverse_mass_xyz, self._free, self._free_count, self.rows,
         )  # fmt: skip
         if not done:
@@ -267,7 +268,7 @@ class ParticleStore:
             fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
         ):
             self.ordered = False  # as add(): a hole refilled, or a lower id after higher ones
-        return freed, rows
+        return changed  # type: ignore[no-any-return]
 
     def set_mass(self, rows: np.ndarray | slice, mass: np.ndarray) -> None:
         """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""

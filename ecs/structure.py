@@ -158,7 +158,8 @@ class Structure:
     def churn(
         self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: Touched
     ) -> bool:
-        """:meth:`despawn` of ``despawned`` (sorted ids), then :meth:`spawn` of ``batch``, with
+        """:meth:`despawn` of ``despawned`` (unique ids, in any order, their despawn marks
+        cleared here), then :meth:`spawn` of ``batch``, with
         a kernel call for the store and one per table, when both are of the plain kind a
         churning frame makes: particles only, with no springs, names, esper components or
         partial tables. Returns False, having changed nothing, otherwise."""
@@ -175,9 +176,10 @@ class Structure:
         touched.grew |= grew
         if done is None:
             return False
-        freed, rows = done
+        k = despawned.shape[0]
+        freed, rows = done[:k], done[k:]
         touched.grew |= store.rows != rows_before
-        touched.mass_rows += (freed, rows)
+        touched.mass_rows.append(done)
         if self.links.count:  # as _free(): a reused row starts with no list
             self.links.forget_rows(freed)
         for kind in batch.tables:

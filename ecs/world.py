@@ -650,17 +650,18 @@ class World(Composing):
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
         changes, structure = self._changes, self._structure
-        despawned = changes.despawned_ids()
-        structure.store.ids.marked[despawned] = 0
-        spawns = changes.spawns
+        spawns, out = changes.spawns, changes.despawn_arrays
         if (
-            not (changes.cancels or changes.edits or changes.links)
+            not (changes.cancels or changes.edits or changes.links or changes.despawns)
+            and len(out) <= 1
             and len(spawns) == 1
             and type(spawns[0]) is ParticleSpawn
-            and structure.churn(despawned, spawns[0], self.time, touched)
+            and structure.churn(out[0] if out else _NONE, spawns[0], self.time, touched)
         ):  # a churning frame's batch: particles out, particles in, nothing else
             self._applied(touched)
             return
+        despawned = changes.despawned_ids()
+        structure.store.ids.marked[despawned] = 0
         if changes.cancels:
             queued = structure.store.ids.pending(despawned)
             self._cancel(despawned[queued])
@@ -863,6 +864,9 @@ class World(Composing):
         """The row of particle ``entity`` in :attr:`columns`."""
         self._flush()
         return particle_row(self._structure.store, int(entity))
+
+
+_NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
 
 
 def _batches(items: list[Any]) -> list[Any]:

@@ -53,11 +53,15 @@ def test_a_store_churn_is_remove_then_add(seed):
         two.ids.allocate(n, PENDING_PARTICLE)
         position, velocity = rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3))
         mass = rng.uniform(0.5, 2.0, n)
-        freed, rows = one.churn(gone, new, position, velocity, mass, 0.5 * frame)
+        one.ids.marked[gone] = 1  # as despawn_many leaves them
+        changed = one.churn(rng.permutation(gone), new, position, velocity, mass, 0.5 * frame)
         before = two.ids.index[gone]
         two.remove(before)
-        assert np.array_equal(freed, before)
-        assert np.array_equal(rows, two.add(new, position, velocity, mass, 0.5 * frame))
+        assert np.array_equal(np.sort(changed[: gone.size]), np.sort(before))
+        assert np.array_equal(
+            changed[gone.size :], two.add(new, position, velocity, mass, 0.5 * frame)
+        )
+        assert not one.ids.marked.any()
         for name in STORE_COLUMNS:
             assert np.array_equal(getattr(one, name), getattr(two, name), equal_nan=True), name
         for name in ("rows", "live", "capacity", "ordered", "_free_count", "mass_version"):
