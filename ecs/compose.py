@@ -43,6 +43,11 @@ if TYPE_CHECKING:
 C = TypeVar("C")
 
 STATE_TYPES = (Position, Velocity, Force)
+LARGE_BATCH = 100_000
+"""From this many particles a bulk spawn allocates on ordinary pages (ecs/pages.py): its
+columns pass numpy's 4 MB huge-page threshold."""
+_PLAIN = (float, int)
+_PAIR = (tuple, list)
 POSITION_FIELD = Field(np.float64, shape=(3,), unit="m")
 VELOCITY_FIELD = Field(np.float64, shape=(3,), unit="m/s", default=0.0)
 
@@ -122,14 +127,17 @@ class Composing:
         bit-identical to spawning them one at a time. ``ids`` is for restarts only: ids passed
         over by :meth:`skip_ids` to give these particles.
         """
-        with small_pages():  # the batch's columns may be large (ecs/pages.py)
-            return self._spawn_particles(
-                positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
-                radii, components, ids,
-            )  # fmt: skip
+        count = positions.shape[0] if type(positions) is np.ndarray else np.shape(positions)[0]
+        args = (positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
+                radii, components, ids)  # fmt: skip
+        if count < LARGE_BATCH:  # (the common case, a frame's few: no switch to pay for)
+            return self._spawn_particles(count, *args)
+        with small_pages():  # the batch's columns are large (ecs/pages.py)
+            return self._spawn_particles(count, *args)
 
     def _spawn_particles(
         self,
+        n: int,
         positions: Any,
         velocities: Any,
         masses: Any,
@@ -142,54 +150,56 @@ class Composing:
         components: dict[type[Parameters], dict[str, Any]] | None,
         ids: Any,
     ) -> np.ndarray:
-        position = POSITION_FIELD.coerce(positions, np.shape(positions)[0], "positions")
-        n = position.shape[0]
-        batch = ParticleSpawn(
-            ids=np.zeros(0, dtype=np.int64),
-            position=position,
-            velocity=VELOCITY_FIELD.coerce(
-                0.0 if velocities is None else velocities, n, "velocities"
-            ),
-            mass=_plain_column(Mass, "kg", masses, n),
-        )  # fmt: skip
-        optional = {Damping: damping, Lifetime: lifetimes, Radius: radii}
-        for kind, value in optional.items():
-            if value is not None:
-                batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
+        """:meth:`spawn_particles` of ``n`` particles (the length of ``positions``): every
+        value checked before an id is handed out, so a bad one leaves the world unchanged."""
+        position = POSITION_FIELD.coerce(positions, n, "positions")
+        velocity = VELOCITY_FIELD.coerce(0.0 if velocities is None else velocities, n, "velocities")
+        mass = _plain_column(Mass, "kg", masses, n)
+        tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
+        if damping is not None:
+            tables[Damping] = (
+                None,
+                {"keep_per_second": _plain_column(Damping, "keep_per_second", damping, n)},
+            )
+        if lifetimes is not None:
+            tables[Lifetime] = (None, {"seconds": _plain_column(Lifetime, "seconds", lifetimes, n)})
+        if radii is not None:
+            tables[Radius] = (None, Radius.columns(n, {next(iter(Radius.FIELDS)): radii}))
         if drag is not None:
             if (
-                type(drag) in (tuple, list)
+                type(drag) in _PAIR
                 and len(drag) == 2
-                and all(type(k) in (float, int) for k in drag)
-            ):  # one plain (k1, k2) for all: checked as two numbers
-                k1, k2 = drag
-                columns = {"k1": _plain_column(Drag, "k1", k1, n)}
-                columns["k2"] = _plain_column(Drag, "k2", k2, n)
-                batch.tables[Drag] = (None, columns)
+                and type(drag[0]) in _PLAIN
+                and type(drag[1]) in _PLAIN
+            ):
+                # One plain (k1, k2) for all: checked as two numbers.
+                tables[Drag] = (None, {"k1": _plain_column(Drag, "k1", drag[0], n),
+                                       "k2": _plain_column(Drag, "k2", drag[1], n)})  # fmt: skip
             else:
                 pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
-                columns = {"k1": pairs[:, 0], "k2": pairs[:, 1]}
-                batch.tables[Drag] = (None, Drag.columns(n, columns))
+                tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
         for key, values in (components or {}).items():
             cls = _component_class(key)
-            batch.tables[cls] = (None, cls.columns(n, values))
+            tables[cls] = (None, cls.columns(n, values))
         if gravitating is not False:  # (the default: nothing to check)
             flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
-            if np.any(flags & np.isinf(batch.mass)):
+            if np.any(flags & np.isinf(mass)):
                 raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
             if flags.any():
-                batch.tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+                tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+        texts = None
         if names is not None:
             if len(names) != n:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
-            batch.names = [str(name) for name in names]
+            texts = [str(name) for name in names]
+        table = self._structure.store.ids
         if ids is None:
-            batch.ids = self._structure.store.ids.allocate(n, PENDING_PARTICLE)
+            made = table.allocate(n, PENDING_PARTICLE)
         else:
-            batch.ids = np.asarray(ids, dtype=np.int64).reshape(n)
-            self._structure.store.ids.claim(batch.ids, PENDING_PARTICLE)
-        self._changes.spawns.append(batch)
-        return batch.ids
+            made = np.asarray(ids, dtype=np.int64).reshape(n)
+            table.claim(made, PENDING_PARTICLE)
+        self._changes.spawns.append(ParticleSpawn(made, position, velocity, mass, tables, texts))
+        return made
 
     def skip_ids(self, next_id: int) -> None:
         """Make ``next_id`` the next id handed out (for a restart, which must give its entities
