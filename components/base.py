@@ -152,15 +152,40 @@ class Parameters:
         for name in cls.FIELDS:
             if name not in cls.__dict__:
                 setattr(cls, name, _field_property(name, cls.FIELDS[name]))
+        # (name, low, high) of each field if every one is a float64 number: the bounds a plain
+        # value is checked against in _init, looked up once per class, not per component.
+        plain = all(f.dtype is np.float64 and not f.shape for f in cls.FIELDS.values())
+        cls._plain_bounds = (
+            tuple((name, *f._bounds_cached) for name, f in cls.FIELDS.items()) if plain else None
+        )
+
+    _plain_bounds: ClassVar[tuple[tuple[str, float, float], ...] | None] = None
 
     def _init(self, **values: Any) -> None:
-        object.__setattr__(self, "_binding", None)
-        own = {}
+        self._binding = None
+        own: dict[str, Any] = {}
+        bounds = self._plain_bounds
+        if bounds is not None:
+            # Every field a float64 number: plain numbers checked without numpy, as one-at-a-time
+            # spawns make many (Mass, Drag); the first value that is not a plain number in
+            # bounds sends them all the general way (which makes the error message).
+            for name, low, high in bounds:
+                value = values[name]
+                if type(value) is not float and type(value) is not int:
+                    break
+                number = float(value)
+                if not low <= number <= high:
+                    break
+                own[name] = number
+            else:
+                self._values = own
+                return
+            own = {}
         for name, field in self.FIELDS.items():
             value = values[name]
             if type(value) in (float, int) and field.dtype is np.float64 and not field.shape:
-                # A plain number, checked without numpy (spawn() calls make many): the bounds
-                # test of Field.scalar, inline, its message made only when it fails.
+                # A plain number, checked without numpy: the bounds test of Field.scalar,
+                # inline, its message made only when it fails.
                 number = float(value)
                 low, high = field._bounds_cached
                 if not low <= number <= high:
@@ -169,7 +194,7 @@ class Parameters:
                 continue
             array = field.coerce(value, 1, f"{type(self).__name__}.{name}")
             own[name] = self.check(name, array)[0]
-        object.__setattr__(self, "_values", own)
+        self._values = own
 
     @classmethod
     def check(cls, name: str, values: np.ndarray) -> np.ndarray:
