@@ -9,8 +9,10 @@ first step 0.10 s against 0.05 s (docs/speed.md). The kernels stream over the co
 pages buy them nothing measurable here.
 
 :class:`small_pages` turns numpy's request off for a block and restores it after, so only the
-arrays a world makes inside it (its store, tables, scratch) are affected, never the caller's.
-Where numpy has no such switch the block changes nothing.
+arrays a world makes inside it are affected, never the caller's: the blocks that grow the
+store's columns, the id table and the model tables, a compaction, a large bulk spawn's
+columns, and the wiring of the model (the integrator's scratch). Where numpy has no such
+switch the block changes nothing.
 """
 
 from __future__ import annotations

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from motes.ecs.bookkeeping import churn_rows, fill_rows, free_rows, kinds_of
+from motes.ecs.pages import small_pages
 from motes.ecs.storage import Columns, State
 
 GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
@@ -89,6 +90,10 @@ class Ids:
     def _reserve(self, size: int) -> None:
         if size <= self.kind.shape[0]:
             return
+        with small_pages():  # (ecs/pages.py)
+            self._grow_to(size)
+
+    def _grow_to(self, size: int) -> None:
         capacity = max(size, 2 * self.kind.shape[0])
         kind = np.zeros(capacity, dtype=np.int8)
         index = np.full(capacity, -1, dtype=np.int64)
@@ -141,6 +146,10 @@ class ParticleStore:
     # --- the columns ------------------------------------------------------------------------
 
     def _allocate(self, capacity: int) -> None:
+        with small_pages():  # the columns grow by doubling: soon past 4 MB (ecs/pages.py)
+            self._allocate_now(capacity)
+
+    def _allocate_now(self, capacity: int) -> None:
         old = getattr(self, "position", None)
         n = self.rows
         arrays = {

@@ -23,6 +23,7 @@ from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
 from motes.ecs.bookkeeping import particle_rows
 from motes.ecs.changes import LinkSpawn, ParticleSpawn
 from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
+from motes.ecs.pages import small_pages
 from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
 from motes.ecs.tables import LinkTable, RowTable
 
@@ -277,6 +278,10 @@ class Structure:
 
     def compact(self, touched: Touched) -> None:
         """Move the live particles to the first rows, in id order, and remap every table."""
+        with small_pages():  # its temporaries are as large as the columns (ecs/pages.py)
+            self._compact(touched)
+
+    def _compact(self, touched: Touched) -> None:
         moved = self.store.compact()
         capacity = self.store.capacity
         for table in self.tables.values():

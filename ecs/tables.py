@@ -24,13 +24,15 @@ import numpy as np
 
 from motes.components.base import Parameters
 from motes.ecs.bookkeeping import table_churn, table_churn_floats, table_remove, table_slots
+from motes.ecs.pages import small_pages
 
 
 def _grow(array: np.ndarray, size: int, fill: Any = 0) -> np.ndarray:
     """``array`` with at least ``size`` rows (doubling), new rows set to ``fill``."""
     if size <= array.shape[0]:
         return array
-    grown = np.full((max(size, 2 * array.shape[0]), *array.shape[1:]), fill, dtype=array.dtype)
+    with small_pages():  # (ecs/pages.py)
+        grown = np.full((max(size, 2 * array.shape[0]), *array.shape[1:]), fill, dtype=array.dtype)
     grown[: array.shape[0]] = array
     return grown
 
@@ -63,7 +65,8 @@ class RowTable:
     def slot_of_row(self) -> np.ndarray:
         """Per store row, the slot of its entry, int64 (-1 for none)."""
         if self._slot_of_row is None:
-            self._slot_of_row = np.full(self._row_capacity, -1, dtype=np.int64)
+            with small_pages():  # (ecs/pages.py)
+                self._slot_of_row = np.full(self._row_capacity, -1, dtype=np.int64)
         return self._slot_of_row
 
     @property
@@ -315,8 +318,9 @@ class LinkTable:
         alive = self.alive
         self._a[: self.count][alive] = moved[self.a[alive]]
         self._b[: self.count][alive] = moved[self.b[alive]]
-        self.head = np.full(row_capacity, -1, dtype=np.int64)
-        self.tail = np.full(row_capacity, -1, dtype=np.int64)
+        with small_pages():  # (ecs/pages.py)
+            self.head = np.full(row_capacity, -1, dtype=np.int64)
+            self.tail = np.full(row_capacity, -1, dtype=np.int64)
         self._relink()
         self.version += 1
 

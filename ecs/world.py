@@ -640,11 +640,6 @@ class World(Composing):
         edits = self._structure.mass_changed
         if self._stepping or not (self._changes or edits):
             return
-        with small_pages():  # a batch may grow every column (ecs/pages.py)
-            self._apply(edits)
-
-    def _apply(self, edits: list[int]) -> None:
-        """Apply the queue (see :meth:`_flush`); ``edits``: rows of mass edits since."""
         touched = Touched()
         if edits:
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
