@@ -35,7 +35,8 @@ class ParticleSpawn:
     )
     names: list[str] | None = None
     others: list[tuple[int, list[Any]]] = field(default_factory=list)
-    bind: list[tuple[int, Any]] = field(default_factory=list)
+    bind: list[tuple[int, list[Any]]] = field(default_factory=list)
+    """(id, the components of that particle to bind), one pair per particle that has some."""
 
 
 @dataclass
@@ -76,6 +77,8 @@ class Changes:
     marked: int = 0
     """Ids marked as despawning in the id table (``Ids.marked``), so a second despawn of the
     same id fails at once; the world unmarks them when it applies the queue."""
+    others: bool = False
+    """Whether ``spawns`` holds an entity that is no particle (a rod, a cable, a plane...)."""
     cancels: bool = False
     """Whether some queued despawn names a queued spawn (which is then dropped, not applied)."""
 
@@ -96,6 +99,7 @@ class Changes:
         self.edits.clear()
         self.links.clear()
         self.marked = 0
+        self.others = False
         self.cancels = False
 
 
@@ -120,20 +124,21 @@ def gather_singles(singles: list[Single]) -> ParticleSpawn:
     n = len(singles)
     spawn = ParticleSpawn(
         ids=np.fromiter((s.entity for s in singles), dtype=np.int64, count=n),
-        position=np.array([s.position for s in singles], dtype=np.float64).reshape(n, 3),
-        velocity=np.array([s.velocity for s in singles], dtype=np.float64).reshape(n, 3),
+        position=_rows3([s.position for s in singles]),
+        velocity=_rows3([s.velocity for s in singles]),
         mass=np.fromiter((s.mass for s in singles), dtype=np.float64, count=n),
     )
     for kind in {type(p) for p in singles[0].parameters}:
         own = [_parameter(s, kind) for s in singles]
-        spawn.tables[kind] = (
-            None,
-            {name: np.array([_value(p, name) for p in own]) for name in kind.FIELDS},
-        )
+        values = {}
+        for name in kind.FIELDS:  # a component's own values while it is bound to nothing
+            column = [p._values[name] if p._binding is None else getattr(p, name) for p in own]
+            values[name] = np.array(column)
+        spawn.tables[kind] = (None, values)
     if any(s.name is not None for s in singles):
         spawn.names = [s.name for s in singles]  # type: ignore[misc]
     spawn.others = [(s.entity, s.others) for s in singles if s.others]
-    spawn.bind = [(s.entity, obj) for s in singles for obj in s.bind]
+    spawn.bind = [(s.entity, s.bind) for s in singles if s.bind]
     return spawn
 
 
@@ -144,9 +149,8 @@ def _parameter(single: Single, kind: type) -> Any:
     raise AssertionError(kind)
 
 
-def _value(parameter: Any, name: str) -> Any:
-    """A field of a parameter component: its own checked value while it is bound to nothing
-    (as it is until its spawn is applied), else what its binding reads."""
-    if parameter._binding is None:
-        return parameter._values[name]
-    return getattr(parameter, name)
+def _rows3(vectors: list[Any]) -> np.ndarray:
+    """float64 (n, 3) from n vectors of 3 (arrays or sequences), as ``np.array`` makes it."""
+    if all(type(v) is np.ndarray for v in vectors):
+        return np.concatenate(vectors).astype(np.float64, copy=False).reshape(len(vectors), 3)
+    return np.array(vectors, dtype=np.float64).reshape(len(vectors), 3)

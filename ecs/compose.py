@@ -88,6 +88,7 @@ class Composing:
                 self._check_bond(bond)
         entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
+        self._changes.others = True
         return entity
 
     def spawn_particle(

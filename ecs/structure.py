@@ -194,19 +194,22 @@ class Structure:
                 touched.kinds |= table.count == 0
         return True
 
-    def _bind_all(self, pairs: list[tuple[int, Any]]) -> None:
-        """:meth:`bind` each (entity, component) of a spawn, the common kinds inline (a
-        one-at-a-time spawn binds four or so: a call saved on each counts)."""
-        store, changed, bind = self.store, self.mass_changed.append, self.bind
-        for entity, obj in pairs:
-            kind = type(obj)
-            column = STATE_COLUMNS.get(kind)
-            if column is not None:
-                obj._bind(ColumnHandle(store, entity, column))
-            elif kind is Mass:
-                obj._bind(MassBinding(store, entity, changed))
-            else:
-                bind(entity, obj)
+    def _bind_all(self, pairs: list[tuple[int, list[Any]]]) -> None:
+        """:meth:`bind` the components of each (entity, components) of a spawn, the common
+        kinds inline (a one-at-a-time spawn binds four or so: a call saved on each counts)."""
+        store, changed, bind, tables = self.store, self.mass_changed.append, self.bind, self.tables
+        for entity, objs in pairs:
+            for obj in objs:
+                kind = type(obj)
+                column = STATE_COLUMNS.get(kind)
+                if column is not None:
+                    obj._handle = ColumnHandle(store, entity, column)
+                elif kind is Mass:
+                    obj._binding = MassBinding(store, entity, changed)
+                elif kind in tables:
+                    obj._binding = TableBinding(store, tables[kind], entity)
+                else:
+                    bind(entity, obj)
 
     def spawn_other(self, entity: int, components: list[Any], touched: Touched) -> None:
         """An entity that is not a particle nor a spring: its components live in esper (and

@@ -738,7 +738,7 @@ class World(Composing):
     def _drop_bonds_to(self, ids: np.ndarray) -> None:
         """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_links_to`)."""
         spawns = self._changes.spawns
-        if not ids.size or not any(isinstance(item, tuple) for item in spawns):
+        if not ids.size or not self._changes.others:
             return
         gone = set(ids.tolist())
         kept: list[Any] = []
