@@ -159,11 +159,11 @@ class Structure:
     def churn(
         self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: Touched
     ) -> bool:
-        """:meth:`despawn` of ``despawned`` (unique ids, in any order, their despawn marks
-        cleared here), then :meth:`spawn` of ``batch``, with
-        a kernel call for the store and one per table, when both are of the plain kind a
-        churning frame makes: particles only, with no springs, names, esper components or
-        partial tables. Returns False, having changed nothing, otherwise."""
+        """:meth:`despawn` of ``despawned`` (unique ids, in any order; their despawn marks are
+        cleared here), then :meth:`spawn` of ``batch``, in one kernel call for the store and
+        one per table, when both are of the plain kind a churning frame makes: particles
+        only, with no springs, names, esper components or partial tables. Otherwise returns
+        False, having changed nothing but perhaps the capacity (which the tables follow)."""
         if self.links.live or self.names or self._esper_of or self.bonds_of:
             return False
         if batch.names is not None or batch.others or batch.bind:
