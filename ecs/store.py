@@ -277,7 +277,7 @@ class ParticleStore:
             fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
         ):
             self.ordered = False  # as add(): a hole refilled, or a lower id after higher ones
-        return changed  # type: ignore[no-any-return]
+        return changed
 
     def set_mass(self, rows: np.ndarray | slice, mass: np.ndarray) -> None:
         """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""
