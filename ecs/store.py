@@ -140,6 +140,7 @@ class ParticleStore:
         """Whether the rows in use, holes aside, ascend by entity id."""
         self._free = np.zeros(0, dtype=np.int64)  # a stack of holes, most recently freed last
         self._free_count = 0
+        self._born = np.zeros(1)
         self._allocate(capacity)
         self._columns: Columns | None = None
 
@@ -259,8 +260,9 @@ class ParticleStore:
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
         table = self.ids
+        self._born[0] = born  # (a birth time for all, as the kernel takes it)
         done, changed = churn_rows(
-            removed, ids, position, velocity, mass, np.array([born], dtype=np.float64),
+            removed, ids, position, velocity, mass, self._born,
             table.kind, table.index, table.next_id, table.marked, self.row_entity,
             self.position, self.velocity, self.force, self.born, self.mass, self.inverse_mass,
             self.inverse_mass_xyz, self._free, self._free_count, self.rows,

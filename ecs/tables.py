@@ -141,10 +141,11 @@ class RowTable:
             self._entity = _grow(self._entity, end)
             for name in self._fields:
                 self._fields[name] = _grow(self._fields[name], end)
-        floats = tuple(values[name] for name in self._fields) if self._floats else ()
-        if floats and all(v.flags.c_contiguous for v in floats):
+        if self._floats:
             # Every field a float64 number (drag, damping, lifetimes): the fields in the kernel
-            # too, for a frame's fixed cost is mostly calls.
+            # too, for a frame's fixed cost is mostly calls. (The kernel takes the new values
+            # as one tuple of C-ordered arrays: ascontiguousarray returns them as they are.)
+            floats = tuple(map(np.ascontiguousarray, map(values.__getitem__, self._fields)))
             count, fresh = table_churn_floats(
                 removed, rows, entities, self.slot_of_row, self._rows, self._entity,
                 self.count, tuple(self._fields.values()), floats,
