@@ -478,10 +478,14 @@ def _plain_column(kind: type[Parameters], name: str, value: Any, count: int) -> 
     """Field ``name`` (a float64 scalar field) of ``kind`` as a checked column of ``count``,
     from one plain number for all (checked once) or anything :meth:`Parameters.columns`
     takes."""
-    if type(value) in (float, int):
+    if type(value) in _PLAIN:
         field = kind.FIELDS[name]
+        low, high = field._bounds_cached
+        number = float(value)
+        if not low <= number <= high:  # (the message is made only then)
+            field.scalar(number, f"{kind.__name__.lower()} {name}")  # raises
         column = np.empty(count)
-        column.fill(field.scalar(value, f"{kind.__name__.lower()} {name}"))
+        column.fill(number)
         return column
     return kind.columns(count, {name: value})[name]
 
