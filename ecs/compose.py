@@ -450,16 +450,17 @@ def _particle(components: Sequence[Any]) -> Single | None:
     parameters, others, bind = [], [], []
     for component in components:
         kind = type(component)
-        if kind is Position:
-            position = component.value
+        if kind is Position:  # (a component made for this call is bound to nothing yet:
+            # its own value is read without the property)
+            position = component._value if component._handle is None else component.value
             bind.append(component)
         elif kind is Velocity:
-            velocity = component.value
+            velocity = component._value if component._handle is None else component.value
             bind.append(component)
         elif kind is Force:
             bind.append(component)
         elif kind is Mass:
-            mass = component.kg
+            mass = component._values["kg"] if component._binding is None else component.kg
             bind.append(component)
         elif kind is Name:
             name = component.text
