@@ -161,12 +161,13 @@ class Structure:
     ) -> bool:
         """:meth:`despawn` of ``despawned`` (unique ids, in any order; their despawn marks are
         cleared here), then :meth:`spawn` of ``batch``, in one kernel call for the store and
-        one per table, when both are of the plain kind a churning frame makes: particles
-        only, with no springs, names, esper components or partial tables. Otherwise returns
-        False, having changed nothing but perhaps the capacity (which the tables follow)."""
+        one per table, when both are of the plain kind a churning frame makes (in bulk or one
+        at a time): particles only, with no springs, names, esper components or partial
+        tables. Otherwise returns False, having changed nothing but perhaps the capacity
+        (which the tables follow)."""
         if self.links.live or self.names or self._esper_of or self.bonds_of:
             return False
-        if batch.names is not None or batch.others or batch.bind:
+        if batch.names is not None or batch.others:
             return False
         if any(subset is not None for subset, _ in batch.tables.values()):
             return False
@@ -192,6 +193,8 @@ class Structure:
             elif table.count:
                 table.remove(freed)
                 touched.kinds |= table.count == 0
+        if batch.bind:  # one-at-a-time spawns' components become live
+            self._bind_all(batch.bind)
         return True
 
     def _bind_all(self, pairs: list[tuple[int, list[Any]]]) -> None:

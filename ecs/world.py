@@ -645,16 +645,18 @@ class World(Composing):
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
         changes, structure = self._changes, self._structure
-        spawns, out = changes.spawns, changes.despawn_arrays
-        if (
-            not (changes.cancels or changes.edits or changes.links or changes.despawns)
-            and len(out) <= 1
-            and len(spawns) == 1
-            and type(spawns[0]) is ParticleSpawn
-            and structure.churn(out[0] if out else _NONE, spawns[0], self.time, touched)
-        ):  # a churning frame's batch: particles out, particles in, nothing else
-            self._applied(touched)
-            return
+        batches = None  # the spawns as batches, made once (nothing below changes them then)
+        if not (changes.cancels or changes.edits or changes.links or changes.others):
+            batches = _batches(changes.spawns)
+            if len(batches) == 1:  # a churning frame's: particles out, particles in, no more
+                out = changes.despawn_arrays
+                if changes.despawns or len(out) > 1:
+                    gone = changes.despawned_ids()
+                else:
+                    gone = out[0] if out else _NONE
+                if structure.churn(gone, batches[0], self.time, touched):
+                    self._applied(touched)
+                    return
         despawned = changes.despawned_ids()
         structure.store.ids.marked[despawned] = 0
         if changes.cancels:
@@ -666,7 +668,7 @@ class World(Composing):
         if changes.links:
             self._drop_links_to(despawned)
         self._drop_bonds_to(despawned)
-        for batch in _batches(changes.spawns):
+        for batch in _batches(changes.spawns) if batches is None else batches:
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
             else:
