@@ -97,21 +97,34 @@ def test_a_churned_world_steps_bit_for_bit_like_one_built_from_scratch():
     assert np.array_equal(out_a[world.live_rows()], out_b[fresh.live_rows()])
 
 
-def test_a_world_churned_frame_after_frame_in_bulk_steps_like_one_built_from_scratch():
-    """The churning frames' own path (despawn_many then spawn_particles, nothing else: one
-    kernel for the store and one per table) keeps the promise too."""
+@pytest.mark.parametrize("bulk", [True, False])
+def test_a_world_churned_frame_after_frame_steps_like_one_built_from_scratch(bulk):
+    """The churning frames' own path (despawns then spawns of particles, nothing else: one
+    kernel for the store and one per table), in bulk or one call each, keeps the promise."""
     rng = np.random.default_rng(8)
     world = World()
     ids = world.spawn_particles(rng.normal(0, 1, (80, 3)), rng.normal(0, 1, (80, 3)), 0.5,
                                 drag=(0.01, 0.002), damping=0.95)  # fmt: skip
     queue = [ids[i : i + 10] for i in range(0, 80, 10)]
     for frame in range(30):
-        world.despawn_many(queue.pop(int(rng.integers(0, len(queue)))))
+        gone = queue.pop(int(rng.integers(0, len(queue))))
         n = int(rng.integers(5, 15))  # the live count wanders, so tables grow and shrink
-        queue.append(world.spawn_particles(rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3)),
-                                           0.5 + 0.01 * frame, drag=(0.01, 0.002),
-                                           damping=0.95))  # fmt: skip
+        x, v, m = rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3)), 0.5 + 0.01 * frame
+        if bulk:
+            world.despawn_many(gone)
+            made = world.spawn_particles(x, v, m, drag=(0.01, 0.002), damping=0.95)
+        else:
+            for entity in gone.tolist():
+                world.despawn(entity)
+            given = [(Position(p), Velocity(u), Mass(m), Drag(0.01, 0.002), Damping(0.95))
+                     for p, u in zip(x, v, strict=True)]  # fmt: skip
+            made = np.array([world.spawn(*components) for components in given])
+        queue.append(made)
         world.step(0.01)
+        if not bulk:  # the components given to spawn() became live faces of the world
+            position, _, mass, drag, _ = given[-1]
+            assert np.array_equal(position.value, world.positions_of([made[-1]])[0])
+            assert mass.kg == m and drag.k2 == 0.002
     assert not world._structure.store.in_id_order()
     fresh = rebuilt(world, snapshot(world))
     for _ in range(20):
