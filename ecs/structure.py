@@ -184,13 +184,11 @@ class Structure:
         touched.mass_rows.append(done)
         if self.links.count:  # as _free(): a reused row starts with no list
             self.links.forget_rows(freed)
-        for kind in batch.tables:
-            self.table(kind)  # made empty if new
-        for kind, table in self.tables.items():
-            spawned = batch.tables.get(kind)
-            if spawned is not None:  # as remove() then put(), which asks if it was empty
-                touched.kinds |= table.churn(freed, rows, batch.ids, spawned[1]) == 0
-            elif table.count:
+        spawned = batch.tables
+        for kind, (_, values) in spawned.items():  # as remove() then put(): was it empty?
+            touched.kinds |= self.table(kind).churn(freed, rows, batch.ids, values) == 0
+        for kind, table in self.tables.items():  # the other tables lose the freed rows' entries
+            if table.count and kind not in spawned:
                 table.remove(freed)
                 touched.kinds |= table.count == 0
         if batch.bind:  # one-at-a-time spawns' components become live

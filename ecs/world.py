@@ -837,13 +837,13 @@ class World(Composing):
 
     def _set_base(self, rows: np.ndarray | slice) -> None:
         """The constant forces of ``rows``: the first constant model's, plus any others'."""
-        first, *others = self._constant
-        write = getattr(first, "write_constant_force", None)
+        constant = self._constant
+        write = getattr(constant[0], "write_constant_force", None)
         if write is not None and isinstance(rows, np.ndarray):  # a batch's rows, in place
             write(rows, self._base)
         else:
-            self._base[rows] = first.constant_force(rows)
-        for model in others:
+            self._base[rows] = constant[0].constant_force(rows)
+        for model in constant[1:]:
             self._base[rows] += model.constant_force(rows)
 
     # --- esper, for tests and tools ------------------------------------------------------------
