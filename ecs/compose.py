@@ -31,9 +31,11 @@ from motes.components import (
     Velocity,
 )
 from motes.components.base import Field, Parameters
+from motes.ecs.bookkeeping import mark_despawns
 from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
 from motes.ecs.errors import UnknownEntityError
-from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE
+from motes.ecs.pages import small_pages
+from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE, QUEUED
 
 if TYPE_CHECKING:
     from motes.ecs.structure import Structure
@@ -41,6 +43,11 @@ if TYPE_CHECKING:
 C = TypeVar("C")
 
 STATE_TYPES = (Position, Velocity, Force)
+LARGE_BATCH = 100_000
+"""From this many particles a bulk spawn allocates on ordinary pages (ecs/pages.py): its
+columns pass numpy's 4 MB huge-page threshold."""
+_PLAIN = (float, int)
+_PAIR = (tuple, list)
 POSITION_FIELD = Field(np.float64, shape=(3,), unit="m")
 VELOCITY_FIELD = Field(np.float64, shape=(3,), unit="m/s", default=0.0)
 
@@ -67,9 +74,12 @@ class Composing:
         its components in the world's esper world. Components given here become live: after
         the change is applied, reading a field reads the world, assigning one writes it.
         """
+        single = _particle(components)
+        if single is not None:  # a particle: its values kept as they are until applied
+            single.entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
+            self._changes.spawns.append(single)
+            return single.entity
         kinds = [type(c) for c in components]
-        if Position in kinds and Mass in kinds:
-            return self._spawn_one(components)
         if Spring in kinds:
             spring = components[kinds.index(Spring)]
             return int(self._connect([spring.a], [spring.b], spring.field_values(), [spring])[0])
@@ -78,37 +88,7 @@ class Composing:
                 self._check_bond(bond)
         entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
-        return entity
-
-    def _spawn_one(self, components: Sequence[Any]) -> int:
-        position = velocity = None
-        mass = 1.0
-        name = None
-        parameters, others, bind = [], [], []
-        for component in components:
-            kind = type(component)
-            if kind is Position:
-                position = component.value
-                bind.append(component)
-            elif kind is Velocity:
-                velocity = component.value
-                bind.append(component)
-            elif kind is Force:
-                bind.append(component)
-            elif kind is Mass:
-                mass = component.kg
-                bind.append(component)
-            elif kind is Name:
-                name = component.text
-            elif isinstance(component, Parameters):
-                parameters.append(component)
-                bind.append(component)
-            else:
-                others.append(component)
-        entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
-        single = Single(entity, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
-                        mass, parameters, name, others, bind)  # fmt: skip
-        self._changes.spawns.append(single)
+        self._changes.others = True
         return entity
 
     def spawn_particle(
@@ -148,42 +128,79 @@ class Composing:
         bit-identical to spawning them one at a time. ``ids`` is for restarts only: ids passed
         over by :meth:`skip_ids` to give these particles.
         """
-        position = POSITION_FIELD.coerce(positions, np.shape(positions)[0], "positions")
-        n = position.shape[0]
-        batch = ParticleSpawn(
-            ids=np.zeros(0, dtype=np.int64),
-            position=position,
-            velocity=VELOCITY_FIELD.coerce(
-                0.0 if velocities is None else velocities, n, "velocities"
-            ),
-            mass=Mass.columns(n, {"kg": masses})["kg"],
-        )  # fmt: skip
-        optional = {Damping: damping, Lifetime: lifetimes, Radius: radii}
-        for kind, value in optional.items():
-            if value is not None:
-                batch.tables[kind] = (None, kind.columns(n, {next(iter(kind.FIELDS)): value}))
+        count = positions.shape[0] if type(positions) is np.ndarray else np.shape(positions)[0]
+        args = (positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
+                radii, components, ids)  # fmt: skip
+        if count < LARGE_BATCH:  # (the common case, a frame's few: no switch to pay for)
+            return self._spawn_particles(count, *args)
+        with small_pages():  # the batch's columns are large (ecs/pages.py)
+            return self._spawn_particles(count, *args)
+
+    def _spawn_particles(
+        self,
+        n: int,
+        positions: Any,
+        velocities: Any,
+        masses: Any,
+        damping: Any,
+        drag: Any,
+        gravitating: Any,
+        names: Sequence[str] | None,
+        lifetimes: Any,
+        radii: Any,
+        components: dict[type[Parameters], dict[str, Any]] | None,
+        ids: Any,
+    ) -> np.ndarray:
+        """:meth:`spawn_particles` of ``n`` particles (the length of ``positions``): every
+        value checked before an id is handed out, so a bad one leaves the world unchanged."""
+        position = POSITION_FIELD.coerce(positions, n, "positions")
+        velocity = VELOCITY_FIELD.coerce(0.0 if velocities is None else velocities, n, "velocities")
+        mass = _plain_column(Mass, "kg", masses, n)
+        tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
+        if damping is not None:
+            tables[Damping] = (
+                None,
+                {"keep_per_second": _plain_column(Damping, "keep_per_second", damping, n)},
+            )
+        if lifetimes is not None:
+            tables[Lifetime] = (None, {"seconds": _plain_column(Lifetime, "seconds", lifetimes, n)})
+        if radii is not None:
+            tables[Radius] = (None, Radius.columns(n, {next(iter(Radius.FIELDS)): radii}))
         if drag is not None:
-            pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
-            batch.tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
+            if (
+                type(drag) in _PAIR
+                and len(drag) == 2
+                and type(drag[0]) in _PLAIN
+                and type(drag[1]) in _PLAIN
+            ):
+                # One plain (k1, k2) for all: checked as two numbers.
+                tables[Drag] = (None, {"k1": _plain_column(Drag, "k1", drag[0], n),
+                                       "k2": _plain_column(Drag, "k2", drag[1], n)})  # fmt: skip
+            else:
+                pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
+                tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
         for key, values in (components or {}).items():
             cls = _component_class(key)
-            batch.tables[cls] = (None, cls.columns(n, values))
-        flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
-        if np.any(flags & np.isinf(batch.mass)):
-            raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
-        if flags.any():
-            batch.tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+            tables[cls] = (None, cls.columns(n, values))
+        if gravitating is not False:  # (the default: nothing to check)
+            flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
+            if np.any(flags & np.isinf(mass)):
+                raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
+            if flags.any():
+                tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
+        texts = None
         if names is not None:
             if len(names) != n:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
-            batch.names = [str(name) for name in names]
+            texts = [str(name) for name in names]
+        table = self._structure.store.ids
         if ids is None:
-            batch.ids = self._structure.store.ids.allocate(n, PENDING_PARTICLE)
+            made = table.allocate(n, PENDING_PARTICLE)
         else:
-            batch.ids = np.asarray(ids, dtype=np.int64).reshape(n)
-            self._structure.store.ids.claim(batch.ids, PENDING_PARTICLE)
-        self._changes.spawns.append(batch)
-        return batch.ids
+            made = np.asarray(ids, dtype=np.int64).reshape(n)
+            table.claim(made, PENDING_PARTICLE)
+        self._changes.spawns.append(ParticleSpawn(made, position, velocity, mass, tables, texts))
+        return made
 
     def skip_ids(self, next_id: int) -> None:
         """Make ``next_id`` the next id handed out (for a restart, which must give its entities
@@ -193,24 +210,21 @@ class Composing:
 
     def despawn(self, entity: int) -> None:
         """Despawn ``entity``; a particle takes the springs attached to it along."""
-        self._check_alive(entity, "despawn")
-        self._changes.pending.add(int(entity))
+        kind = self._check_alive(entity, "despawn")
+        self._structure.store.ids.marked[int(entity)] = 1
+        self._changes.marked += 1
+        self._changes.cancels |= kind in QUEUED
         self._changes.despawns.append(int(entity))
 
     def despawn_many(self, ids: Any) -> None:
         """Despawn every entity of ``ids`` (int (K,), unique); as many :meth:`despawn` calls."""
         ids = np.asarray(ids, dtype=np.int64).reshape(-1)
-        kinds = self._structure.store.ids.kinds(ids)
-        pending = self._changes.pending
-        bad = kinds == GONE
-        if pending:
-            bad |= np.isin(ids, np.fromiter(pending, np.int64, len(pending)))
-        order = np.sort(ids)
-        if np.any(order[1:] == order[:-1]):
-            bad |= _repeated(ids)
-        if bad.any():
-            raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "despawn")
-        pending.update(ids.tolist())
+        table = self._structure.store.ids
+        bad, queued = mark_despawns(ids, table.kind, table.next_id, table.marked)
+        if bad >= 0:
+            raise UnknownEntityError(int(ids[bad]), "despawn")
+        self._changes.marked += ids.shape[0]
+        self._changes.cancels |= queued > 0
         self._changes.despawn_arrays.append(ids)
 
     def compact(self) -> None:
@@ -415,7 +429,7 @@ class Composing:
 
     def _check_alive(self, entity: int, what: str) -> int:
         kind = self._structure.kind(int(entity))
-        if kind == GONE or int(entity) in self._changes.pending:
+        if kind == GONE or self._structure.store.ids.marked[int(entity)]:
             raise UnknownEntityError(int(entity), what)
         return kind
 
@@ -423,22 +437,64 @@ class Composing:
         """Whether each id is a particle or a particle queued for spawning, and not despawning."""
         kinds = self._structure.store.ids.kinds(ids)
         ok = (kinds == PARTICLE) | (kinds == PENDING_PARTICLE)
-        if self._changes.pending:
-            ok &= ~np.isin(ids, np.fromiter(self._changes.pending, np.int64))
+        if self._changes.marked:  # ok ids are in the table's range
+            ok[ok] = self._structure.store.ids.marked[ids[ok]] == 0
         return ok
+
+
+def _particle(components: Sequence[Any]) -> Single | None:
+    """A particle's spawn (id still 0) from ``spawn``'s components, or None if they hold no
+    :class:`Position` or no :class:`Mass` (then they are no particle)."""
+    position = velocity = mass = None
+    name = None
+    parameters, others, bind = [], [], []
+    for component in components:
+        kind = type(component)
+        if kind is Position:  # (a component made for this call is bound to nothing yet:
+            # its own value is read without the property)
+            position = component._value if component._handle is None else component.value
+            bind.append(component)
+        elif kind is Velocity:
+            velocity = component._value if component._handle is None else component.value
+            bind.append(component)
+        elif kind is Force:
+            bind.append(component)
+        elif kind is Mass:
+            mass = component._values["kg"] if component._binding is None else component.kg
+            bind.append(component)
+        elif kind is Name:
+            name = component.text
+        elif isinstance(component, Parameters):
+            parameters.append(component)
+            bind.append(component)
+        else:
+            others.append(component)
+    if position is None or mass is None:
+        return None
+    return Single(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
+                  mass, parameters, name, others, bind)  # fmt: skip
+
+
+def _plain_column(kind: type[Parameters], name: str, value: Any, count: int) -> np.ndarray:
+    """Field ``name`` (a float64 scalar field) of ``kind`` as a checked column of ``count``,
+    from one plain number for all (checked once) or anything :meth:`Parameters.columns`
+    takes."""
+    if type(value) in _PLAIN:
+        field = kind.FIELDS[name]
+        low, high = field._bounds_cached
+        number = float(value)
+        if not low <= number <= high:  # (the message is made only then)
+            field.scalar(number, f"{kind.__name__.lower()} {name}")  # raises
+        column = np.empty(count)
+        column.fill(number)
+        return column
+    return kind.columns(count, {name: value})[name]
 
 
 def _component_class(kind: Any) -> type[Parameters]:
     if isinstance(kind, type) and issubclass(kind, Parameters):
         return kind
     raise TypeError(f"{kind!r}: spawn_particles takes parameter components by class")
-
-
-def _repeated(ids: np.ndarray) -> np.ndarray:
-    order = np.argsort(ids, kind="stable")
-    again = np.zeros(ids.shape[0], dtype=bool)
-    again[order[1:]] = ids[order[1:]] == ids[order[:-1]]
-    return again
 
 
 def _distances(a: np.ndarray, b: np.ndarray) -> np.ndarray:

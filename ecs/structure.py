@@ -20,8 +20,10 @@ import numpy as np
 from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters
 from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
+from motes.ecs.bookkeeping import particle_rows
 from motes.ecs.changes import LinkSpawn, ParticleSpawn
 from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
+from motes.ecs.pages import small_pages
 from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
 from motes.ecs.tables import LinkTable, RowTable
 
@@ -85,6 +87,12 @@ class Structure:
 
     def despawn(self, ids: np.ndarray, touched: Touched) -> None:
         """Despawn ``ids`` (sorted): particles with their springs, springs, other entities."""
+        if not (self.links.live or self.names or self._esper_of or self.bonds_of):
+            table = self.store.ids
+            only = particle_rows(ids, table.kind, table.index, table.next_id)
+            if only is not None:  # particles only, nothing joined to them: just their rows
+                self._free(only, touched)
+                return
         kinds = self.store.ids.kinds(ids)
         particles, springs = ids[kinds == PARTICLE], ids[kinds == LINK]
         rows = self.store.ids.index[particles]
@@ -97,16 +105,10 @@ class Structure:
             self.store.ids.kind[dead] = GONE
             self.store.ids.index[dead] = -1
         if rows.size:
-            self.links.forget_rows(rows)
-            for table in self.tables.values():
-                if table.count:
-                    table.remove(rows)
-                    touched.kinds |= table.count == 0
             if self.names:
                 for entity in particles.tolist():
                     self.names.pop(entity, None)
-            self.store.remove(rows)
-            touched.mass_rows.append(rows)
+            self._free(rows, touched)
         # A particle takes its rods and cables along, like its springs.
         bonds: set[int] = set()
         if self.bonds_of:
@@ -121,6 +123,17 @@ class Structure:
         if self._esper_of:  # particles with user components
             for entity in particles.tolist():
                 self._forget_esper(entity)
+
+    def _free(self, rows: np.ndarray, touched: Touched) -> None:
+        """Make the particles' ``rows`` holes, their table entries and spring lists gone."""
+        if self.links.count:  # (dead springs too: a reused row must start with no list)
+            self.links.forget_rows(rows)
+        for table in self.tables.values():
+            if table.count:
+                table.remove(rows)
+                touched.kinds |= table.count == 0
+        self.store.remove(rows)
+        touched.mass_rows.append(rows)
 
     def spawn(self, batch: ParticleSpawn, born: float, touched: Touched) -> None:
         """Give ``batch``'s particles rows, table entries, names and esper components."""
@@ -140,8 +153,64 @@ class Structure:
             self.names.update(zip(batch.ids.tolist(), batch.names, strict=True))
         for entity, components in batch.others:
             self._add_esper(entity, components)
-        for entity, obj in batch.bind:
-            self.bind(entity, obj)
+        if batch.bind:
+            self._bind_all(batch.bind)
+
+    def churn(
+        self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: Touched
+    ) -> bool:
+        """:meth:`despawn` of ``despawned`` (unique ids, in any order; their despawn marks are
+        cleared here), then :meth:`spawn` of ``batch``, in one kernel call for the store and
+        one per table, when both are of the plain kind a churning frame makes (in bulk or one
+        at a time): particles only, with no springs, names, esper components or partial
+        tables. Otherwise returns False, having changed nothing but perhaps the capacity
+        (which the tables follow)."""
+        if self.links.live or self.names or self._esper_of or self.bonds_of:
+            return False
+        if batch.names is not None or batch.others:
+            return False
+        if any(subset is not None for subset, _ in batch.tables.values()):
+            return False
+        store = self.store
+        before, rows_before = store.capacity, store.rows
+        done = store.churn(despawned, batch.ids, batch.position, batch.velocity, batch.mass, born)
+        grew = self._follow_capacity(before)
+        touched.grew |= grew
+        if done is None:
+            return False
+        k = despawned.shape[0]
+        freed, rows = done[:k], done[k:]
+        touched.grew |= store.rows != rows_before
+        touched.mass_rows.append(done)
+        if self.links.count:  # as _free(): a reused row starts with no list
+            self.links.forget_rows(freed)
+        spawned = batch.tables
+        for kind, (_, values) in spawned.items():  # as remove() then put(): was it empty?
+            touched.kinds |= self.table(kind).churn(freed, rows, batch.ids, values) == 0
+        for kind, table in self.tables.items():  # the other tables lose the freed rows' entries
+            if table.count and kind not in spawned:
+                table.remove(freed)
+                touched.kinds |= table.count == 0
+        if batch.bind:  # one-at-a-time spawns' components become live
+            self._bind_all(batch.bind)
+        return True
+
+    def _bind_all(self, pairs: list[tuple[int, list[Any]]]) -> None:
+        """:meth:`bind` the components of each (entity, components) of a spawn, the common
+        kinds inline (a one-at-a-time spawn binds four or so: a call saved on each counts)."""
+        store, changed, bind, tables = self.store, self.mass_changed.append, self.bind, self.tables
+        for entity, objs in pairs:
+            for obj in objs:
+                kind = type(obj)
+                column = STATE_COLUMNS.get(kind)
+                if column is not None:
+                    obj._handle = ColumnHandle(store, entity, column)
+                elif kind is Mass:
+                    obj._binding = MassBinding(store, entity, changed)
+                elif kind in tables:
+                    obj._binding = TableBinding(store, tables[kind], entity)
+                else:
+                    bind(entity, obj)
 
     def spawn_other(self, entity: int, components: list[Any], touched: Touched) -> None:
         """An entity that is not a particle nor a spring: its components live in esper (and
@@ -213,6 +282,10 @@ class Structure:
 
     def compact(self, touched: Touched) -> None:
         """Move the live particles to the first rows, in id order, and remap every table."""
+        with small_pages():  # its temporaries are as large as the columns (ecs/pages.py)
+            self._compact(touched)
+
+    def _compact(self, touched: Touched) -> None:
         moved = self.store.compact()
         capacity = self.store.capacity
         for table in self.tables.values():

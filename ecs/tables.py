@@ -23,13 +23,16 @@ from typing import Any
 import numpy as np
 
 from motes.components.base import Parameters
+from motes.ecs.bookkeeping import table_churn, table_churn_floats, table_remove, table_slots
+from motes.ecs.pages import small_pages
 
 
 def _grow(array: np.ndarray, size: int, fill: Any = 0) -> np.ndarray:
     """``array`` with at least ``size`` rows (doubling), new rows set to ``fill``."""
     if size <= array.shape[0]:
         return array
-    grown = np.full((max(size, 2 * array.shape[0]), *array.shape[1:]), fill, dtype=array.dtype)
+    with small_pages():  # (ecs/pages.py)
+        grown = np.full((max(size, 2 * array.shape[0]), *array.shape[1:]), fill, dtype=array.dtype)
     grown[: array.shape[0]] = array
     return grown
 
@@ -50,6 +53,9 @@ class RowTable:
             name: np.zeros((capacity, *f.shape), dtype=f.dtype)
             for name, f in component.FIELDS.items()
         }
+        self._floats = bool(component.FIELDS) and all(
+            f.dtype is np.float64 and not f.shape for f in component.FIELDS.values()
+        )  # every field one float64 number: see churn()
         self._row_capacity = row_capacity
         self._slot_of_row: np.ndarray | None = (
             None  # made on the first entry: most tables stay empty
@@ -59,7 +65,8 @@ class RowTable:
     def slot_of_row(self) -> np.ndarray:
         """Per store row, the slot of its entry, int64 (-1 for none)."""
         if self._slot_of_row is None:
-            self._slot_of_row = np.full(self._row_capacity, -1, dtype=np.int64)
+            with small_pages():  # (ecs/pages.py)
+                self._slot_of_row = np.full(self._row_capacity, -1, dtype=np.int64)
         return self._slot_of_row
 
     @property
@@ -85,21 +92,18 @@ class RowTable:
     def put(self, rows: np.ndarray, entities: np.ndarray, values: dict[str, np.ndarray]) -> None:
         """Give ``rows`` (int64 (n,), unique) entries with checked ``values`` (n, *shape) per
         field; a row that has one already gets its values replaced."""
-        slots = self.slot_of_row[rows]
-        new = slots < 0
-        fresh = int(np.count_nonzero(new))
-        if fresh:
-            end = self.count + fresh
+        end = self.count + rows.shape[0]  # at most: some rows may have entries already
+        if end > self._rows.shape[0]:
             self._rows = _grow(self._rows, end)
             self._entity = _grow(self._entity, end)
             for name in self._fields:
                 self._fields[name] = _grow(self._fields[name], end)
-            slots[new] = np.arange(self.count, end)
-            self._rows[slots[new]] = rows[new]
-            self.slot_of_row[rows[new]] = slots[new]
-            self.count = end
+        slots, fresh = table_slots(
+            rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+        )
+        if fresh:
+            self.count += fresh
             self.version += 1
-        self._entity[slots] = entities
         for name, array in self._fields.items():
             array[slots] = values[name]
         if fresh < rows.shape[0]:
@@ -107,24 +111,59 @@ class RowTable:
 
     def remove(self, rows: np.ndarray) -> None:
         """Take the entries of ``rows`` out (rows without one are ignored)."""
-        slots = self.slot_of_row[rows]
-        slots = np.sort(slots[slots >= 0])  # rows are unique, and so are their slots
-        if not slots.size:
+        if self._slot_of_row is None:
+            return  # no entry was ever made
+        holes, movers, end = table_remove(
+            rows, self._slot_of_row, self._rows, self._entity, self.count
+        )
+        if end == self.count:
             return
-        end = self.count - slots.size
-        # Entries beyond the new end that stay move into the holes below it, in order.
-        holes = slots[slots < end]
-        leaving = np.zeros(self.count - end, dtype=bool)
-        leaving[slots[slots >= end] - end] = True
-        movers = np.arange(end, self.count)[~leaving]
-        self.slot_of_row[self._rows[slots]] = -1
-        self._rows[holes] = self._rows[movers]
-        self._entity[holes] = self._entity[movers]
         for array in self._fields.values():
             array[holes] = array[movers]
-        self.slot_of_row[self._rows[holes]] = holes
         self.count = end
         self.version += 1
+
+    def churn(
+        self,
+        removed: np.ndarray,
+        rows: np.ndarray,
+        entities: np.ndarray,
+        values: dict[str, np.ndarray],
+    ) -> int:
+        """A batch's despawns and spawns in one kernel call: the entries of ``removed`` go,
+        ``rows`` (unique) get entries with ``values``; a new entry takes back its row's old
+        slot if that row was just freed, so a churning table keeps its order (see
+        :func:`~motes.ecs.bookkeeping.table_churn`). Returns the count there would be between
+        the removal and the new entries (0: the table emptied, or was empty)."""
+        end = self.count + rows.shape[0]
+        if end > self._rows.shape[0]:
+            self._rows = _grow(self._rows, end)
+            self._entity = _grow(self._entity, end)
+            for name in self._fields:
+                self._fields[name] = _grow(self._fields[name], end)
+        if self._floats:
+            # Every field a float64 number (drag, damping, lifetimes): the fields in the kernel
+            # too, for a frame's fixed cost is mostly calls. (The kernel takes the new values
+            # as one tuple of C-ordered arrays: ascontiguousarray returns them as they are.)
+            floats = tuple(map(np.ascontiguousarray, map(values.__getitem__, self._fields)))
+            count, fresh = table_churn_floats(
+                removed, rows, entities, self.slot_of_row, self._rows, self._entity,
+                self.count, tuple(self._fields.values()), floats,
+            )  # fmt: skip
+        else:
+            holes, movers, slots, count, fresh = table_churn(
+                removed, rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+            )
+            for name, array in self._fields.items():
+                if holes.shape[0]:
+                    array[holes] = array[movers]
+                array[slots] = values[name]
+        if count != self.count or fresh or removed.shape[0]:
+            self.version += 1
+        if fresh < rows.shape[0]:
+            self.edits += 1
+        self.count = int(count)
+        return self.count - int(fresh)
 
     def has(self, row: int) -> bool:
         return self._slot_of_row is not None and bool(self._slot_of_row[row] >= 0)
@@ -280,8 +319,9 @@ class LinkTable:
         alive = self.alive
         self._a[: self.count][alive] = moved[self.a[alive]]
         self._b[: self.count][alive] = moved[self.b[alive]]
-        self.head = np.full(row_capacity, -1, dtype=np.int64)
-        self.tail = np.full(row_capacity, -1, dtype=np.int64)
+        with small_pages():  # (ecs/pages.py)
+            self.head = np.full(row_capacity, -1, dtype=np.int64)
+            self.tail = np.full(row_capacity, -1, dtype=np.int64)
         self._relink()
         self.version += 1
 

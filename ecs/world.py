@@ -38,6 +38,7 @@ from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.handles import link_slot, particle_row
+from motes.ecs.pages import small_pages
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
@@ -644,13 +645,30 @@ class World(Composing):
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
         changes, structure = self._changes, self._structure
+        batches = None  # the spawns as batches, made once (nothing below changes them then)
+        if not (changes.cancels or changes.edits or changes.links or changes.others):
+            batches = _batches(changes.spawns)
+            if len(batches) == 1:  # a churning frame's: particles out, particles in, no more
+                out = changes.despawn_arrays
+                if changes.despawns or len(out) > 1:
+                    gone = changes.despawned_ids()
+                else:
+                    gone = out[0] if out else _NONE
+                if structure.churn(gone, batches[0], self.time, touched):
+                    self._applied(touched)
+                    return
         despawned = changes.despawned_ids()
-        queued = structure.store.ids.pending(despawned)
-        self._cancel(despawned[queued])
-        structure.despawn(despawned[~queued], touched)
-        self._drop_links_to(despawned)
+        structure.store.ids.marked[despawned] = 0
+        if changes.cancels:
+            queued = structure.store.ids.pending(despawned)
+            self._cancel(despawned[queued])
+            structure.despawn(despawned[~queued], touched)
+        else:
+            structure.despawn(despawned, touched)
+        if changes.links:
+            self._drop_links_to(despawned)
         self._drop_bonds_to(despawned)
-        for batch in _batches(changes.spawns):
+        for batch in _batches(changes.spawns) if batches is None else batches:
             if isinstance(batch, ParticleSpawn):
                 structure.spawn(batch, self.time, touched)
             else:
@@ -670,7 +688,12 @@ class World(Composing):
         links = merged_links(changes.links)
         if links is not None:
             structure.connect(links)
-        changes.clear()
+        self._applied(touched)
+
+    def _applied(self, touched: Touched) -> None:
+        """The end of a batch: empty the queue, compact if holes abound, update the model."""
+        structure = self._structure
+        self._changes.clear()
         self.version += 1
         if structure.store.wants_compaction():
             structure.compact(touched)
@@ -717,7 +740,7 @@ class World(Composing):
     def _drop_bonds_to(self, ids: np.ndarray) -> None:
         """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_links_to`)."""
         spawns = self._changes.spawns
-        if not ids.size or not any(isinstance(item, tuple) for item in spawns):
+        if not ids.size or not self._changes.others:
             return
         gone = set(ids.tolist())
         kept: list[Any] = []
@@ -760,6 +783,10 @@ class World(Composing):
     def _wire(self) -> None:
         """Make the systems the components want (keeping those already made), the integrator
         for the rows in use, the schedule and the force evaluator."""
+        with small_pages():  # the integrator's scratch and the models' arrays (ecs/pages.py)
+            self._wire_now()
+
+    def _wire_now(self) -> None:
         self._layout_dirty = False
         store = self._structure.store
         columns = store.columns
@@ -810,9 +837,13 @@ class World(Composing):
 
     def _set_base(self, rows: np.ndarray | slice) -> None:
         """The constant forces of ``rows``: the first constant model's, plus any others'."""
-        first, *others = self._constant
-        self._base[rows] = first.constant_force(rows)
-        for model in others:
+        constant = self._constant
+        write = getattr(constant[0], "write_constant_force", None)
+        if write is not None and isinstance(rows, np.ndarray):  # a batch's rows, in place
+            write(rows, self._base)
+        else:
+            self._base[rows] = constant[0].constant_force(rows)
+        for model in constant[1:]:
             self._base[rows] += model.constant_force(rows)
 
     # --- esper, for tests and tools ------------------------------------------------------------
@@ -832,16 +863,22 @@ class World(Composing):
         return particle_row(self._structure.store, int(entity))
 
 
+_NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
+
+
 def _batches(items: list[Any]) -> list[Any]:
     """Queued spawns as batches: runs of single spawns with the same parameter types become one
     :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
     out: list[Any] = []
     run: list[Single] = []
+    kinds: set[type] = set()  # the parameter types of the run's singles
     for item in items:
         if isinstance(item, Single):
-            if run and {type(p) for p in run[0].parameters} != {type(p) for p in item.parameters}:
+            mine = {type(p) for p in item.parameters}
+            if run and kinds != mine:
                 out.append(gather_singles(run))
                 run = []
+            kinds = mine
             run.append(item)
             continue
         if run:

@@ -3,9 +3,22 @@
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from motes.ecs.contracts import ForceModel, WorldView
 from motes.ecs.registry import register_system
+
+
+@njit(cache=True, nogil=True)
+def write_weights(rows, mass, inverse_mass, gravity, out):
+    """out[rows] = m g (N; ``out`` float64 (capacity, 3), ``rows`` int64 (K,)), 0 for immovable
+    rows (inverse mass 0): the products of ``np.where(w > 0, m, 0)[:, None] * g``, so the same
+    bits; a row named twice (freed, then filled) ends with its last mass."""
+    for i in range(rows.shape[0]):
+        r = rows[i]
+        m = mass[r] if inverse_mass[r] > 0 else 0.0
+        for c in range(3):
+            out[r, c] = m * gravity[c]
 
 
 @register_system
@@ -32,6 +45,12 @@ class UniformGravity(ForceModel):
         columns = self.world.columns
         mass = np.where(columns.inverse_mass[rows] > 0, columns.mass[rows], 0.0)
         return mass[:, None] * self.gravity[None, :]
+
+    def write_constant_force(self, rows: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`constant_force` of ``rows`` written into ``out[rows]``, in one kernel call
+        (the world calls it as it applies a batch: the columns are those it just wrote)."""
+        columns = self.world.built_columns
+        write_weights(rows, columns.mass, columns.inverse_mass, self.gravity, out)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         columns = self.world.columns
