@@ -262,67 +262,93 @@ def search_pairs(
 def group_pairs(t, count, raw_a, raw_b, inverse_mass, side, pa, pb, counts):
     """Part t's raw pairs [0, count) into pa[t], pb[t] (int64 (2, cap)), in search orientation,
     stably grouped: [both ends on side 0 | both on side 1 | crossing]; counts[t, 0..2] get the
-    group sizes. Pairs of two immovable particles are dropped (nothing to solve)."""
-    n0 = 0
-    n1 = 0
-    n2 = 0
+    group sizes. Pairs of two immovable particles are dropped (nothing to solve).
+
+    One pass over the pairs: those of group t (both ends on side t), nearly all of part t's
+    (its a lie on side t, and on a grid without wrapped axes b's cell never comes before a's),
+    go straight to pa[t], pb[t]; the others are moved to the front of raw_a, raw_b (already
+    read) and put in place afterwards. Two passes before (a count, then a scatter): 128 -> 81 us
+    for 43,000 pairs on one thread.
+    """
+    own = 0
+    others = 0
     for k in range(count):
         a = raw_a[k]
         b = raw_b[k]
         if inverse_mass[a] == 0.0 and inverse_mass[b] == 0.0:
             continue
         sa = side[a]
-        if sa != side[b]:
-            n2 += 1
-        elif sa == 0:
-            n0 += 1
+        group = 2 if sa != side[b] else sa
+        if group == t:
+            pa[t, own] = a
+            pb[t, own] = b
+            own += 1
         else:
-            n1 += 1
-    c0 = 0
-    c1 = n0
-    c2 = n0 + n1
-    for k in range(count):
-        a = raw_a[k]
-        b = raw_b[k]
-        if inverse_mass[a] == 0.0 and inverse_mass[b] == 0.0:
+            raw_a[others] = a  # others <= k: that entry was read already
+            raw_b[others] = b
+            others += 1
+    sizes = np.zeros(3, dtype=np.int64)
+    sizes[t] = own
+    for k in range(others):
+        sa = side[raw_a[k]]
+        sizes[2 if sa != side[raw_b[k]] else sa] += 1
+    before = sizes[0] if t == 1 else 0  # group 0 ahead of part 1's own group (wrapped grids)
+    if before > 0:
+        for k in range(own - 1, -1, -1):
+            pa[t, before + k] = pa[t, k]
+            pb[t, before + k] = pb[t, k]
+    slot = 0
+    for group in range(3):
+        if group == t:
+            slot += own
             continue
-        sa = side[a]
-        if sa != side[b]:
-            slot = c2
-            c2 += 1
-        elif sa == 0:
-            slot = c0
-            c0 += 1
-        else:
-            slot = c1
-            c1 += 1
-        pa[t, slot] = a
-        pb[t, slot] = b
-    counts[t, 0] = n0
-    counts[t, 1] = n1
-    counts[t, 2] = n2
+        for k in range(others):
+            a = raw_a[k]
+            b = raw_b[k]
+            sa = side[a]
+            if (2 if sa != side[b] else sa) == group:
+                pa[t, slot] = a
+                pb[t, slot] = b
+                slot += 1
+    counts[t, 0] = sizes[0]
+    counts[t, 1] = sizes[1]
+    counts[t, 2] = sizes[2]
 
 
 @njit(cache=True, nogil=True)
 def search_planes(
-    k_start, k_stop, sorted_row, p_start, p_stop, points, x, radius, inverse_mass, normal, offset,
-    margin, h, cp, ci,
+    k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
+    inverse_mass, normal, offset, margin, h, cp, ci,
 ):  # fmt: skip
     """Plane candidates of side h: the spheres sorted_row[k_start:k_stop] and the points
     points[p_start:p_stop], by plane, then in that order, into cp[h] (plane), ci[h] (row)
     (int64 (2, cap)). A movable particle is a candidate while its gap (m) is at most
     (margin - 1) 2 r (a point: while it touches or penetrates). Returns the count (entries
-    beyond ``cap`` are not stored)."""
+    beyond ``cap`` are not stored).
+
+    The spheres are read from the sorted copies (sorted_x float64 (M, 3), sorted_r (M,): the
+    same numbers as x and radius, in memory order) and the inverse mass only for the few within
+    reach: 5 planes x 10,000 spheres 142 -> 88 us on one thread (read through the rows before).
+    """
     cap = cp.shape[1]
     count = 0
+    reach = margin - 1.0
     for p in range(normal.shape[0]):
         n0, n1, n2 = normal[p, 0], normal[p, 1], normal[p, 2]
         off = offset[p]
-        reach = margin - 1.0
-        for k in range(k_start, k_stop + (p_stop - p_start)):
-            i = sorted_row[k] if k < k_stop else points[k - k_stop + p_start]
-            if inverse_mass[i] == 0.0:
-                continue
+        for k in range(k_start, k_stop):
+            r = sorted_r[k]
+            gap = ((n0 * sorted_x[k, 0] + n1 * sorted_x[k, 1]) + n2 * sorted_x[k, 2]) - off - r
+            if gap <= reach * 2.0 * r:
+                i = sorted_row[k]
+                if inverse_mass[i] == 0.0:
+                    continue
+                if count < cap:
+                    cp[h, count] = p
+                    ci[h, count] = i
+                count += 1
+        for k in range(p_start, p_stop):
+            i = points[k]  # movable (grid_bounds keeps only those)
             r = radius[i]
             gap = ((n0 * x[i, 0] + n1 * x[i, 1]) + n2 * x[i, 2]) - off - r
             if gap <= reach * 2.0 * r:
@@ -370,8 +396,8 @@ def _candidates_part(
     k_start, k_stop = (0, split) if t == 0 else (split, grid_count)
     p_start, p_stop = (0, point_count // 2) if t == 0 else (point_count // 2, point_count)
     counts[t, 3] = search_planes(
-        k_start, k_stop, sorted_row, p_start, p_stop, points, x, radius, inverse_mass, normal,
-        offset, margin, t, cp, ci,
+        k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
+        inverse_mass, normal, offset, margin, t, cp, ci,
     )  # fmt: skip
 
 

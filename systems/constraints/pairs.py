@@ -170,10 +170,17 @@ def _velocity_pairs(t, start, stop, pa, pb, x, x0, v, v0, v_int, inverse_mass, r
         dx = x[a, 0] - x[b, 0]
         dy = x[a, 1] - x[b, 1]
         dz = x[a, 2] - x[b, 2]
-        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
-        deepest = max(deepest, radius[a] + radius[b] - dist)
+        d2 = dx * dx + dy * dy + dz * dz
+        reach = radius[a] + radius[b]
         if not active[t, c]:
+            # Apart (d2 >= reach^2) adds nothing to the deepest overlap, which starts at 0:
+            # sqrt(fl(r * r)) == r exactly, so then reach - dist <= 0. Skips a root for the
+            # candidates that never touched (NaN still takes the full path).
+            if not d2 >= reach * reach:
+                deepest = max(deepest, reach - np.sqrt(d2))
             continue
+        dist = np.sqrt(d2)
+        deepest = max(deepest, reach - dist)
         touching += 1
         if dist > 0.0:  # inline: a call with an array argument costs reference counting
             inverse = 1.0 / dist
