@@ -36,6 +36,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from motes.systems.constraints.neighbours import merge_part, search_keep
+
 CELL_CAP_FACTOR = 2
 """A dense grid may have up to this many cells per grid particle (plus CELL_CAP_MIN)."""
 CELL_CAP_MIN = 64
@@ -359,11 +361,46 @@ def search_planes(
     return count
 
 
+SEARCH, BUILD, REUSE = 0, 1, 2
+"""How a search part finds its pairs: the grid search alone; the grid search that also keeps
+the list for later steps; the kept list (:mod:`motes.systems.constraints.neighbours`). The same
+pairs in the same order every way."""
+
+
+@njit(cache=True, nogil=True)
+def _search_part(t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x, sorted_row,
+                 sorted_r, margin, raw_a, raw_b, mode, kept):  # fmt: skip
+    """Part t's pairs, the way ``mode`` says. kept: (sorted_rank, skin m, keep_a, keep_b,
+    keep_key, keep_counts int64 (2,), new_a, new_b, new_key, new count, changed, part bounds
+    int64 (3,) in keys): see :func:`~motes.systems.constraints.neighbours.merge_part`.
+    Returns (count, stored) as :func:`search_pairs`."""
+    (sorted_rank, skin, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_key,
+     new_count, changed, bounds) = kept  # fmt: skip
+    if mode == REUSE:
+        return merge_part(
+            bounds[t], bounds[t + 1], keep_a, keep_b, keep_key, keep_counts, new_a, new_b,
+            new_key, new_count, x, radius, changed, margin, raw_a, raw_b,
+        )  # fmt: skip
+    if mode == BUILD:
+        half = keep_a.shape[0] // 2
+        lo, hi = t * half, (t + 1) * half
+        found, stored, held, held_stored = search_keep(
+            c_start, c_stop, dims, cell_start, sorted_x, sorted_row, sorted_r, sorted_rank,
+            margin, skin, raw_a, raw_b, keep_a[lo:hi], keep_b[lo:hi], keep_key[lo:hi],
+        )  # fmt: skip
+        keep_counts[t] = held if held_stored else -1 - held
+        return found, stored
+    return search_pairs(
+        c_start, c_stop, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r, margin, raw_a,
+        raw_b,
+    )  # fmt: skip
+
+
 @njit(cache=True, nogil=True)
 def _candidates_part(
     t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
     sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts,
+    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
 ):  # fmt: skip
     n = x.shape[0]
     half = n // 2
@@ -382,9 +419,9 @@ def _candidates_part(
     split = cell_start[c_half] if grid_count > 0 else 0
     if grid_count > 0:
         c_start, c_stop = (0, c_half) if t == 0 else (c_half, cells)
-        found, stored = search_pairs(
-            c_start, c_stop, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r, margin,
-            raw_a[t], raw_b[t],
+        found, stored = _search_part(
+            t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x, sorted_row,
+            sorted_r, margin, raw_a[t], raw_b[t], mode, kept,
         )  # fmt: skip
         if stored:
             counts[t, 4] = found
@@ -405,7 +442,7 @@ def _candidates_part(
 def candidates_halves(
     x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
     sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts,
+    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
 ):  # fmt: skip
     """All candidates, and the start-of-solve copies, in two parts on a thread each.
 
@@ -413,13 +450,13 @@ def candidates_halves(
     particles, and copies half t of the rows. raw_a, raw_b: int64 (2, cap) working space.
     counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see :func:`group_pairs`),
     the plane candidates, and all the pairs found (more than ``cap``: nothing was grouped, grow
-    and search again).
+    and search again). ``mode`` and ``kept``: how the pairs are found (:func:`_search_part`).
     """
     for t in prange(2):
         _candidates_part(
             t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
             sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts,
+            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
         )  # fmt: skip
 
 
@@ -427,14 +464,14 @@ def candidates_halves(
 def candidates_in_turn(
     x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
     sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts,
+    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
 ):  # fmt: skip
     """:func:`candidates_halves` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _candidates_part(
             t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
             sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts,
+            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
         )  # fmt: skip
 
 

@@ -12,7 +12,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from motes.systems.constraints import grid, passes
+from motes.systems.constraints import grid, neighbours, passes
 
 MARGIN = 1.1
 """A pair is a candidate while |x_a - x_b| < MARGIN (r_a + r_b), a plane candidate while its gap
@@ -93,11 +93,13 @@ class Scratch:
         self.k_lo = np.zeros(3, dtype=np.int64)
         self.dims = np.ones(3, dtype=np.int64)
         self.wrap = np.zeros(3, dtype=np.bool_)
+        self.cell = 0.0
         self.ensure_particles(0)
         self.ensure_cells(1)
         self.ensure_pairs(64)
         self.ensure_planes(64)
         self.ensure_links(0)
+        self.kept = Kept()
         self.grow_events = 0
         """How many times a buffer had to grow (memory is flat once this stops rising)."""
 
@@ -152,7 +154,77 @@ class Scratch:
         self.link_active = np.zeros(count, dtype=np.uint8)
 
     def nbytes(self) -> int:
-        """Bytes held in the scratch arrays."""
+        """Bytes held in the scratch arrays (the kept list's too)."""
+        own = sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
+        return own + self.kept.nbytes()
+
+
+class Kept:
+    """The candidate list kept from the latest build (:mod:`~motes.systems.constraints.neighbours`)
+    and what it was built from. Only speed depends on it: a step that reuses it finds the pairs
+    a fresh search would, in the same order. Arrays grow and never shrink."""
+
+    REBUILD = 0.02
+    """Build anew when more than this fraction of the grid particles changed (their pairs are
+    searched one by one, which costs more per particle than the grid search). In the settling
+    pile of the contact benchmark about 1.5 % change cells per 60 Hz substep: 0.02 reuses a
+    list for about one step after its build, which measured best against 0.015-0.2 with skins
+    of 0.05-0.4."""
+    PAIRS_PER_CHANGE = 16
+    """Room for this many pairs per changed particle up to the rebuild fraction (equal spheres
+    have at most 12 neighbours within the margin); more just grows the buffer."""
+
+    def __init__(self) -> None:
+        self.valid = False
+        self.cell = 0.0
+        self.count = -1
+        self.fresh = 0
+        self.k_lo = np.zeros(3, dtype=np.int64)
+        self.dims = np.zeros(3, dtype=np.int64)
+        self.counts = np.zeros(2, dtype=np.int64)
+        self.bounds = np.zeros(3, dtype=np.int64)
+        self.particles = -1
+        self.ensure_particles(0)
+        self.ensure_pairs(64)
+        self.ensure_new(64)
+
+    def ensure_particles(self, n: int) -> None:
+        if n <= self.particles:
+            return
+        self.valid = False  # what the list was built from is gone
+        self.particles = n
+        self.rank_of_row = np.zeros(n, dtype=np.int64)
+        self.sorted_rank = np.zeros(n, dtype=np.int64)
+        self.changed = np.zeros(n, dtype=np.uint8)
+        self.changed_list = np.zeros(n, dtype=np.int64)
+        self.rows = np.zeros(n, dtype=np.int64)
+        self.r = np.zeros(n)
+        self.cell_of = np.zeros(n, dtype=np.int64)
+        self.x = np.zeros((n, 3))
+
+    def ensure_pairs(self, cap: int) -> None:
+        """Room for ``cap`` kept pairs per search part."""
+        if 2 * cap <= getattr(self, "keep_a", np.zeros(0)).shape[0]:
+            return
+        self.keep_a = np.zeros(2 * cap, dtype=np.int64)
+        self.keep_b = np.zeros(2 * cap, dtype=np.int64)
+        self.keep_key = np.zeros(2 * cap, dtype=np.int64)
+
+    def ensure_new(self, cap: int) -> None:
+        if cap <= getattr(self, "new_a", np.zeros(0)).shape[0]:
+            return
+        self.new_a = np.zeros(cap, dtype=np.int64)
+        self.new_b = np.zeros(cap, dtype=np.int64)
+        self.new_key = np.zeros(cap, dtype=np.int64)
+
+    def args(self, skin: float) -> tuple:
+        """The ``kept`` argument of the candidate kernels."""
+        return (
+            self.sorted_rank, skin, self.keep_a, self.keep_b, self.keep_key, self.counts,
+            self.new_a, self.new_b, self.new_key, self.fresh, self.changed, self.bounds,
+        )  # fmt: skip
+
+    def nbytes(self) -> int:
         return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
 
 
@@ -168,6 +240,7 @@ def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int]:
     c_half = 0
     if count > 0:
         cell = grid.grid_layout(s.bounds, MARGIN, count, s.k_lo, s.dims, s.wrap)
+        s.cell = cell
         cells = int(s.dims[0] * s.dims[1] * s.dims[2])
         if cells > s.cells:
             s.grow_events += 1
@@ -181,24 +254,85 @@ def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int]:
     return count, point_count, c_half
 
 
+def _mode(x, radius, count, c_half, s: Scratch) -> int:
+    """How this step finds its pairs (:data:`~motes.systems.constraints.grid.SEARCH`, BUILD or
+    REUSE), and for REUSE the changed particles' pairs searched; a matter of speed only."""
+    k = s.kept
+    cells = int(s.dims[0] * s.dims[1] * s.dims[2])
+    if count == 0 or s.wrap.any() or not neighbours.key_fits(cells, count):
+        k.valid = False
+        return grid.SEARCH
+    k.ensure_particles(x.shape[0])
+    same_grid = (
+        k.valid
+        and k.count == count
+        and k.cell == s.cell
+        and np.array_equal(k.k_lo, s.k_lo)
+        and np.array_equal(k.dims, s.dims)
+    )
+    if same_grid:
+        limit = neighbours.LIMIT * neighbours.SKIN * 2.0 * float(s.bounds[6])
+        changed = neighbours.mark_changed(
+            x, radius, s.rows, count, s.cell_of, k.rows, k.r, k.cell_of, k.x, limit, k.changed,
+            k.changed_list,
+        )  # fmt: skip
+        if 0 <= changed <= Kept.REBUILD * count:
+            while True:
+                fresh = neighbours.search_changed(
+                    changed, k.changed_list, s.rows, s.cell_of, s.dims, s.cell_start,
+                    s.sorted_x, s.sorted_row, s.sorted_r, k.rank_of_row, x, radius, k.changed,
+                    MARGIN, k.new_a, k.new_b, k.new_key,
+                )  # fmt: skip
+                if fresh <= k.new_a.shape[0]:
+                    break
+                s.grow_events += 1
+                k.ensure_new(Scratch.GROWTH * fresh)
+            k.fresh = fresh
+            per_cell = 15 * count * count
+            k.bounds[:] = (0, c_half * per_cell, cells * per_cell)
+            return grid.REUSE
+    neighbours.ranks(s.rows, count, k.rank_of_row, s.sorted_row, k.sorted_rank)
+    k.valid = False
+    return grid.BUILD
+
+
+def _keep(x, radius, count, s: Scratch) -> None:
+    """After a build: keep the list if it fitted, and remember what it was built from."""
+    k = s.kept
+    n0, n1 = int(k.counts[0]), int(k.counts[1])
+    if n0 < 0 or n1 < 0:  # overflow: no list this time, room for one next time
+        s.grow_events += 1
+        k.ensure_pairs(Scratch.GROWTH * max(-1 - n0, -1 - n1, n0, n1))
+        return
+    neighbours.remember(x, radius, s.rows, count, s.cell_of, k.rows, k.r, k.cell_of, k.x)
+    k.ensure_new(Kept.PAIRS_PER_CHANGE * (int(Kept.REBUILD * count) + 1))
+    k.count, k.cell = count, s.cell
+    k.k_lo[:], k.dims[:] = s.k_lo, s.dims
+    k.valid = True
+
+
 def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads) -> None:
     """The candidate search (and start-of-solve copies), regrowing the buffers on overflow."""
     search = grid.candidates_halves if threads else grid.candidates_in_turn
+    mode = _mode(x, radius, count, c_half, s)
+    skin = neighbours.SKIN * 2.0 * float(s.bounds[6])
     while True:
         search(
             x, v, radius, inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x,
             s.sorted_row, s.sorted_r, s.side, points, s.points, MARGIN, planes.normal,
             planes.offset, s.x_int, s.v_int, s.corrected, s.raw_a, s.raw_b, s.pa, s.pb, s.cp,
-            s.ci, s.counts,
+            s.ci, s.counts, mode, s.kept.args(skin),
         )  # fmt: skip
         most_pairs = int(s.counts[:, 4].max())
         most_planes = int(s.counts[:, 3].max())
         if most_pairs <= s.pair_cap and most_planes <= s.plane_cap:
-            return
+            break
         # Overflow: nothing was written to x or v yet, so the search can simply run again.
         s.grow_events += 1
         s.ensure_pairs(Scratch.GROWTH * most_pairs)
         s.ensure_planes(Scratch.GROWTH * most_planes)
+    if mode == grid.BUILD:
+        _keep(x, radius, count, s)
 
 
 PHASES = ("grid", "pairs", "sweep", "velocity")
