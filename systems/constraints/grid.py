@@ -1,4 +1,6 @@
-"""Broadphase: a uniform grid built every step by counting sort, and the contact candidates.
+"""Broadphase: a uniform grid built every step by counting sort, and the contact candidates
+(searched from the grid, or taken from the list :mod:`motes.systems.constraints.neighbours`
+keeps between steps: the same pairs in the same order).
 
 Only spheres (radius > 0) enter the grid: points do not collide with each other. The cell is
 ``margin * 2 r_max``, so every pair closer than ``margin (r_a + r_b)`` lies in adjacent cells.
