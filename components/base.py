@@ -183,14 +183,9 @@ class Parameters:
             own = {}
         for name, field in self.FIELDS.items():
             value = values[name]
-            if type(value) in (float, int) and field.dtype is np.float64 and not field.shape:
-                # A plain number, checked without numpy: the bounds test of Field.scalar,
-                # inline, its message made only when it fails.
-                number = float(value)
-                low, high = field._bounds_cached
-                if not low <= number <= high:
-                    field.scalar(number, f"{type(self).__name__.lower()} {name}")  # raises
-                own[name] = np.float64(number)
+            number = _plain_number(field, value, self, name)
+            if number is not None:
+                own[name] = number
                 continue
             array = field.coerce(value, 1, f"{type(self).__name__}.{name}")
             own[name] = self.check(name, array)[0]
@@ -248,6 +243,19 @@ def _plain(value: Any) -> Any:
     return value.tolist() if isinstance(value, np.ndarray | np.generic) else value
 
 
+def _plain_number(field: Field, value: Any, owner: Parameters, name: str) -> np.float64 | None:
+    """``value`` as the field's number when it is a plain float or int of a scalar float field
+    (checked by Field.scalar's bounds test, inline: its message is made only when it fails);
+    None when it is anything else (then numpy coerces and checks it)."""
+    if type(value) not in (float, int) or field.dtype is not np.float64 or field.shape:
+        return None
+    number = float(value)
+    low, high = field._bounds_cached
+    if not low <= number <= high:
+        field.scalar(number, f"{type(owner).__name__.lower()} {name}")  # raises
+    return np.float64(number)
+
+
 def _field_property(name: str, field: Field) -> property:
     def get(self: Parameters) -> Any:
         binding = self._binding
@@ -256,7 +264,9 @@ def _field_property(name: str, field: Field) -> property:
 
     def put(self: Parameters, value: Any) -> None:
         field = self.FIELDS[name]
-        array = self.check(name, field.coerce(value, 1, f"{type(self).__name__}.{name}"))[0]
+        array = _plain_number(field, value, self, name)
+        if array is None:
+            array = self.check(name, field.coerce(value, 1, f"{type(self).__name__}.{name}"))[0]
         if self._binding is None:
             self._values[name] = array
         else:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 import random
 
 import numpy as np
@@ -168,6 +169,21 @@ def test_invalid_mass_is_rejected_when_made_and_when_edited():
     with pytest.raises(ValueError, match=r"got 0\.0"):
         mass.kg = 0.0
     assert mass.kg == 2.0
+
+
+@pytest.mark.parametrize("bad", [-1.0, -1, 0, math.nan, -math.inf])
+def test_an_edit_checks_plain_numbers_as_it_checks_numpy_ones(bad):
+    # A plain float or int takes a shorter path than an array; both must store and refuse alike.
+    world = World()
+    mass = world.component(world.spawn(Position(0, 0, 0), Mass(2.0)), Mass)
+    mass.kg = 3
+    assert mass.kg == 3.0 and type(mass.kg) is float
+    messages = []
+    for value in (bad, np.float64(bad), np.array([bad])):
+        with pytest.raises(ValueError) as caught:
+            mass.kg = value
+        messages.append(str(caught.value))
+    assert len(set(messages)) == 1 and mass.kg == 3.0
 
 
 def test_unknown_integrator_is_rejected():
