@@ -211,24 +211,14 @@ class ParticleStore:
             self.inverse_mass, self.inverse_mass_xyz, self._free, self._free_count, self.rows,
         )  # fmt: skip
         self._free_count -= reused
-        self.mass_version += 1
-        if fresh:
-            self.rows += fresh
-            self._columns = None
-        if reused or (
-            fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
-        ):
-            self.ordered = False  # a hole refilled, or a restart's lower id after higher ones
         self.live += n
+        self._filled(ids, reused, fresh)
         return rows
 
     def remove(self, rows: np.ndarray) -> None:
         """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
         count = rows.shape[0]
-        if self._free_count + count > self._free.shape[0]:
-            grown = np.zeros(max(self._free_count + count, 2 * self._free.shape[0]), np.int64)
-            grown[: self._free_count] = self._free[: self._free_count]
-            self._free = grown
+        self._reserve_free(count)
         free_rows(
             rows, self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
             self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
@@ -251,10 +241,7 @@ class ParticleStore:
         rows changed: the k freed, then the n filled (int64 (k + n,)). None, with nothing
         changed but perhaps the capacity, if some id of ``removed`` is not a particle."""
         k, n = removed.shape[0], ids.shape[0]
-        if self._free_count + k > self._free.shape[0]:
-            grown = np.zeros(max(self._free_count + k, 2 * self._free.shape[0]), np.int64)
-            grown[: self._free_count] = self._free[: self._free_count]
-            self._free = grown
+        self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
@@ -271,6 +258,18 @@ class ParticleStore:
             return None
         self._free_count += k - reused
         self.live += n - k
+        self._filled(ids, reused, fresh)
+        return changed
+
+    def _reserve_free(self, count: int) -> None:
+        """Room in the free list for ``count`` more rows."""
+        if self._free_count + count > self._free.shape[0]:
+            grown = np.zeros(max(self._free_count + count, 2 * self._free.shape[0]), np.int64)
+            grown[: self._free_count] = self._free[: self._free_count]
+            self._free = grown
+
+    def _filled(self, ids: np.ndarray, reused: int, fresh: int) -> None:
+        """After ``ids`` took ``reused`` freed rows and ``fresh`` new ones at the end."""
         self.mass_version += 1
         if fresh:
             self.rows += fresh
@@ -278,8 +277,7 @@ class ParticleStore:
         if reused or (
             fresh and self.rows > fresh and ids[0] < self.row_entity[self.rows - fresh - 1]
         ):
-            self.ordered = False  # as add(): a hole refilled, or a lower id after higher ones
-        return changed
+            self.ordered = False  # a hole refilled, or a restart's lower id after higher ones
 
     def set_mass(self, rows: np.ndarray | slice, mass: np.ndarray) -> None:
         """Write ``mass`` (kg; inf: immovable) of ``rows`` and their inverse masses."""

@@ -170,11 +170,9 @@ def test_check_reports_the_tunnelling_limit_and_warns_above_it(capsys):
     assert "no tunnelling" in captured.out and "warning" not in captured.err
 
 
-@pytest.mark.parametrize(("name", "plots"), [("box", True), ("rope-bridge", False)])
-def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
-    name, plots, tmp_path, monkeypatch
-):
-    """Spheres or planes: the contact count and overlap plots; rods and cables alone: none."""
+def blueprints_asked(name, tmp_path, monkeypatch):
+    """Record three steps of built-in scene ``name``; return the world and the arguments of
+    every default blueprint the recorder asked for, as (bounds, contacts) pairs."""
     import rerun as rr
 
     from motes.ecs.scene import builtin
@@ -183,11 +181,11 @@ def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
     from motes.systems.record import blueprint
     from motes.systems.record.recorder import RerunRecorder
 
-    asked: list[bool] = []
+    asked: list[tuple[np.ndarray | None, bool]] = []
     original = blueprint.default_blueprint
 
     def spy(bounds=None, energy=True, contacts=False):
-        asked.append(contacts)
+        asked.append((bounds, contacts))
         return original(bounds, energy, contacts)
 
     monkeypatch.setattr(blueprint, "default_blueprint", spy)
@@ -200,47 +198,37 @@ def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
     world.run(3, 1 / 600)
     recorder.close()
     stream.disconnect()
-    assert asked == [plots]
+    return world, asked
+
+
+@pytest.mark.parametrize(("name", "plots"), [("box", True), ("rope-bridge", False)])
+def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
+    name, plots, tmp_path, monkeypatch
+):
+    """Spheres or planes: the contact count and overlap plots; rods and cables alone: none."""
+    _, asked = blueprints_asked(name, tmp_path, monkeypatch)
+    assert [contacts for _, contacts in asked] == [plots]
 
 
 @pytest.mark.parametrize("name", ["box", "rope-bridge", "bounce"])
 def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeypatch):
     """The bounds the blueprint frames hold every plane box's corners and every fixed end of a
     rod or cable, not only the particles' path (the box's walls and the bridge's supports)."""
-    import rerun as rr
-
     from motes.ecs.scene import builtin
     from motes.ecs.scene.build import build_world
     from motes.ecs.scene.schema import load_scene
     from motes.systems.constraints.system import gather_links, gather_planes
-    from motes.systems.record import blueprint
     from motes.systems.record.contacts import plane_boxes
-    from motes.systems.record.recorder import RerunRecorder
 
-    framed: list[np.ndarray] = []
-    original = blueprint.default_blueprint
-
-    def spy(bounds=None, energy=True, contacts=False):
-        framed.append(bounds)
-        return original(bounds, energy, contacts)
-
-    monkeypatch.setattr(blueprint, "default_blueprint", spy)
-    world, _ = build_world(load_scene(builtin.resolve(name)))
-    planes, links = gather_planes(world), gather_links(world)[0]
+    start, _ = build_world(load_scene(builtin.resolve(name)))  # the state the recorder begins at
+    planes, links = gather_planes(start), gather_links(start)[0]
     fixed = [links.point[links.b < 0]]
     if planes.offset.shape[0]:
-        fixed.append(plane_boxes(planes.normal, planes.offset, world.positions)[1])
+        fixed.append(plane_boxes(planes.normal, planes.offset, start.positions)[1])
     points = np.concatenate(fixed)
     assert points.shape[0] > 0
-    stream = rr.RecordingStream("motes-test")
-    stream.save(tmp_path / "c.rrd")
-    recorder = RerunRecorder(stream)
-    world.add_system(recorder)
-    recorder.begin(world, None, {})
-    world.run(3, 1 / 600)
-    recorder.close()
-    stream.disconnect()
-    (bounds,) = framed
+    _, asked = blueprints_asked(name, tmp_path, monkeypatch)
+    ((bounds, _),) = asked
     assert np.all(points >= bounds[0] - 1e-12) and np.all(points <= bounds[1] + 1e-12)
 
 
