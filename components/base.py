@@ -183,9 +183,9 @@ class Parameters:
             own = {}
         for name, field in self.FIELDS.items():
             value = values[name]
-            number = _plain_number(field, value, self, name)
-            if number is not None:
-                own[name] = number
+            plain = _plain_number(field, value, self, name)
+            if plain is not None:
+                own[name] = plain
                 continue
             array = field.coerce(value, 1, f"{type(self).__name__}.{name}")
             own[name] = self.check(name, array)[0]

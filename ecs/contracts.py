@@ -91,6 +91,12 @@ class WorldView(Protocol):
         added or removed, a mass edit, a compaction): for systems that cache what they derive."""
         ...
 
+    @property
+    def constraint_version(self) -> int:
+        """A count that moves whenever a plane, rod or cable is added or removed (they cannot be
+        edited in place): for systems that cache what they gather of them."""
+        ...
+
     def active_integrator(self) -> Integrator:
         """The integrator the next step uses."""
         ...

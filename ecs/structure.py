@@ -62,6 +62,7 @@ class Structure:
         self._motes_of: dict[int, int] = {}  # esper id -> motes id
         self.mass_changed: list[int] = []  # rows of mass edits since the world last looked
         self.bonds_of: dict[int, set[int]] = {}  # particle id -> the rods and cables joined to it
+        self.constraint_version = 0  # moves when a plane, rod or cable comes or goes
         with self.in_esper():
             pass
 
@@ -274,6 +275,7 @@ class Structure:
             self.names.pop(entity, None)
         else:
             touched.kinds |= kind in CONSTRAINT_TYPES
+            self.constraint_version += kind in CONSTRAINT_TYPES
             if kind in (Rod, Cable):
                 self._unindex_bond(entity)
             with self.in_esper():
@@ -347,7 +349,8 @@ class Structure:
         return sorted(self._motes_of)
 
     def _add_esper(self, entity: int, components: list[Any]) -> None:
-        if any(isinstance(c, Rod | Cable) for c in components):
+        if any(isinstance(c, CONSTRAINT_TYPES) for c in components):
+            self.constraint_version += 1
             self._unindex_bond(entity)  # a new rod or cable replaces the entity's old one
         with self.in_esper():
             found = self._esper_of.get(entity)
@@ -394,6 +397,7 @@ class Structure:
             return
         del self._motes_of[found]
         with self.in_esper():
+            self.constraint_version += any(esper.has_component(found, k) for k in CONSTRAINT_TYPES)
             esper.delete_entity(found, immediate=True)
 
 

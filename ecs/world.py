@@ -393,6 +393,13 @@ class World(Composing):
         return self._structure.store.mass_version
 
     @property
+    def constraint_version(self) -> int:
+        """A count that moves whenever a plane, rod or cable is added or removed (for systems
+        that cache what they gather of them)."""
+        self._flush()
+        return self._structure.constraint_version
+
+    @property
     def born(self) -> np.ndarray:
         """Per row in use, the simulated time (s) at which its particle was spawned."""
         store = self._structure.store

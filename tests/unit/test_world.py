@@ -218,3 +218,40 @@ def test_connect_grid_joins_right_then_down_neighbours_in_order():
     assert all(s.rest_length == 1.0 for s in springs)  # each at its current length
     with pytest.raises(ValueError, match="do not fill rows"):
         world.connect_grid(ids[:5], 3, 10.0)
+
+
+def test_the_constraint_version_moves_only_when_a_plane_rod_or_cable_comes_or_goes():
+    """Systems cache what they gather of planes, rods and cables by this count: it must move on
+    every way one comes or goes, and stay put for particles' churn."""
+    from motes.components import Plane, Rod
+
+    world = World()
+    a, b, c = (int(i) for i in world.spawn_particles(np.eye(3), None, 1.0))
+    seen = [world.constraint_version]
+
+    def moved() -> bool:
+        seen.append(world.constraint_version)
+        return seen[-1] != seen[-2]
+
+    world.despawn_many(world.spawn_particles(np.zeros((4, 3)), None, 1.0))
+    assert not moved()
+    plane = world.plane((0.0, 0.0, 1.0))
+    assert moved()
+    rod = world.rod(a, b)
+    assert moved()
+    world.cable(b, point=(0.0, 0.0, 5.0))
+    assert moved()
+    world.remove_component(plane, Plane)
+    assert moved()
+    world.add_component(plane, Plane((1.0, 0.0, 0.0)))
+    assert moved()
+    world.despawn(rod)
+    assert moved()
+    world.spawn(Rod(a, c, length=1.0))
+    assert moved()
+    world.despawn(b)  # takes its cable along
+    assert moved()
+    world.despawn(c)  # and the rod a-c
+    assert moved()
+    world.despawn(a)  # nothing joined to it any more
+    assert not moved()
