@@ -332,3 +332,26 @@ def table_churn_floats(
         for i in range(slots.shape[0]):
             field[slots[i]] = value[i]
     return end, fresh
+
+
+@njit(cache=True, nogil=True)
+def linked_slots(rows, head, nxt, alive):
+    """The live springs with an end in one of ``rows``: their slots, ascending and unique
+    (int64). ``head`` (per row) and ``nxt`` (per node) chain each row's spring nodes, node =
+    2 slot + end; ``alive`` (per slot) marks the live ones."""
+    count = 0
+    for i in range(rows.shape[0]):
+        node = head[rows[i]]
+        while node >= 0:
+            count += 1
+            node = nxt[node]
+    found = np.empty(count, dtype=np.int64)
+    count = 0
+    for i in range(rows.shape[0]):
+        node = head[rows[i]]
+        while node >= 0:
+            if alive[node >> 1]:
+                found[count] = node >> 1
+                count += 1
+            node = nxt[node]
+    return np.unique(found[:count])

@@ -23,7 +23,13 @@ from typing import Any
 import numpy as np
 
 from motes.components.base import Parameters
-from motes.ecs.bookkeeping import table_churn, table_churn_floats, table_remove, table_slots
+from motes.ecs.bookkeeping import (
+    linked_slots,
+    table_churn,
+    table_churn_floats,
+    table_remove,
+    table_slots,
+)
 from motes.ecs.pages import small_pages
 
 
@@ -281,15 +287,8 @@ class LinkTable:
 
     def slots_of_rows(self, rows: np.ndarray) -> np.ndarray:
         """The live springs with an end in one of ``rows``, slots ascending (unique)."""
-        found: list[int] = []
-        heads, nxt, alive = self.head, self._next, self._alive
-        for row in rows.tolist():  # the despawned particles' own springs: what changed
-            node = int(heads[row])
-            while node >= 0:
-                if alive[node >> 1]:
-                    found.append(node >> 1)
-                node = int(nxt[node])
-        return np.unique(np.array(found, dtype=np.int64))
+        result: np.ndarray = linked_slots(rows, self.head, self._next, self._alive)
+        return result
 
     def forget_rows(self, rows: np.ndarray) -> None:
         """Empty the lists of ``rows`` (their particles are gone; their springs are dead)."""
