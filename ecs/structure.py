@@ -121,8 +121,9 @@ class Structure:
             self._forget_esper(entity)
             self.store.ids.kind[entity] = GONE
             touched.kinds = True
-        if self._esper_of:  # particles with user components
-            for entity in particles.tolist():
+        if self._esper_of:  # particles with user components (rods and cables are gone now)
+            esper_of = self._esper_of
+            for entity in [e for e in particles.tolist() if e in esper_of]:
                 self._forget_esper(entity)
 
     def _free(self, rows: np.ndarray, touched: Touched) -> None:
