@@ -2,8 +2,8 @@
 
 The world steps at a fixed 60 Hz (``World.advance`` keeps the real time left over), and each
 drawn frame blends the last two steps (``World.interpolated_positions``), as in "Fix Your
-Timestep". The sparks fly under gravity and air drag and expire after two seconds; nothing
-stops them yet (contacts are another chapter).
+Timestep". The sparks fly under gravity and air drag, bounce on the ground (a plane they
+collide with as points) and expire after two seconds.
 
     pip install "motes[examples]"
     python examples/fountain.py                 # a window; move the mouse to aim, Esc to quit
@@ -31,8 +31,10 @@ DT = 1.0 / 60.0
 
 
 def make_world(rate: float) -> tuple[World, int]:
-    """A world with one emitter of ``rate`` sparks a second at the origin, pointing up."""
+    """A world with one emitter of ``rate`` sparks a second at the origin, pointing up, and the
+    ground z = 0 for them to bounce on."""
     world = World()
+    world.plane((0.0, 0.0, 1.0), restitution=0.5, friction=0.3)
     emitter = world.spawn(
         Emitter(
             (0.0, 0.0, 0.0),

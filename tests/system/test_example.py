@@ -49,3 +49,18 @@ def test_aiming_turns_the_jet_and_drawing_lights_its_pixels(repository, monkeypa
     pixels = np.zeros(example.SIZE, dtype=np.int64)
     example.draw(pixels, world.positions)
     assert np.count_nonzero(pixels) > 50
+
+
+def test_the_sparks_bounce_on_the_ground_and_none_goes_through(repository):
+    """The example composes churn (an emitter, lifetimes) with a contact plane: after 3 s, with
+    sparks born and expiring every step, none is below z = 0 and some have come back up."""
+    example = load_example(repository)
+    world, _ = example.make_world(600.0)
+    lowest, rebounds = np.inf, 0
+    for _ in range(180):
+        world.step(example.DT)
+        z, vz = world.positions[:, 2], world.velocities[:, 2]
+        lowest = min(lowest, float(z.min()))
+        # Launched sparks leave at vz >= 10 cos(0.15) m/s; a rebound (e = 0.5) leaves slower.
+        rebounds += int(np.count_nonzero((z < 0.05) & (vz > 0.5) & (vz < 8.0)))
+    assert lowest >= -1e-12 and rebounds > 0
