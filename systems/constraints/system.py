@@ -15,7 +15,7 @@ the bits are the same either way.
 from __future__ import annotations
 
 from time import perf_counter
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -67,6 +67,8 @@ class Constraints(Constraint):
         self.gravity_norm = float(np.linalg.norm(world.gravity))
         self.radii = world.table(Radius)
         self.scratch = Scratch()
+        self.gathered = Gathered()
+        """The planes, rods and cables, gathered when one comes or goes (the recorder uses it)."""
         self.last: Diagnostics = NOTHING
         """What the latest step did (counts and the deepest overlap)."""
         self.timings: dict[str, float] | None = None
@@ -96,8 +98,8 @@ class Constraints(Constraint):
         radius[self.radii.rows] = self.radii.field("metres")
         self.radius = radius
         self.id_order = np.ascontiguousarray(world.rows(live_ids(columns)), dtype=np.int64)
-        self.planes = gather_planes(world)
-        self.links, self.link_ids = gather_links(world)
+        self.planes = self.gathered.planes(world)
+        self.links, self.link_ids = self.gathered.links(world)
         spheres = int(np.count_nonzero(radius > 0.0))
         if spheres >= PARALLEL_MIN_SPHERES and threads_pay():
             if self.governor is None:
@@ -147,7 +149,7 @@ class Constraints(Constraint):
 def live_ids(columns: Columns) -> np.ndarray:
     """The live particles' entity ids, ascending (holes have entity -1)."""
     ids = columns.entity_ids
-    return np.sort(ids[ids >= 0])
+    return np.sort(ids[ids >= 0], kind="stable")  # mostly in order already: merges runs
 
 
 def gather_planes(world: WorldView) -> Planes:
@@ -164,26 +166,77 @@ def gather_planes(world: WorldView) -> Planes:
     )
 
 
-def gather_links(world: WorldView) -> tuple[Links, np.ndarray]:
-    """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
+class Bonds(NamedTuple):
+    """The world's rods and cables by entity id (``ids`` int64 (L,), ascending), their ends as
+    entity ids (``a``, ``b`` int64 (L,); b = -1: to ``point`` (L, 3), m), ``length`` (L,) m,
+    ``is_cable`` bool (L,), ``restitution`` (L,). Ends are ids, not rows: rows move, ids stay."""
+
+    ids: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    point: np.ndarray
+    length: np.ndarray
+    is_cable: np.ndarray
+    restitution: np.ndarray
+
+
+def gather_bonds(world: WorldView) -> Bonds:
+    """The world's rods and cables (a Python pass over them: see :class:`Gathered`)."""
     found = sorted([*world.query(Rod), *world.query(Cable)], key=lambda pair: pair[0])
-    if not found:
-        return no_links(), np.zeros(0, dtype=np.int64)
-    ids = np.array([entity for entity, _ in found], dtype=np.int64)
     bonds = [bond for _, bond in found]
-    a = world.rows(np.array([bond.a for bond in bonds], dtype=np.int64))
-    to_point = np.array([bond.b is None for bond in bonds])
-    b = np.full(len(bonds), -1, dtype=np.int64)
-    if not to_point.all():
-        ends = np.array([bond.b for bond in bonds if bond.b is not None], dtype=np.int64)
-        b[~to_point] = world.rows(ends)
-    point = np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds], dtype=np.float64)
-    links = Links(
-        np.ascontiguousarray(a, dtype=np.int64),
-        b,
-        point.reshape(-1, 3),
+    return Bonds(
+        np.array([entity for entity, _ in found], dtype=np.int64),
+        np.array([bond.a for bond in bonds], dtype=np.int64),
+        np.array([-1 if bond.b is None else bond.b for bond in bonds], dtype=np.int64),
+        np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds], dtype=np.float64).reshape(
+            -1, 3
+        ),
         np.array([bond.length for bond in bonds], dtype=np.float64),
         np.array([isinstance(bond, Cable) for bond in bonds], dtype=np.bool_),
         np.array([getattr(bond, "restitution", 0.0) for bond in bonds], dtype=np.float64),
     )
-    return links, ids
+
+
+def bond_rows(world: WorldView, bonds: Bonds) -> Links:
+    """``bonds`` with their ends as the particles' rows now, in the solver's table."""
+    if not bonds.ids.shape[0]:
+        return no_links()
+    b = np.full(bonds.b.shape[0], -1, dtype=np.int64)
+    joined = bonds.b >= 0
+    if joined.any():
+        b[joined] = world.rows(bonds.b[joined])
+    a = np.ascontiguousarray(world.rows(bonds.a), dtype=np.int64)
+    return Links(a, b, bonds.point, bonds.length, bonds.is_cable, bonds.restitution)
+
+
+def gather_links(world: WorldView) -> tuple[Links, np.ndarray]:
+    """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
+    bonds = gather_bonds(world)
+    return bond_rows(world, bonds), bonds.ids
+
+
+class Gathered:
+    """A world's planes and rods and cables as arrays, gathered again only when one comes or
+    goes (``world.constraint_version``: they are frozen, so nothing else changes them). A
+    changing world (sparks spawned and expiring every frame beside a rope bridge) then pays
+    for its planes and bonds once, not on every frame; only the rows of the bonds' ends are
+    looked up again (vectorised), for rows move when particles come and go."""
+
+    def __init__(self) -> None:
+        self._version = -1
+        self._gathered: tuple[Planes, Bonds] | None = None
+
+    def _of(self, world: WorldView) -> tuple[Planes, Bonds]:
+        version = world.constraint_version
+        if self._gathered is None or version != self._version:
+            self._gathered, self._version = (gather_planes(world), gather_bonds(world)), version
+        return self._gathered
+
+    def planes(self, world: WorldView) -> Planes:
+        """:func:`gather_planes`, cached."""
+        return self._of(world)[0]
+
+    def links(self, world: WorldView) -> tuple[Links, np.ndarray]:
+        """:func:`gather_links`, its bonds cached."""
+        bonds = self._of(world)[1]
+        return bond_rows(world, bonds), bonds.ids

@@ -18,7 +18,7 @@ from motes.components import Plane
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.constraints.solver import Links
-from motes.systems.constraints.system import gather_links, gather_planes
+from motes.systems.constraints.system import Constraints
 from motes.systems.record import layout
 from motes.systems.record.layers import particle_looks, points_array
 from motes.systems.record.layout import FLOAT32_MAX
@@ -32,10 +32,10 @@ TAUT = 1.0 - 1e-9
 length to rounding)."""
 
 
-def constraint_system(world: World) -> object | None:
+def constraint_system(world: World) -> Constraints | None:
     """The world's built-in contact solver, if it runs one."""
     for system in world.schedule.stage(Stage.CONSTRAIN):
-        if getattr(system, "name", "") == "contacts":
+        if isinstance(system, Constraints):
             return system
     return None
 
@@ -101,7 +101,7 @@ class ContactFrame:
 class ContactLayer:
     """The drawing of a world's constraint solver (see the module docstring)."""
 
-    def __init__(self, system: object, links: Links) -> None:
+    def __init__(self, system: Constraints, links: Links) -> None:
         self.system = system
         self.links = links
 
@@ -110,7 +110,7 @@ class ContactLayer:
         """The layer of ``world``'s solver, gathered now (the recorder's rebuild calls it after
         every structural change), or None without one."""
         system = constraint_system(world)
-        return None if system is None else cls(system, gather_links(world)[0])
+        return None if system is None else cls(system, system.gathered.links(world)[0])
 
     def log_static(self, stream: rr.RecordingStream, world: World) -> np.ndarray | None:
         """The planes' boxes; ``ValueError`` if a plane or the fixed point of a rod or cable is
@@ -118,10 +118,10 @@ class ContactLayer:
 
         Returns the lower and upper corner (float64 (2, 3), m) of what is fixed in the drawing,
         the boxes and the rods' and cables' fixed points, for the camera; None without any."""
-        planes = gather_planes(world)
+        planes = self.system.gathered.planes(world)
         far_bonds = ~(np.abs(self.links.point) <= FLOAT32_MAX).all(axis=1)
         if far_bonds.any():
-            entity = int(gather_links(world)[1][far_bonds][0])
+            entity = int(self.system.gathered.links(world)[1][far_bonds][0])
             kind = "cable" if self.links.is_cable[far_bonds][0] else "rod"
             what = f"{kind}: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
             raise ValueError(f"cannot record: {world.label(entity)}: {what}")
@@ -149,7 +149,7 @@ class ContactLayer:
         """The latest step's figures and (if ``links_drawn``) the links at ``position``
         (float64 (N, 3), rows)."""
         system = self.system
-        last = system.last  # type: ignore[attr-defined]
+        last = system.last
         links = self.links
         if not links.a.shape[0] or not links_drawn:
             return ContactFrame(last.contacts, last.max_penetration, None, None, None)
