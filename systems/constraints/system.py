@@ -1,10 +1,12 @@
 """The ``constrain`` stage's built-in system: contacts (spheres, planes) and rods and cables.
 
-It gathers the solver's arrays from the world (radii, planes, rods and cables, the live rows in
-entity-id order) when the world's structure changes, never in the steps between, and runs
-:func:`motes.systems.constraints.solver.solve` on the state the integrate stage left. It keeps
-nothing between steps that the results depend on, so a world restarted from a recorded state
-steps bit for bit like the unbroken run.
+It gathers the solver's arrays from the world (radii, the live rows in entity-id order, and the
+rows of the rods' and cables' ends) when the world's structure changes, never in the steps
+between; the planes, rods and cables themselves only when one of them comes or goes
+(:class:`Gathered`), so that a world of sparks born and expiring every frame does not walk its
+rope bridge's rods every frame. It runs :func:`motes.systems.constraints.solver.solve` on the
+state the integrate stage left. It keeps nothing between steps that the results depend on, so a
+world restarted from a recorded state steps bit for bit like the unbroken run.
 
 Threads: from ``PARALLEL_MIN_SPHERES`` spheres on, and when threads pay at all
 (:func:`motes.ecs.halves.threads_pay`), the solver's two sides run on two threads or in turn on
