@@ -6,6 +6,9 @@ world despawns its K oldest sparks and spawns K new ones (arrays prepared before
 steps; the still world only steps. Blocks of frames of each run interleaved, CPU time per frame
 (``time.process_time``, all threads) and wall time, median over blocks.
 
+A last case puts 500 pendulums on rods and a ground plane beside the churning sparks (what
+the contact system gathers must not be gathered again for every changing frame).
+
 Also: bulk spawn rate, building a 1,000,000-particle world and its first step, memory per
 bulk-spawned particle (RSS), and a parameter edit (``spring.stiffness = ...``) on a
 20,000-spring cloth before the next step.
@@ -46,9 +49,16 @@ class Fountain:
     cursor: int = 0
 
     @classmethod
-    def make(cls, live: int, churn: int, frames: int, seed: int = 1) -> Fountain:
+    def make(cls, live: int, churn: int, frames: int, seed: int = 1, rods: int = 0) -> Fountain:
+        """With ``rods``: as many pendulums (1 kg on a 1 m rod to a fixed point) and a ground
+        plane beside the sparks, which collide with it as points."""
         rng = np.random.default_rng(seed)
         world = World()
+        if rods:
+            world.plane((0.0, 0.0, 1.0), offset=-50.0)
+            bobs = world.spawn_particles(np.column_stack([np.arange(rods), np.zeros((rods, 2))]))
+            for i, bob in enumerate(bobs.tolist()):
+                world.rod(bob, point=(float(i), 1.0, 0.0))
         chunk = max(churn, 1)
         queue = []
         for start in range(0, live, chunk):
@@ -98,11 +108,13 @@ def timed(frame: Callable[[], None], frames: int) -> tuple[float, float]:
     return (time.process_time() - cpu) / frames, (time.perf_counter() - wall) / frames
 
 
-def churn_ratio(live: int, churn: int, blocks: int, frames: int, single: bool) -> dict[str, float]:
+def churn_ratio(
+    live: int, churn: int, blocks: int, frames: int, single: bool, rods: int = 0
+) -> dict[str, float]:
     """Median CPU and wall time per frame, churning and still, and their ratio."""
     total = blocks * frames + frames
-    moving = Fountain.make(live, churn, total)
-    still = Fountain.make(live, 0, 1)
+    moving = Fountain.make(live, churn, total, rods=rods)
+    still = Fountain.make(live, 0, 1, rods=rods)
     step = moving.frame_single if single else moving.frame_bulk
     timed(lambda: step(churn), frames)  # warm up: compile, fill the free list
     timed(lambda: still.frame_bulk(0), frames)
@@ -184,16 +196,18 @@ def main() -> None:
     print(f"motes dynamic-world benchmark: {blocks} blocks of {args.frames} frames, dt = 1/60 s")
     columns = ("churn ms", "still ms", "ratio", "spread", "us/change")
     widths = (9, 9, 7, 13, 10)
-    print(f"{'case':<44} " + " ".join(f"{c:>{w}}" for c, w in zip(columns, widths, strict=True)))
-    cases = [(10_000, 100, False), (10_000, 100, True), (50_000, 100, False)]
+    print(f"{'case':<58} " + " ".join(f"{c:>{w}}" for c, w in zip(columns, widths, strict=True)))
+    cases = [(10_000, 100, False, 0), (10_000, 100, True, 0), (50_000, 100, False, 0)]
     if not args.quick:
-        cases += [(1_000, 1, False), (10_000, 1, False), (1_000, 100, False)]
-    for live, churn, single in cases:
-        r = churn_ratio(live, churn, blocks, args.frames, single)
+        cases += [(1_000, 1, False, 0), (10_000, 1, False, 0), (1_000, 100, False, 0)]
+        cases += [(10_000, 100, False, 500)]
+    for live, churn, single, rods in cases:
+        r = churn_ratio(live, churn, blocks, args.frames, single, rods)
         way = "one at a time" if single else "bulk"
-        label = f"{live:,} live, {churn} + {churn} a frame, {way}"
+        beside = f", {rods} rods + a plane" if rods else ""
+        label = f"{live:,} live{beside}, {churn} + {churn} a frame, {way}"
         spread = f"{r['ratio_min']:.2f}-{r['ratio_max']:.2f}"
-        print(f"{label:<44} {1e3 * r['cpu']:9.3f} {1e3 * r['still_cpu']:9.3f} "
+        print(f"{label:<58} {1e3 * r['cpu']:9.3f} {1e3 * r['still_cpu']:9.3f} "
               f"{r['ratio']:6.2f}x {spread:>13} {r['per_change_us']:10.2f}")  # fmt: skip
     fixed, slope = cost_per_change(10_000, blocks, args.frames)
     print(f"engine cost of a changing frame (fit over 10, 100, 1,000 + as many a frame, 10,000 "

@@ -68,6 +68,10 @@ class WorldView(Protocol):
         """The rows of particles ``ids`` in :attr:`columns`."""
         ...
 
+    def live_rows(self) -> np.ndarray:
+        """The rows of the live particles in entity-id order, int64 (N,)."""
+        ...
+
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
         """(entity, component) pairs of one component type, sorted by entity id."""
         ...

@@ -112,8 +112,9 @@ class Structure:
             self._free(rows, touched)
         # A particle takes its rods and cables along, like its springs.
         bonds: set[int] = set()
-        if self.bonds_of:
-            bonds = {b for entity in particles.tolist() for b in self.bonds_of.get(entity, ())}
+        if self.bonds_of:  # (the few particles joined to some, found by a set intersection)
+            for entity in self.bonds_of.keys() & set(particles.tolist()):
+                bonds |= self.bonds_of[entity]
         others = set(ids[kinds == OTHER].tolist()) | bonds
         touched.kinds |= bool(bonds)
         for entity in sorted(others):

@@ -99,7 +99,7 @@ class Constraints(Constraint):
         radius = np.zeros(n)
         radius[self.radii.rows] = self.radii.field("metres")
         self.radius = radius
-        self.id_order = np.ascontiguousarray(world.rows(live_ids(columns)), dtype=np.int64)
+        self.id_order = np.ascontiguousarray(world.live_rows(), dtype=np.int64)
         self.planes = self.gathered.planes(world)
         self.links, self.link_ids = self.gathered.links(world)
         spheres = int(np.count_nonzero(radius > 0.0))
@@ -146,12 +146,6 @@ class Constraints(Constraint):
             f"{spheres} spheres, {self.planes.offset.shape[0]} planes, {rods} rods, {cables} "
             f"cables; {self.settings.iterations} sweep(s); last step {self.last.contacts} contacts"
         )
-
-
-def live_ids(columns: Columns) -> np.ndarray:
-    """The live particles' entity ids, ascending (holes have entity -1)."""
-    ids = columns.entity_ids
-    return np.sort(ids[ids >= 0], kind="stable")  # mostly in order already: merges runs
 
 
 def gather_planes(world: WorldView) -> Planes:
