@@ -298,16 +298,13 @@ class Integrator:
         raise NotImplementedError
 
 
-class PostStep:
-    """A system of the integrate stage that runs after the integrator (damping, for one).
-
-    Like a force model it declares ``wanted`` and is built from the world; ``advance`` changes the
-    columns after the integrator's step of ``dt`` seconds.
-    """
+class BuiltSystem:
+    """What a post-step system and a constraint share: like a force model, each declares in
+    ``wanted`` whether a world needs it and is built from the world."""
 
     name: ClassVar[str]
-    stage: ClassVar[Stage] = Stage.INTEGRATE
-    order: ClassVar[int] = 1
+    stage: ClassVar[Stage]
+    order: ClassVar[int] = 0
     keeps_finite: ClassVar[bool] = False
     """True if the system cannot turn a finite state into a non-finite or larger one."""
 
@@ -318,36 +315,32 @@ class PostStep:
     def __init__(self, world: WorldView) -> None:
         raise NotImplementedError
 
-    def advance(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
-        raise NotImplementedError
-
     def describe(self) -> str:
         return self.name
 
 
-class Constraint:
+class PostStep(BuiltSystem):
+    """A system of the integrate stage that runs after the integrator (damping, for one).
+
+    ``advance`` changes the columns after the integrator's step of ``dt`` seconds.
+    """
+
+    stage: ClassVar[Stage] = Stage.INTEGRATE
+    order: ClassVar[int] = 1
+
+    def advance(self, columns: Columns, dt: float, forces: ForceEvaluator) -> None:
+        raise NotImplementedError
+
+
+class Constraint(BuiltSystem):
     """A system of the ``constrain`` stage: it projects the state after the integrate stage.
 
     ``constrain(columns, start, dt)`` changes ``columns.state`` in place; ``start`` is the state
     the step began from (positions m and velocities m/s, float64 (N, 3), copies the system may
-    read but not keep). Like a post-step system it declares ``wanted`` and is built from the
-    world. ``keeps_finite`` as for :class:`PostStep`.
+    read but not keep).
     """
 
-    name: ClassVar[str]
     stage: ClassVar[Stage] = Stage.CONSTRAIN
-    order: ClassVar[int] = 0
-    keeps_finite: ClassVar[bool] = False
-
-    @classmethod
-    def wanted(cls, world: WorldView) -> bool:
-        raise NotImplementedError
-
-    def __init__(self, world: WorldView) -> None:
-        raise NotImplementedError
 
     def constrain(self, columns: Columns, start: State, dt: float) -> None:
         raise NotImplementedError
-
-    def describe(self) -> str:
-        return self.name

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from urllib.parse import quote
 
-from motes.ecs.replay.reader import RecordingError
+from motes.ecs.replay.reader import existing_recording
 from motes.ecs.replay.rerun_binary import rerun_executable
 
 
@@ -40,13 +40,7 @@ def web_address(port: int, web_port: int) -> str:
 
 def view_command(args: argparse.Namespace) -> int:
     """Carry out ``motes view``; returns the viewer's exit status."""
-    path = Path(args.file)
-    try:
-        found = path.is_file()
-    except OSError as error:  # a name too long, a directory that cannot be searched
-        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
-    if not found:
-        raise RecordingError(f"{path}: no such recording")
+    path = existing_recording(args.file)
     command = viewer_command(path, args.web, args.port, args.web_port)
     if args.web:
         address = web_address(args.port, args.web_port)

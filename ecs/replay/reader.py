@@ -132,13 +132,7 @@ def read_recording(path: str | Path, verify: bool = False) -> Recording:
     0.1 s). Some damaged files (one bit flip in sixty, measured) make Rerun's reader abort the
     process it runs in, which no exception can catch; the command line verifies, so that a
     damaged file is one line and exit 2, never a crash."""
-    path = Path(path)
-    try:
-        found = path.is_file()
-    except OSError as error:  # a name too long, a directory that cannot be searched
-        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
-    if not found:
-        raise RecordingError(f"{path}: no such recording")
+    path = existing_recording(path)
     if verify:
         _verify(path)
     try:
@@ -155,6 +149,18 @@ def read_recording(path: str | Path, verify: bool = False) -> Recording:
         raise RecordingError(
             f"{path}: not laid out as motes writes it: {first_line(error)}"
         ) from None
+
+
+def existing_recording(path: str | Path) -> Path:
+    """``path`` as a Path if a file is there; :class:`RecordingError` in one line if not."""
+    path = Path(path)
+    try:
+        found = path.is_file()
+    except OSError as error:  # a name too long, a directory that cannot be searched
+        raise RecordingError(f"{path}: cannot read: {error.strerror or error}") from None
+    if not found:
+        raise RecordingError(f"{path}: no such recording")
+    return path
 
 
 def _verify(path: Path) -> None:
