@@ -163,17 +163,12 @@ def gather_planes(world: WorldView) -> Planes:
 
 
 class Bonds(NamedTuple):
-    """The world's rods and cables by entity id (``ids`` int64 (L,), ascending), their ends as
-    entity ids (``a``, ``b`` int64 (L,); b = -1: to ``point`` (L, 3), m), ``length`` (L,) m,
-    ``is_cable`` bool (L,), ``restitution`` (L,). Ends are ids, not rows: rows move, ids stay."""
+    """The world's rods and cables: their entity ``ids`` (int64 (L,), ascending) and the solver's
+    table of them with the ends as entity ids, not rows (rows move, ids stay; b = -1: to a
+    point)."""
 
     ids: np.ndarray
-    a: np.ndarray
-    b: np.ndarray
-    point: np.ndarray
-    length: np.ndarray
-    is_cable: np.ndarray
-    restitution: np.ndarray
+    by_id: Links
 
 
 def gather_bonds(world: WorldView) -> Bonds:
@@ -182,14 +177,14 @@ def gather_bonds(world: WorldView) -> Bonds:
     bonds = [bond for _, bond in found]
     return Bonds(
         np.array([entity for entity, _ in found], dtype=np.int64),
-        np.array([bond.a for bond in bonds], dtype=np.int64),
-        np.array([-1 if bond.b is None else bond.b for bond in bonds], dtype=np.int64),
-        np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds], dtype=np.float64).reshape(
-            -1, 3
+        Links(
+            np.array([bond.a for bond in bonds], dtype=np.int64),
+            np.array([-1 if bond.b is None else bond.b for bond in bonds], dtype=np.int64),
+            np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds]).reshape(-1, 3),
+            np.array([bond.length for bond in bonds], dtype=np.float64),
+            np.array([isinstance(bond, Cable) for bond in bonds], dtype=np.bool_),
+            np.array([getattr(bond, "restitution", 0.0) for bond in bonds], dtype=np.float64),
         ),
-        np.array([bond.length for bond in bonds], dtype=np.float64),
-        np.array([isinstance(bond, Cable) for bond in bonds], dtype=np.bool_),
-        np.array([getattr(bond, "restitution", 0.0) for bond in bonds], dtype=np.float64),
     )
 
 
@@ -197,12 +192,12 @@ def bond_rows(world: WorldView, bonds: Bonds) -> Links:
     """``bonds`` with their ends as the particles' rows now, in the solver's table."""
     if not bonds.ids.shape[0]:
         return no_links()
-    b = np.full(bonds.b.shape[0], -1, dtype=np.int64)
-    joined = bonds.b >= 0
+    by_id = bonds.by_id
+    b = np.full(by_id.b.shape[0], -1, dtype=np.int64)
+    joined = by_id.b >= 0
     if joined.any():
-        b[joined] = world.rows(bonds.b[joined])
-    a = np.ascontiguousarray(world.rows(bonds.a), dtype=np.int64)
-    return Links(a, b, bonds.point, bonds.length, bonds.is_cable, bonds.restitution)
+        b[joined] = world.rows(by_id.b[joined])
+    return by_id._replace(a=np.ascontiguousarray(world.rows(by_id.a), dtype=np.int64), b=b)
 
 
 def gather_links(world: WorldView) -> tuple[Links, np.ndarray]:
