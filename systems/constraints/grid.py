@@ -141,36 +141,47 @@ def bin_particles(
     particle's side (uint8, by row: see the module docstring) and returns the first cell of side
     1 (the cell of the middle particle in the sort).
     """
+    # Everything read in the loops is in locals: numba cannot tell that the stores into
+    # cell_start or the sorted copies leave dims, k_lo and wrap alone, and reloads them after
+    # each store. The histogram and the scatter are passes of their own for the same reason
+    # (one fused pass measured 1.8x as long).
     d0, d1, d2 = dims[0], dims[1], dims[2]
+    l0, l1, l2 = k_lo[0], k_lo[1], k_lo[2]
+    w0, w1, w2 = wrap[0], wrap[1], wrap[2]
     cells = d0 * d1 * d2
-    for c in range(cells + 1):
-        cell_start[c] = 0
     for g in range(count):
         i = rows[g]
         # floor, not int(): truncation would send -0.5 cells to cell 0 (see the module docstring).
-        k0 = np.int64(np.floor(x[i, 0] / cell)) - k_lo[0]
-        k1 = np.int64(np.floor(x[i, 1] / cell)) - k_lo[1]
-        k2 = np.int64(np.floor(x[i, 2] / cell)) - k_lo[2]
-        if wrap[0]:
+        k0 = np.int64(np.floor(x[i, 0] / cell)) - l0
+        k1 = np.int64(np.floor(x[i, 1] / cell)) - l1
+        k2 = np.int64(np.floor(x[i, 2] / cell)) - l2
+        if w0:
             k0 %= d0
-        if wrap[1]:
+        if w1:
             k1 %= d1
-        if wrap[2]:
+        if w2:
             k2 %= d2
-        c = (k2 * d1 + k1) * d0 + k0
-        cell_of[g] = c
-        cell_start[c + 1] += 1
+        cell_of[g] = (k2 * d1 + k1) * d0 + k0
+    for c in range(cells + 1):
+        cell_start[c] = 0
+    for g in range(count):
+        cell_start[cell_of[g] + 1] += 1
+    total = 0
     for c in range(cells):
-        cell_start[c + 1] += cell_start[c]
+        total += cell_start[c + 1]
+        cell_start[c + 1] = total
         cursor[c] = cell_start[c]
     c_half = np.searchsorted(cell_start[: cells + 1], count // 2, side="right") - 1
     split = cell_start[c_half]
+    # The stable scatter moves the rows only; the copies are then gathered in sorted order
+    # (sequential stores instead of scattered ones).
     for g in range(count):
         c = cell_of[g]
         k = cursor[c]
         cursor[c] = k + 1
-        i = rows[g]
-        sorted_row[k] = i
+        sorted_row[k] = rows[g]
+    for k in range(count):
+        i = sorted_row[k]
         sorted_x[k, 0], sorted_x[k, 1], sorted_x[k, 2] = x[i, 0], x[i, 1], x[i, 2]
         sorted_r[k] = radius[i]
         side[i] = 0 if k < split else 1
