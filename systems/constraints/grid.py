@@ -287,20 +287,22 @@ def group_pairs(t, count, raw_a, raw_b, inverse_mass, side, pa, pb, counts):
     """
     own = 0
     others = 0
-    for k in range(count):
-        a = raw_a[k]
-        b = raw_b[k]
-        if inverse_mass[a] == 0.0 and inverse_mass[b] == 0.0:
+    # Unsigned rows: numba checks a signed index for wraparound on every access. (Names of
+    # their own: a name numba sees with two integer types becomes a float.)
+    for e in range(np.uint64(count)):
+        ua = np.uint64(raw_a[e])
+        ub = np.uint64(raw_b[e])
+        if inverse_mass[ua] == 0.0 and inverse_mass[ub] == 0.0:
             continue
-        sa = side[a]
-        group = 2 if sa != side[b] else sa
+        sa = side[ua]
+        group = 2 if sa != side[ub] else sa
         if group == t:
-            pa[t, own] = a
-            pb[t, own] = b
+            pa[t, own] = ua
+            pb[t, own] = ub
             own += 1
         else:
-            raw_a[others] = a  # others <= k: that entry was read already
-            raw_b[others] = b
+            raw_a[others] = ua  # others <= e: that entry was read already
+            raw_b[others] = ub
             others += 1
     sizes = np.zeros(3, dtype=np.int64)
     sizes[t] = own

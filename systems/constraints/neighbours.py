@@ -270,7 +270,9 @@ def merge_part(lo, hi, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_
     next_key = new_key[j] if j < j_stop else hi
     n = 0
     for part in range(2):
-        for k in range(ranges[part, 0], ranges[part, 1]):
+        # Unsigned indices here and below: numba checks a signed index for wraparound on every
+        # access, which costs more than the rest of the loop's bookkeeping.
+        for k in range(np.uint64(ranges[part, 0]), np.uint64(ranges[part, 1])):
             key = keep_key[k]
             while next_key < key:
                 if stored:
@@ -279,8 +281,8 @@ def merge_part(lo, hi, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_
                 n += 1
                 j += 1
                 next_key = new_key[j] if j < j_stop else hi
-            a = keep_a[k]
-            b = keep_b[k]
+            a = np.uint64(keep_a[k])
+            b = np.uint64(keep_b[k])
             if changed[a] or changed[b]:
                 continue
             # As the grid search computes it: b minus a, a's radius first.
