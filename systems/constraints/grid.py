@@ -260,8 +260,9 @@ def search_pairs(
                             dy = sorted_x[m, 1] - ya
                             dz = sorted_x[m, 2] - za
                             reach = margin * (ra + sorted_r[m])
-                            raw_a[n] = a
-                            raw_b[n] = sorted_row[m]
+                            # n indexes unsigned: no wraparound check per store.
+                            raw_a[np.uint64(n)] = a
+                            raw_b[np.uint64(n)] = sorted_row[m]
                             n += dx * dx + dy * dy + dz * dz < reach * reach
                     else:
                         for m in range(np.uint64(first), np.uint64(end)):

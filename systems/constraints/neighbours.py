@@ -104,8 +104,9 @@ def search_keep(
                 end = cell_start[base + min(k0 + 1, d0 - 1) + 1]
                 begin = cell_start[base + max(k0 - 1, 0)]
                 # dx + 1 of sorted index m: 0 before b0, 1 in [b0, b1), 2 from b1 on.
-                b0 = cell_start[base + k0]
-                b1 = cell_start[base + k0 + 1] if k0 + 1 < d0 else end
+                # Unsigned like m (a comparison of signed with unsigned goes through floats).
+                b0 = np.uint64(cell_start[base + k0])
+                b1 = np.uint64(cell_start[base + k0 + 1] if k0 + 1 < d0 else end)
                 for k in range(cs, ce):
                     xa, ya, za = sorted_x[k, 0], sorted_x[k, 1], sorted_x[k, 2]
                     ra = sorted_r[k]
@@ -124,15 +125,16 @@ def search_keep(
                         d2_ = dx * dx + dy * dy + dz * dz
                         big = reach + skin
                         b = sorted_row[m]
+                        # The counts index unsigned: no wraparound check per store.
                         if stored:
-                            raw_a[n] = a
-                            raw_b[n] = b
+                            raw_a[np.uint64(n)] = a
+                            raw_b[np.uint64(n)] = b
                         n += d2_ < reach * reach
                         if keep_stored:
-                            keep_a[kept] = a
-                            keep_b[kept] = b
-                            step = (m >= b0) + (m >= b1)
-                            keep_key[kept] = (unit + step) * m_count + sorted_rank[m]
+                            keep_a[np.uint64(kept)] = a
+                            keep_b[np.uint64(kept)] = b
+                            step = np.int64(m >= b0) + np.int64(m >= b1)
+                            keep_key[np.uint64(kept)] = (unit + step) * m_count + sorted_rank[m]
                         kept += d2_ < big * big
         k0 += 1
         if k0 == d0:
