@@ -67,8 +67,9 @@ def grid_bounds(x, radius, inverse_mass, order, rows, points, side, bounds):
     lo0 = lo1 = lo2 = np.inf
     hi0 = hi1 = hi2 = -np.inf
     r_max = 0.0
-    for j in range(order.shape[0]):
-        i = order[j]
+    # Unsigned indices: numba checks a signed index for wraparound on every access.
+    for j in range(np.uint64(order.shape[0])):
+        i = np.uint64(order[j])
         r = radius[i]
         if not r > 0.0:
             if inverse_mass[i] > 0.0:
@@ -82,8 +83,8 @@ def grid_bounds(x, radius, inverse_mass, order, rows, points, side, bounds):
         lo0, lo1, lo2 = min(lo0, p0), min(lo1, p1), min(lo2, p2)
         hi0, hi1, hi2 = max(hi0, p0), max(hi1, p1), max(hi2, p2)
         r_max = max(r_max, r)
-    for j in range(point_count):
-        side[points[j]] = 0 if j < point_count // 2 else 1
+    for q in range(point_count):
+        side[points[q]] = 0 if q < point_count // 2 else 1
     bounds[0], bounds[1], bounds[2] = lo0, lo1, lo2
     bounds[3], bounds[4], bounds[5] = hi0, hi1, hi2
     bounds[6] = r_max

@@ -154,13 +154,14 @@ def mark_changed(x, radius, rows, count, cell_of, keep_rows, keep_r, keep_cell, 
     the cells of this step; keep_*: by rank, the rows, radii, cells and positions of the build.
     Returns the number changed, or -1 if the grid rows or their radii are not those of the
     build (then the kept list says nothing)."""
-    for i in range(changed.shape[0]):
-        changed[i] = 0
+    changed[:] = 0
     limit2 = limit * limit
     n = 0
-    for g in range(count):
-        i = rows[g]
-        if i != keep_rows[g] or radius[i] != keep_r[g]:
+    # Unsigned indices: numba checks a signed index for wraparound on every access.
+    for g in range(np.uint64(count)):
+        row = rows[g]
+        i = np.uint64(row)  # (compared signed: unsigned with signed compares as floats)
+        if row != keep_rows[g] or radius[i] != keep_r[g]:
             return -1
         dx = x[i, 0] - keep_x[g, 0]
         dy = x[i, 1] - keep_x[g, 1]
