@@ -355,19 +355,20 @@ def search_planes(
     for p in range(normal.shape[0]):
         n0, n1, n2 = normal[p, 0], normal[p, 1], normal[p, 2]
         off = offset[p]
-        for k in range(k_start, k_stop):
+        # Unsigned indices: numba checks a signed index for wraparound on every access.
+        for k in range(np.uint64(k_start), np.uint64(k_stop)):
             r = sorted_r[k]
             gap = ((n0 * sorted_x[k, 0] + n1 * sorted_x[k, 1]) + n2 * sorted_x[k, 2]) - off - r
             if gap <= reach * 2.0 * r:
-                i = sorted_row[k]
+                i = np.uint64(sorted_row[k])
                 if inverse_mass[i] == 0.0:
                     continue
                 if count < cap:
                     cp[h, count] = p
                     ci[h, count] = i
                 count += 1
-        for k in range(p_start, p_stop):
-            i = points[k]  # movable (grid_bounds keeps only those)
+        for q in range(np.uint64(p_start), np.uint64(p_stop)):
+            i = np.uint64(points[q])  # movable (grid_bounds keeps only those)
             r = radius[i]
             gap = ((n0 * x[i, 0] + n1 * x[i, 1]) + n2 * x[i, 2]) - off - r
             if gap <= reach * 2.0 * r:

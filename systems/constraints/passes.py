@@ -17,6 +17,7 @@ touch this one (or clear ``__pycache__``) so that these callers compile again.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit, prange
 
 from motes.systems.constraints.links import sweep_links, velocity_links
@@ -41,8 +42,14 @@ def feedback(h, sides, sorted_row, points, x, v, x_int, corrected, dt):
     where the constraints put it, and m dx / dt is the correction's impulse.
     """
     k_start, k_stop, p_start, p_stop = _side_range(h, sides)
-    for k in range(k_start, k_stop + (p_stop - p_start)):
-        i = sorted_row[k] if k < k_stop else points[k - k_stop + p_start]
+    # Unsigned rows: numba checks a signed index for wraparound on every access.
+    for k in range(np.uint64(k_start), np.uint64(k_stop)):
+        i = np.uint64(sorted_row[k])
+        if corrected[i]:
+            for c in range(3):
+                v[i, c] += (x[i, c] - x_int[i, c]) / dt
+    for q in range(np.uint64(p_start), np.uint64(p_stop)):
+        i = np.uint64(points[q])
         if corrected[i]:
             for c in range(3):
                 v[i, c] += (x[i, c] - x_int[i, c]) / dt
