@@ -38,7 +38,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from motes.systems.constraints.neighbours import merge_part, search_keep
+from motes.systems.constraints.neighbours import (
+    mark_changed,
+    merge_part,
+    ranks,
+    search_changed,
+    search_keep,
+)
 
 CELL_CAP_FACTOR = 2
 """A dense grid may have up to this many cells per grid particle (plus CELL_CAP_MIN)."""
@@ -414,27 +420,143 @@ def _search_part(t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x
     )  # fmt: skip
 
 
+NO_CHANGES, RANKS, CHANGES = 0, 1, 2
+"""What :func:`prepare_halves` does for the kept list: nothing (the grid is searched afresh),
+the ranks a build keys its pairs by, or the change marks and the changed particles' pairs that
+a reuse merges (the ranks instead when the marks say build: see :func:`_changes`)."""
+
+
 @njit(cache=True, nogil=True)
-def _candidates_part(
-    t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
-):  # fmt: skip
-    n = x.shape[0]
-    half = n // 2
-    r_start, r_stop = (0, half) if t == 0 else (half, n)
-    # The start-of-solve copies and the cleared flags, by rows: no sweep has started yet.
+def _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x, sorted_row,
+             sorted_r, margin, work):  # fmt: skip
+    """The kept list's part of the preparation (``plan``: :data:`CHANGES`, ...).
+
+    work: (keep_rows, keep_r, keep_cell, keep_x, limit m, most, changed, changed_list,
+    rank_of_row, sorted_rank, new_a, new_b, new_key, outcome int64 (2,)): see
+    :mod:`~motes.systems.constraints.neighbours`. With CHANGES, outcome gets the number of
+    changed particles (-1: the rows are not those of the build) and, when that is at most
+    ``most``, the number of their pairs (the list will be reused); otherwise the ranks are
+    computed for a build.
+    """
+    (keep_rows, keep_r, keep_cell, keep_x, limit, most, changed, changed_list, rank_of_row,
+     sorted_rank, new_a, new_b, new_key, outcome) = work  # fmt: skip
+    outcome[0] = -1
+    outcome[1] = 0
+    if plan == CHANGES:
+        n = mark_changed(x, radius, rows, grid_count, cell_of, keep_rows, keep_r, keep_cell,
+                         keep_x, limit, changed, changed_list)  # fmt: skip
+        outcome[0] = n
+        if 0 <= n <= most:
+            outcome[1] = search_changed(
+                n, changed_list, rows, cell_of, dims, cell_start, sorted_x, sorted_row,
+                sorted_r, rank_of_row, x, radius, changed, margin, new_a, new_b, new_key,
+            )  # fmt: skip
+            return
+    if plan != NO_CHANGES:
+        ranks(rows, grid_count, rank_of_row, sorted_row, sorted_rank)
+
+
+@njit(cache=True, nogil=True)
+def _copies(r_start, r_stop, x, v, x_int, v_int, corrected):
+    """The start-of-solve copies and the cleared flags of rows [r_start, r_stop)."""
     for i in range(np.uint64(r_start), np.uint64(r_stop)):
         for k in range(3):
             x_int[i, k] = x[i, k]
             v_int[i, k] = v[i, k]
         corrected[i] = 0
+
+
+@njit(cache=True, nogil=True)
+def _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x,
+                 sorted_row, sorted_r, point_count, points, margin, normal, offset, cp, ci,
+                 counts):  # fmt: skip
+    """Side h's plane candidates (:func:`search_planes`); their count into counts[h, 3]."""
+    split = cell_start[c_half] if grid_count > 0 else 0
+    k_start, k_stop = (0, split) if h == 0 else (split, grid_count)
+    p_start, p_stop = (0, point_count // 2) if h == 0 else (point_count // 2, point_count)
+    counts[h, 3] = search_planes(
+        k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
+        inverse_mass, normal, offset, margin, h, cp, ci,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _prepare_part(
+    t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    n = x.shape[0]
+    if plan == CHANGES:
+        # The change marks and the changed particles' pairs take about as long as the copies
+        # and the plane candidates of both sides together: one part each.
+        if t == 0:
+            _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
+                     sorted_row, sorted_r, margin, work)  # fmt: skip
+        else:
+            _copies(0, n, x, v, x_int, v_int, corrected)
+            for h in range(2):
+                _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start,
+                             sorted_x, sorted_row, sorted_r, point_count, points, margin,
+                             normal, offset, cp, ci, counts)  # fmt: skip
+        return
+    if t == 0:
+        _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
+                 sorted_row, sorted_r, margin, work)  # fmt: skip
+    half = n // 2
+    r_start, r_stop = (0, half) if t == 0 else (half, n)
+    _copies(r_start, r_stop, x, v, x_int, v_int, corrected)
+    _planes_side(t, x, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x,
+                 sorted_row, sorted_r, point_count, points, margin, normal, offset, cp, ci,
+                 counts)  # fmt: skip
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def prepare_halves(
+    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    """What the pair search needs, the plane candidates and the start-of-solve copies, in two
+    parts on a thread each: the kept list's part (``plan``, ``work``: :func:`_changes`), the
+    copies x_int, v_int of x, v (float64 (N, 3)) with the cleared ``corrected`` flags (uint8
+    (N,)), and each side's plane candidates into cp[h], ci[h] (int64 (2, cap)) and their count
+    into counts[h, 3] (more than ``cap``: grow and call again; the call can be repeated, it
+    only reads x and v). rows, cell_of: the grid rows and their cells, by rank (int64 (M,)).
+    """
+    for t in prange(2):
+        _prepare_part(
+            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
+            x_int, v_int, corrected, cp, ci, counts, work,
+        )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def prepare_in_turn(
+    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    """:func:`prepare_halves` on one thread, part 0 then part 1: the same results."""
+    for t in range(2):
+        _prepare_part(
+            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
+            x_int, v_int, corrected, cp, ci, counts, work,
+        )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _candidates_part(
+    t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+    sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+):  # fmt: skip
     counts[t, 0] = 0
     counts[t, 1] = 0
     counts[t, 2] = 0
     counts[t, 4] = 0
     cells = dims[0] * dims[1] * dims[2]
-    split = cell_start[c_half] if grid_count > 0 else 0
     if grid_count > 0:
         c_start, c_stop = (0, c_half) if t == 0 else (c_half, cells)
         found, stored = _search_part(
@@ -448,48 +570,38 @@ def _candidates_part(
             # The search stops storing when a range might not fit, before the last hits are
             # known: ask for more than the buffer whatever the final count.
             counts[t, 4] = max(found, raw_a.shape[1]) + 1
-    k_start, k_stop = (0, split) if t == 0 else (split, grid_count)
-    p_start, p_stop = (0, point_count // 2) if t == 0 else (point_count // 2, point_count)
-    counts[t, 3] = search_planes(
-        k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
-        inverse_mass, normal, offset, margin, t, cp, ci,
-    )  # fmt: skip
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def candidates_halves(
-    x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
-    """All candidates, and the start-of-solve copies, in two parts on a thread each.
+    """The pair candidates in two parts on a thread each (after :func:`prepare_halves`).
 
-    Part t searches the pairs met from side t's cells and the plane candidates of side t's
-    particles, and copies half t of the rows. raw_a, raw_b: int64 (2, cap) working space.
-    counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see :func:`group_pairs`),
-    the plane candidates, and all the pairs found (more than ``cap``: nothing was grouped, grow
-    and search again). ``mode`` and ``kept``: how the pairs are found (:func:`_search_part`).
+    Part t searches the pairs met from side t's cells. raw_a, raw_b: int64 (2, cap) working
+    space. counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see
+    :func:`group_pairs`) and, in column 4, all the pairs found (more than ``cap``: nothing was
+    grouped, grow and search again). ``mode`` and ``kept``: how the pairs are found
+    (:func:`_search_part`).
     """
     for t in prange(2):
         _candidates_part(
-            t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
         )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def candidates_in_turn(
-    x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
     """:func:`candidates_halves` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _candidates_part(
-            t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
         )  # fmt: skip
 
 

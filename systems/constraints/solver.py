@@ -94,6 +94,8 @@ class Scratch:
         self.dims = np.ones(3, dtype=np.int64)
         self.wrap = np.zeros(3, dtype=np.bool_)
         self.cell = 0.0
+        self.plan = grid.NO_CHANGES
+        """What this step's preparation did for the kept list (:func:`_plan`)."""
         self.ensure_particles(0)
         self.ensure_cells(1)
         self.ensure_pairs(64)
@@ -183,6 +185,8 @@ class Kept:
         self.dims = np.zeros(3, dtype=np.int64)
         self.counts = np.zeros(2, dtype=np.int64)
         self.bounds = np.zeros(3, dtype=np.int64)
+        self.outcome = np.zeros(2, dtype=np.int64)
+        """What the preparation found: changed particles, their pairs (grid._changes)."""
         self.particles = -1
         self.ensure_particles(0)
         self.ensure_pairs(64)
@@ -224,6 +228,15 @@ class Kept:
             self.new_a, self.new_b, self.new_key, self.fresh, self.changed, self.bounds,
         )  # fmt: skip
 
+    def work(self, limit: float, most: float) -> tuple:
+        """The ``work`` argument of the preparation kernels (grid._changes): ``limit`` m, the
+        move that marks a particle changed; ``most``, the most changed particles a reuse
+        takes."""
+        return (
+            self.rows, self.r, self.cell_of, self.x, limit, most, self.changed, self.changed_list,
+            self.rank_of_row, self.sorted_rank, self.new_a, self.new_b, self.new_key, self.outcome,
+        )  # fmt: skip
+
     def nbytes(self) -> int:
         return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
 
@@ -254,14 +267,15 @@ def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int]:
     return count, point_count, c_half
 
 
-def _mode(x, radius, count, c_half, s: Scratch) -> int:
-    """How this step finds its pairs (:data:`~motes.systems.constraints.grid.SEARCH`, BUILD or
-    REUSE), and for REUSE the changed particles' pairs searched; a matter of speed only."""
+def _plan(x, count, s: Scratch) -> int:
+    """What the preparation does for the kept list this step (grid.NO_CHANGES, RANKS or
+    CHANGES): nothing where no list can be kept, the marks of what changed on the layout of the
+    latest build, the ranks for a build otherwise."""
     k = s.kept
     cells = int(s.dims[0] * s.dims[1] * s.dims[2])
     if count == 0 or s.wrap.any() or not neighbours.key_fits(cells, count):
         k.valid = False
-        return grid.SEARCH
+        return grid.NO_CHANGES
     k.ensure_particles(x.shape[0])
     same_grid = (
         k.valid
@@ -270,29 +284,32 @@ def _mode(x, radius, count, c_half, s: Scratch) -> int:
         and np.array_equal(k.k_lo, s.k_lo)
         and np.array_equal(k.dims, s.dims)
     )
-    if same_grid:
-        limit = neighbours.LIMIT * neighbours.SKIN * 2.0 * float(s.bounds[6])
-        changed = neighbours.mark_changed(
-            x, radius, s.rows, count, s.cell_of, k.rows, k.r, k.cell_of, k.x, limit, k.changed,
-            k.changed_list,
-        )  # fmt: skip
-        if 0 <= changed <= Kept.REBUILD * count:
-            while True:
-                fresh = neighbours.search_changed(
-                    changed, k.changed_list, s.rows, s.cell_of, s.dims, s.cell_start,
-                    s.sorted_x, s.sorted_row, s.sorted_r, k.rank_of_row, x, radius, k.changed,
-                    MARGIN, k.new_a, k.new_b, k.new_key,
-                )  # fmt: skip
-                if fresh <= k.new_a.shape[0]:
-                    break
-                s.grow_events += 1
-                k.ensure_new(Scratch.GROWTH * fresh)
-            k.fresh = fresh
-            per_cell = 15 * count * count
-            k.bounds[:] = (0, c_half * per_cell, cells * per_cell)
-            return grid.REUSE
-    neighbours.ranks(s.rows, count, k.rank_of_row, s.sorted_row, k.sorted_rank)
-    k.valid = False
+    return grid.CHANGES if same_grid else grid.RANKS
+
+
+def _mode(x, radius, count, c_half, s: Scratch) -> int:
+    """How this step finds its pairs (:data:`~motes.systems.constraints.grid.SEARCH`, BUILD or
+    REUSE), from what the preparation found; a matter of speed only."""
+    k = s.kept
+    if s.plan == grid.NO_CHANGES:
+        return grid.SEARCH
+    changed = int(k.outcome[0])
+    if s.plan == grid.CHANGES and 0 <= changed <= Kept.REBUILD * count:
+        fresh = int(k.outcome[1])
+        while fresh > k.new_a.shape[0]:  # nothing was stored: grow and search them again
+            s.grow_events += 1
+            k.ensure_new(Scratch.GROWTH * fresh)
+            fresh = neighbours.search_changed(
+                changed, k.changed_list, s.rows, s.cell_of, s.dims, s.cell_start, s.sorted_x,
+                s.sorted_row, s.sorted_r, k.rank_of_row, x, radius, k.changed, MARGIN,
+                k.new_a, k.new_b, k.new_key,
+            )  # fmt: skip
+        k.fresh = fresh
+        cells = int(s.dims[0] * s.dims[1] * s.dims[2])
+        per_cell = 15 * count * count
+        k.bounds[:] = (0, c_half * per_cell, cells * per_cell)
+        return grid.REUSE
+    k.valid = False  # the preparation computed the ranks
     return grid.BUILD
 
 
@@ -312,25 +329,42 @@ def _keep(x, radius, count, s: Scratch) -> None:
 
 
 def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads) -> None:
-    """The candidate search (and start-of-solve copies), regrowing the buffers on overflow."""
+    """The candidate search (and start-of-solve copies), regrowing the buffers on overflow.
+
+    First the preparation: the kept list's marks and the changed particles' pairs (or the
+    ranks for a build) on one thread while the other copies the state and finds the plane
+    candidates; then the pair search in two parts."""
+    prepare = grid.prepare_halves if threads else grid.prepare_in_turn
     search = grid.candidates_halves if threads else grid.candidates_in_turn
+    s.plan = _plan(x, count, s)
+    k = s.kept
+    limit = neighbours.LIMIT * neighbours.SKIN * 2.0 * float(s.bounds[6])
+    work = k.work(limit, Kept.REBUILD * count)
+    while True:
+        prepare(
+            s.plan, x, v, radius, inverse_mass, count, c_half, s.dims, s.cell_start, s.sorted_x,
+            s.sorted_row, s.sorted_r, s.rows, s.cell_of, points, s.points, MARGIN,
+            planes.normal, planes.offset, s.x_int, s.v_int, s.corrected, s.cp, s.ci, s.counts,
+            work,
+        )  # fmt: skip
+        most_planes = int(s.counts[:, 3].max())
+        if most_planes <= s.plane_cap:
+            break
+        s.grow_events += 1  # nothing was written to x or v: simply prepare again
+        s.ensure_planes(Scratch.GROWTH * most_planes)
     mode = _mode(x, radius, count, c_half, s)
     skin = neighbours.SKIN * 2.0 * float(s.bounds[6])
     while True:
         search(
-            x, v, radius, inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x,
-            s.sorted_row, s.sorted_r, s.side, points, s.points, MARGIN, planes.normal,
-            planes.offset, s.x_int, s.v_int, s.corrected, s.raw_a, s.raw_b, s.pa, s.pb, s.cp,
-            s.ci, s.counts, mode, s.kept.args(skin),
+            x, radius, inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x,
+            s.sorted_row, s.sorted_r, s.side, MARGIN, s.raw_a, s.raw_b, s.pa, s.pb, s.counts,
+            mode, k.args(skin),
         )  # fmt: skip
         most_pairs = int(s.counts[:, 4].max())
-        most_planes = int(s.counts[:, 3].max())
-        if most_pairs <= s.pair_cap and most_planes <= s.plane_cap:
+        if most_pairs <= s.pair_cap:
             break
-        # Overflow: nothing was written to x or v yet, so the search can simply run again.
         s.grow_events += 1
         s.ensure_pairs(Scratch.GROWTH * most_pairs)
-        s.ensure_planes(Scratch.GROWTH * most_planes)
     if mode == grid.BUILD:
         _keep(x, radius, count, s)
 
