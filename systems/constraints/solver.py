@@ -273,7 +273,8 @@ def _plan(x, count, s: Scratch) -> int:
     latest build, the ranks for a build otherwise."""
     k = s.kept
     cells = int(s.dims[0] * s.dims[1] * s.dims[2])
-    if count == 0 or s.wrap.any() or not neighbours.key_fits(cells, count):
+    # Plain Python on these few numbers: a numpy call on a 3-array costs more than the test.
+    if count == 0 or True in s.wrap.tolist() or not neighbours.key_fits(cells, count):
         k.valid = False
         return grid.NO_CHANGES
     k.ensure_particles(x.shape[0])
@@ -281,8 +282,8 @@ def _plan(x, count, s: Scratch) -> int:
         k.valid
         and k.count == count
         and k.cell == s.cell
-        and np.array_equal(k.k_lo, s.k_lo)
-        and np.array_equal(k.dims, s.dims)
+        and k.k_lo.tolist() == s.k_lo.tolist()
+        and k.dims.tolist() == s.dims.tolist()
     )
     return grid.CHANGES if same_grid else grid.RANKS
 
@@ -347,7 +348,7 @@ def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, thread
             planes.normal, planes.offset, s.x_int, s.v_int, s.corrected, s.cp, s.ci, s.counts,
             work,
         )  # fmt: skip
-        most_planes = int(s.counts[:, 3].max())
+        most_planes = max(int(s.counts[0, 3]), int(s.counts[1, 3]))
         if most_planes <= s.plane_cap:
             break
         s.grow_events += 1  # nothing was written to x or v: simply prepare again
@@ -360,7 +361,7 @@ def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, thread
             s.sorted_row, s.sorted_r, s.side, MARGIN, s.raw_a, s.raw_b, s.pa, s.pb, s.counts,
             mode, k.args(skin),
         )  # fmt: skip
-        most_pairs = int(s.counts[:, 4].max())
+        most_pairs = max(int(s.counts[0, 4]), int(s.counts[1, 4]))
         if most_pairs <= s.pair_cap:
             break
         s.grow_events += 1
@@ -435,14 +436,16 @@ def solve(
 
 
 def _diagnostics(s: Scratch, link_count: int) -> Diagnostics:
-    counts, st = s.counts, s.stats
+    # As Python numbers: numpy calls on these small arrays cost more than the sums.
+    counts, st = s.counts.tolist(), s.stats.tolist()
+    taut = int(np.count_nonzero(s.link_active[:link_count])) if link_count > 0 else 0
     return Diagnostics(
-        pair_candidates=int(counts[:, :3].sum()),
-        plane_candidates=int(counts[0, 3] + counts[1, 3]),
-        pair_contacts=int(st[0, 2] + st[1, 2] + st[2, 2]),
-        plane_contacts=int(st[0, 3] + st[1, 3]),
-        taut_links=int(np.count_nonzero(s.link_active[:link_count])),
-        max_penetration=float(max(st[0, 0], st[1, 0], st[2, 0], st[0, 1], st[1, 1], 0.0)),
+        pair_candidates=sum(counts[0][:3]) + sum(counts[1][:3]),
+        plane_candidates=counts[0][3] + counts[1][3],
+        pair_contacts=int(st[0][2] + st[1][2] + st[2][2]),
+        plane_contacts=int(st[0][3] + st[1][3]),
+        taut_links=taut,
+        max_penetration=float(max(st[0][0], st[1][0], st[2][0], st[0][1], st[1][1], 0.0)),
     )
 
 
