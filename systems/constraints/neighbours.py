@@ -205,12 +205,16 @@ def search_changed(n_changed, changed_list, rows, cell_of, dims, cell_start, sor
                 q0_lo = max(p0 - 1, 0)
                 q0_hi = min(p0 + 2, d0)
                 # The three cells of a row are one range of the sort.
+                # Unsigned indices (m and what it is compared with): numba checks a signed
+                # index for wraparound on every access.
                 q0 = q0_lo
-                q0_next = cell_start[row_base + q0 + 1]
-                for m in range(cell_start[row_base + q0_lo], cell_start[row_base + q0_hi]):
+                q0_next = np.uint64(cell_start[row_base + q0 + 1])
+                m_lo = np.uint64(cell_start[row_base + q0_lo])
+                m_hi = np.uint64(cell_start[row_base + q0_hi])
+                for m in range(m_lo, m_hi):
                     while m >= q0_next:
                         q0 += 1
-                        q0_next = cell_start[row_base + q0 + 1]
+                        q0_next = np.uint64(cell_start[row_base + q0 + 1])
                     dx = sorted_x[m, 0] - xp
                     dy = sorted_x[m, 1] - yp
                     dz = sorted_x[m, 2] - zp
@@ -220,8 +224,8 @@ def search_changed(n_changed, changed_list, rows, cell_of, dims, cell_start, sor
                     q = sorted_row[m]
                     if q == p:
                         continue
-                    gq = rank_of_row[q]
-                    if changed[q] and gq < g:
+                    gq = rank_of_row[np.uint64(q)]
+                    if changed[np.uint64(q)] and gq < g:
                         continue  # met from q, the lower rank
                     cq = row_base + q0
                     if cq > c or (cq == c and gq > g):
