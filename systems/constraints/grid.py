@@ -29,6 +29,10 @@ the middle one; the points (movable particles without a radius, which only meet 
 in halves of their list. The search runs in two parts, one per side's cells, and every pair is
 grouped stably into [both ends on side 0 | both on side 1 | crossing]. The sides are spatial, so
 few pairs cross (only those across the cut), whatever the id order.
+
+numba's disk cache keys a compiled function on its own file only: the kernels here call those
+of :mod:`~motes.systems.constraints.neighbours`, so after editing that module touch this one
+(or clear ``__pycache__``), or a stale caller may run against the new callee's arrays.
 """
 
 from __future__ import annotations
