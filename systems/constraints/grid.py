@@ -29,6 +29,10 @@ the middle one; the points (movable particles without a radius, which only meet 
 in halves of their list. The search runs in two parts, one per side's cells, and every pair is
 grouped stably into [both ends on side 0 | both on side 1 | crossing]. The sides are spatial, so
 few pairs cross (only those across the cut), whatever the id order.
+
+numba's disk cache keys a compiled function on its own file only: the kernels here call those
+of :mod:`~motes.systems.constraints.neighbours`, so after editing that module touch this one
+(or clear ``__pycache__``), or a stale caller may run against the new callee's arrays.
 """
 
 from __future__ import annotations
@@ -38,7 +42,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from motes.systems.constraints.neighbours import merge_part, search_keep
+from motes.systems.constraints.neighbours import (
+    mark_changed,
+    merge_part,
+    ranks,
+    search_changed,
+    search_keep,
+)
 
 CELL_CAP_FACTOR = 2
 """A dense grid may have up to this many cells per grid particle (plus CELL_CAP_MIN)."""
@@ -67,8 +77,9 @@ def grid_bounds(x, radius, inverse_mass, order, rows, points, side, bounds):
     lo0 = lo1 = lo2 = np.inf
     hi0 = hi1 = hi2 = -np.inf
     r_max = 0.0
-    for j in range(order.shape[0]):
-        i = order[j]
+    # Unsigned indices: numba checks a signed index for wraparound on every access.
+    for j in range(np.uint64(order.shape[0])):
+        i = np.uint64(order[j])
         r = radius[i]
         if not r > 0.0:
             if inverse_mass[i] > 0.0:
@@ -82,8 +93,8 @@ def grid_bounds(x, radius, inverse_mass, order, rows, points, side, bounds):
         lo0, lo1, lo2 = min(lo0, p0), min(lo1, p1), min(lo2, p2)
         hi0, hi1, hi2 = max(hi0, p0), max(hi1, p1), max(hi2, p2)
         r_max = max(r_max, r)
-    for j in range(point_count):
-        side[points[j]] = 0 if j < point_count // 2 else 1
+    for q in range(point_count):
+        side[points[q]] = 0 if q < point_count // 2 else 1
     bounds[0], bounds[1], bounds[2] = lo0, lo1, lo2
     bounds[3], bounds[4], bounds[5] = hi0, hi1, hi2
     bounds[6] = r_max
@@ -141,36 +152,47 @@ def bin_particles(
     particle's side (uint8, by row: see the module docstring) and returns the first cell of side
     1 (the cell of the middle particle in the sort).
     """
+    # Everything read in the loops is in locals: numba cannot tell that the stores into
+    # cell_start or the sorted copies leave dims, k_lo and wrap alone, and reloads them after
+    # each store. The histogram and the scatter are passes of their own for the same reason
+    # (one fused pass measured 1.8x as long).
     d0, d1, d2 = dims[0], dims[1], dims[2]
+    l0, l1, l2 = k_lo[0], k_lo[1], k_lo[2]
+    w0, w1, w2 = wrap[0], wrap[1], wrap[2]
     cells = d0 * d1 * d2
-    for c in range(cells + 1):
-        cell_start[c] = 0
     for g in range(count):
         i = rows[g]
         # floor, not int(): truncation would send -0.5 cells to cell 0 (see the module docstring).
-        k0 = np.int64(np.floor(x[i, 0] / cell)) - k_lo[0]
-        k1 = np.int64(np.floor(x[i, 1] / cell)) - k_lo[1]
-        k2 = np.int64(np.floor(x[i, 2] / cell)) - k_lo[2]
-        if wrap[0]:
+        k0 = np.int64(np.floor(x[i, 0] / cell)) - l0
+        k1 = np.int64(np.floor(x[i, 1] / cell)) - l1
+        k2 = np.int64(np.floor(x[i, 2] / cell)) - l2
+        if w0:
             k0 %= d0
-        if wrap[1]:
+        if w1:
             k1 %= d1
-        if wrap[2]:
+        if w2:
             k2 %= d2
-        c = (k2 * d1 + k1) * d0 + k0
-        cell_of[g] = c
-        cell_start[c + 1] += 1
+        cell_of[g] = (k2 * d1 + k1) * d0 + k0
+    for c in range(cells + 1):
+        cell_start[c] = 0
+    for g in range(count):
+        cell_start[cell_of[g] + 1] += 1
+    total = 0
     for c in range(cells):
-        cell_start[c + 1] += cell_start[c]
+        total += cell_start[c + 1]
+        cell_start[c + 1] = total
         cursor[c] = cell_start[c]
     c_half = np.searchsorted(cell_start[: cells + 1], count // 2, side="right") - 1
     split = cell_start[c_half]
+    # The stable scatter moves the rows only; the copies are then gathered in sorted order
+    # (sequential stores instead of scattered ones).
     for g in range(count):
         c = cell_of[g]
         k = cursor[c]
         cursor[c] = k + 1
-        i = rows[g]
-        sorted_row[k] = i
+        sorted_row[k] = rows[g]
+    for k in range(count):
+        i = sorted_row[k]
         sorted_x[k, 0], sorted_x[k, 1], sorted_x[k, 2] = x[i, 0], x[i, 1], x[i, 2]
         sorted_r[k] = radius[i]
         side[i] = 0 if k < split else 1
@@ -249,8 +271,9 @@ def search_pairs(
                             dy = sorted_x[m, 1] - ya
                             dz = sorted_x[m, 2] - za
                             reach = margin * (ra + sorted_r[m])
-                            raw_a[n] = a
-                            raw_b[n] = sorted_row[m]
+                            # n indexes unsigned: no wraparound check per store.
+                            raw_a[np.uint64(n)] = a
+                            raw_b[np.uint64(n)] = sorted_row[m]
                             n += dx * dx + dy * dy + dz * dz < reach * reach
                     else:
                         for m in range(np.uint64(first), np.uint64(end)):
@@ -276,20 +299,22 @@ def group_pairs(t, count, raw_a, raw_b, inverse_mass, side, pa, pb, counts):
     """
     own = 0
     others = 0
-    for k in range(count):
-        a = raw_a[k]
-        b = raw_b[k]
-        if inverse_mass[a] == 0.0 and inverse_mass[b] == 0.0:
+    # Unsigned rows: numba checks a signed index for wraparound on every access. (Names of
+    # their own: a name numba sees with two integer types becomes a float.)
+    for e in range(np.uint64(count)):
+        ua = np.uint64(raw_a[e])
+        ub = np.uint64(raw_b[e])
+        if inverse_mass[ua] == 0.0 and inverse_mass[ub] == 0.0:
             continue
-        sa = side[a]
-        group = 2 if sa != side[b] else sa
+        sa = side[ua]
+        group = 2 if sa != side[ub] else sa
         if group == t:
-            pa[t, own] = a
-            pb[t, own] = b
+            pa[t, own] = ua
+            pb[t, own] = ub
             own += 1
         else:
-            raw_a[others] = a  # others <= k: that entry was read already
-            raw_b[others] = b
+            raw_a[others] = ua  # others <= e: that entry was read already
+            raw_b[others] = ub
             others += 1
     sizes = np.zeros(3, dtype=np.int64)
     sizes[t] = own
@@ -340,19 +365,20 @@ def search_planes(
     for p in range(normal.shape[0]):
         n0, n1, n2 = normal[p, 0], normal[p, 1], normal[p, 2]
         off = offset[p]
-        for k in range(k_start, k_stop):
+        # Unsigned indices: numba checks a signed index for wraparound on every access.
+        for k in range(np.uint64(k_start), np.uint64(k_stop)):
             r = sorted_r[k]
             gap = ((n0 * sorted_x[k, 0] + n1 * sorted_x[k, 1]) + n2 * sorted_x[k, 2]) - off - r
             if gap <= reach * 2.0 * r:
-                i = sorted_row[k]
+                i = np.uint64(sorted_row[k])
                 if inverse_mass[i] == 0.0:
                     continue
                 if count < cap:
                     cp[h, count] = p
                     ci[h, count] = i
                 count += 1
-        for k in range(p_start, p_stop):
-            i = points[k]  # movable (grid_bounds keeps only those)
+        for q in range(np.uint64(p_start), np.uint64(p_stop)):
+            i = np.uint64(points[q])  # movable (grid_bounds keeps only those)
             r = radius[i]
             gap = ((n0 * x[i, 0] + n1 * x[i, 1]) + n2 * x[i, 2]) - off - r
             if gap <= reach * 2.0 * r:
@@ -398,27 +424,143 @@ def _search_part(t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x
     )  # fmt: skip
 
 
+NO_CHANGES, RANKS, CHANGES = 0, 1, 2
+"""What :func:`prepare_halves` does for the kept list: nothing (the grid is searched afresh),
+the ranks a build keys its pairs by, or the change marks and the changed particles' pairs that
+a reuse merges (the ranks instead when the marks say build: see :func:`_changes`)."""
+
+
 @njit(cache=True, nogil=True)
-def _candidates_part(
-    t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
-):  # fmt: skip
-    n = x.shape[0]
-    half = n // 2
-    r_start, r_stop = (0, half) if t == 0 else (half, n)
-    # The start-of-solve copies and the cleared flags, by rows: no sweep has started yet.
+def _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x, sorted_row,
+             sorted_r, margin, work):  # fmt: skip
+    """The kept list's part of the preparation (``plan``: :data:`CHANGES`, ...).
+
+    work: (keep_rows, keep_r, keep_cell, keep_x, limit m, most, changed, changed_list,
+    rank_of_row, sorted_rank, new_a, new_b, new_key, outcome int64 (2,)): see
+    :mod:`~motes.systems.constraints.neighbours`. With CHANGES, outcome gets the number of
+    changed particles (-1: the rows are not those of the build) and, when that is at most
+    ``most``, the number of their pairs (the list will be reused); otherwise the ranks are
+    computed for a build.
+    """
+    (keep_rows, keep_r, keep_cell, keep_x, limit, most, changed, changed_list, rank_of_row,
+     sorted_rank, new_a, new_b, new_key, outcome) = work  # fmt: skip
+    outcome[0] = -1
+    outcome[1] = 0
+    if plan == CHANGES:
+        n = mark_changed(x, radius, rows, grid_count, cell_of, keep_rows, keep_r, keep_cell,
+                         keep_x, limit, changed, changed_list)  # fmt: skip
+        outcome[0] = n
+        if 0 <= n <= most:
+            outcome[1] = search_changed(
+                n, changed_list, rows, cell_of, dims, cell_start, sorted_x, sorted_row,
+                sorted_r, rank_of_row, x, radius, changed, margin, new_a, new_b, new_key,
+            )  # fmt: skip
+            return
+    if plan != NO_CHANGES:
+        ranks(rows, grid_count, rank_of_row, sorted_row, sorted_rank)
+
+
+@njit(cache=True, nogil=True)
+def _copies(r_start, r_stop, x, v, x_int, v_int, corrected):
+    """The start-of-solve copies and the cleared flags of rows [r_start, r_stop)."""
     for i in range(np.uint64(r_start), np.uint64(r_stop)):
         for k in range(3):
             x_int[i, k] = x[i, k]
             v_int[i, k] = v[i, k]
         corrected[i] = 0
+
+
+@njit(cache=True, nogil=True)
+def _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x,
+                 sorted_row, sorted_r, point_count, points, margin, normal, offset, cp, ci,
+                 counts):  # fmt: skip
+    """Side h's plane candidates (:func:`search_planes`); their count into counts[h, 3]."""
+    split = cell_start[c_half] if grid_count > 0 else 0
+    k_start, k_stop = (0, split) if h == 0 else (split, grid_count)
+    p_start, p_stop = (0, point_count // 2) if h == 0 else (point_count // 2, point_count)
+    counts[h, 3] = search_planes(
+        k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
+        inverse_mass, normal, offset, margin, h, cp, ci,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _prepare_part(
+    t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    n = x.shape[0]
+    if plan == CHANGES:
+        # The change marks and the changed particles' pairs take about as long as the copies
+        # and the plane candidates of both sides together: one part each.
+        if t == 0:
+            _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
+                     sorted_row, sorted_r, margin, work)  # fmt: skip
+        else:
+            _copies(0, n, x, v, x_int, v_int, corrected)
+            for h in range(2):
+                _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start,
+                             sorted_x, sorted_row, sorted_r, point_count, points, margin,
+                             normal, offset, cp, ci, counts)  # fmt: skip
+        return
+    if t == 0:
+        _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
+                 sorted_row, sorted_r, margin, work)  # fmt: skip
+    half = n // 2
+    r_start, r_stop = (0, half) if t == 0 else (half, n)
+    _copies(r_start, r_stop, x, v, x_int, v_int, corrected)
+    _planes_side(t, x, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x,
+                 sorted_row, sorted_r, point_count, points, margin, normal, offset, cp, ci,
+                 counts)  # fmt: skip
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def prepare_halves(
+    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    """What the pair search needs, the plane candidates and the start-of-solve copies, in two
+    parts on a thread each: the kept list's part (``plan``, ``work``: :func:`_changes`), the
+    copies x_int, v_int of x, v (float64 (N, 3)) with the cleared ``corrected`` flags (uint8
+    (N,)), and each side's plane candidates into cp[h], ci[h] (int64 (2, cap)) and their count
+    into counts[h, 3] (more than ``cap``: grow and call again; the call can be repeated, it
+    only reads x and v). rows, cell_of: the grid rows and their cells, by rank (int64 (M,)).
+    """
+    for t in prange(2):
+        _prepare_part(
+            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
+            x_int, v_int, corrected, cp, ci, counts, work,
+        )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def prepare_in_turn(
+    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
+    v_int, corrected, cp, ci, counts, work,
+):  # fmt: skip
+    """:func:`prepare_halves` on one thread, part 0 then part 1: the same results."""
+    for t in range(2):
+        _prepare_part(
+            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
+            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
+            x_int, v_int, corrected, cp, ci, counts, work,
+        )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _candidates_part(
+    t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+    sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+):  # fmt: skip
     counts[t, 0] = 0
     counts[t, 1] = 0
     counts[t, 2] = 0
     counts[t, 4] = 0
     cells = dims[0] * dims[1] * dims[2]
-    split = cell_start[c_half] if grid_count > 0 else 0
     if grid_count > 0:
         c_start, c_stop = (0, c_half) if t == 0 else (c_half, cells)
         found, stored = _search_part(
@@ -432,48 +574,38 @@ def _candidates_part(
             # The search stops storing when a range might not fit, before the last hits are
             # known: ask for more than the buffer whatever the final count.
             counts[t, 4] = max(found, raw_a.shape[1]) + 1
-    k_start, k_stop = (0, split) if t == 0 else (split, grid_count)
-    p_start, p_stop = (0, point_count // 2) if t == 0 else (point_count // 2, point_count)
-    counts[t, 3] = search_planes(
-        k_start, k_stop, sorted_row, sorted_x, sorted_r, p_start, p_stop, points, x, radius,
-        inverse_mass, normal, offset, margin, t, cp, ci,
-    )  # fmt: skip
 
 
 @njit(cache=True, nogil=True, parallel=True)
 def candidates_halves(
-    x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
-    """All candidates, and the start-of-solve copies, in two parts on a thread each.
+    """The pair candidates in two parts on a thread each (after :func:`prepare_halves`).
 
-    Part t searches the pairs met from side t's cells and the plane candidates of side t's
-    particles, and copies half t of the rows. raw_a, raw_b: int64 (2, cap) working space.
-    counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see :func:`group_pairs`),
-    the plane candidates, and all the pairs found (more than ``cap``: nothing was grouped, grow
-    and search again). ``mode`` and ``kept``: how the pairs are found (:func:`_search_part`).
+    Part t searches the pairs met from side t's cells. raw_a, raw_b: int64 (2, cap) working
+    space. counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see
+    :func:`group_pairs`) and, in column 4, all the pairs found (more than ``cap``: nothing was
+    grouped, grow and search again). ``mode`` and ``kept``: how the pairs are found
+    (:func:`_search_part`).
     """
     for t in prange(2):
         _candidates_part(
-            t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
         )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def candidates_in_turn(
-    x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int, v_int,
-    corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
     """:func:`candidates_halves` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _candidates_part(
-            t, x, v, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, point_count, points, margin, normal, offset, x_int,
-            v_int, corrected, raw_a, raw_b, pa, pb, cp, ci, counts, mode, kept,
+            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
+            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
         )  # fmt: skip
 
 

@@ -104,8 +104,9 @@ def search_keep(
                 end = cell_start[base + min(k0 + 1, d0 - 1) + 1]
                 begin = cell_start[base + max(k0 - 1, 0)]
                 # dx + 1 of sorted index m: 0 before b0, 1 in [b0, b1), 2 from b1 on.
-                b0 = cell_start[base + k0]
-                b1 = cell_start[base + k0 + 1] if k0 + 1 < d0 else end
+                # Unsigned like m (a comparison of signed with unsigned goes through floats).
+                b0 = np.uint64(cell_start[base + k0])
+                b1 = np.uint64(cell_start[base + k0 + 1] if k0 + 1 < d0 else end)
                 for k in range(cs, ce):
                     xa, ya, za = sorted_x[k, 0], sorted_x[k, 1], sorted_x[k, 2]
                     ra = sorted_r[k]
@@ -124,15 +125,16 @@ def search_keep(
                         d2_ = dx * dx + dy * dy + dz * dz
                         big = reach + skin
                         b = sorted_row[m]
+                        # The counts index unsigned: no wraparound check per store.
                         if stored:
-                            raw_a[n] = a
-                            raw_b[n] = b
+                            raw_a[np.uint64(n)] = a
+                            raw_b[np.uint64(n)] = b
                         n += d2_ < reach * reach
                         if keep_stored:
-                            keep_a[kept] = a
-                            keep_b[kept] = b
-                            step = (m >= b0) + (m >= b1)
-                            keep_key[kept] = (unit + step) * m_count + sorted_rank[m]
+                            keep_a[np.uint64(kept)] = a
+                            keep_b[np.uint64(kept)] = b
+                            step = np.int64(m >= b0) + np.int64(m >= b1)
+                            keep_key[np.uint64(kept)] = (unit + step) * m_count + sorted_rank[m]
                         kept += d2_ < big * big
         k0 += 1
         if k0 == d0:
@@ -152,13 +154,14 @@ def mark_changed(x, radius, rows, count, cell_of, keep_rows, keep_r, keep_cell, 
     the cells of this step; keep_*: by rank, the rows, radii, cells and positions of the build.
     Returns the number changed, or -1 if the grid rows or their radii are not those of the
     build (then the kept list says nothing)."""
-    for i in range(changed.shape[0]):
-        changed[i] = 0
+    changed[:] = 0
     limit2 = limit * limit
     n = 0
-    for g in range(count):
-        i = rows[g]
-        if i != keep_rows[g] or radius[i] != keep_r[g]:
+    # Unsigned indices: numba checks a signed index for wraparound on every access.
+    for g in range(np.uint64(count)):
+        row = rows[g]
+        i = np.uint64(row)  # (compared signed: unsigned with signed compares as floats)
+        if row != keep_rows[g] or radius[i] != keep_r[g]:
             return -1
         dx = x[i, 0] - keep_x[g, 0]
         dy = x[i, 1] - keep_x[g, 1]
@@ -202,12 +205,16 @@ def search_changed(n_changed, changed_list, rows, cell_of, dims, cell_start, sor
                 q0_lo = max(p0 - 1, 0)
                 q0_hi = min(p0 + 2, d0)
                 # The three cells of a row are one range of the sort.
+                # Unsigned indices (m and what it is compared with): numba checks a signed
+                # index for wraparound on every access.
                 q0 = q0_lo
-                q0_next = cell_start[row_base + q0 + 1]
-                for m in range(cell_start[row_base + q0_lo], cell_start[row_base + q0_hi]):
+                q0_next = np.uint64(cell_start[row_base + q0 + 1])
+                m_lo = np.uint64(cell_start[row_base + q0_lo])
+                m_hi = np.uint64(cell_start[row_base + q0_hi])
+                for m in range(m_lo, m_hi):
                     while m >= q0_next:
                         q0 += 1
-                        q0_next = cell_start[row_base + q0 + 1]
+                        q0_next = np.uint64(cell_start[row_base + q0 + 1])
                     dx = sorted_x[m, 0] - xp
                     dy = sorted_x[m, 1] - yp
                     dz = sorted_x[m, 2] - zp
@@ -217,8 +224,8 @@ def search_changed(n_changed, changed_list, rows, cell_of, dims, cell_start, sor
                     q = sorted_row[m]
                     if q == p:
                         continue
-                    gq = rank_of_row[q]
-                    if changed[q] and gq < g:
+                    gq = rank_of_row[np.uint64(q)]
+                    if changed[np.uint64(q)] and gq < g:
                         continue  # met from q, the lower rank
                     cq = row_base + q0
                     if cq > c or (cq == c and gq > g):
@@ -270,7 +277,9 @@ def merge_part(lo, hi, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_
     next_key = new_key[j] if j < j_stop else hi
     n = 0
     for part in range(2):
-        for k in range(ranges[part, 0], ranges[part, 1]):
+        # Unsigned indices here and below: numba checks a signed index for wraparound on every
+        # access, which costs more than the rest of the loop's bookkeeping.
+        for k in range(np.uint64(ranges[part, 0]), np.uint64(ranges[part, 1])):
             key = keep_key[k]
             while next_key < key:
                 if stored:
@@ -279,8 +288,8 @@ def merge_part(lo, hi, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_
                 n += 1
                 j += 1
                 next_key = new_key[j] if j < j_stop else hi
-            a = keep_a[k]
-            b = keep_b[k]
+            a = np.uint64(keep_a[k])
+            b = np.uint64(keep_b[k])
             if changed[a] or changed[b]:
                 continue
             # As the grid search computes it: b minus a, a's radius first.
