@@ -49,6 +49,7 @@ from motes.systems.constraints.neighbours import (
     search_changed,
     search_keep,
 )
+from motes.systems.constraints.stencil import ROWS, row_offsets
 
 CELL_CAP_FACTOR = 2
 """A dense grid may have up to this many cells per grid particle (plus CELL_CAP_MIN)."""
@@ -228,13 +229,8 @@ def search_pairs(
         k0 = c % d0
         k1 = (c // d0) % d1
         k2 = c // (d0 * d1)
-        for row in range(5):
-            if row == 0:
-                e1, e2 = 0, 0
-            elif row == 1:
-                e1, e2 = 1, 0
-            else:
-                e1, e2 = row - 3, 1
+        for row in range(ROWS):
+            e1, e2 = row_offsets(row)
             c1 = k1 + e1
             if wrap1:
                 c1 %= d1

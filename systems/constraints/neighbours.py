@@ -36,6 +36,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from motes.systems.constraints.stencil import ROWS, row_offsets
+
 SKIN = 0.1
 """The skin, as a fraction of the largest sphere's diameter (m). Larger keeps more pairs per
 build and rebuilds less often; 0.1 (5 mm for r = 0.05 m) keeps about 15 % more pairs than the
@@ -87,13 +89,8 @@ def search_keep(
         cs = cell_start[c]
         ce = cell_start[c + 1]
         if cs != ce:
-            for row in range(5):
-                if row == 0:
-                    e1, e2 = 0, 0
-                elif row == 1:
-                    e1, e2 = 1, 0
-                else:
-                    e1, e2 = row - 3, 1
+            for row in range(ROWS):
+                e1, e2 = row_offsets(row)
                 c1 = k1 + e1
                 if c1 >= d1 or c1 < 0:
                     continue
@@ -116,7 +113,7 @@ def search_keep(
                         stored = False
                     if kept + (end - first) > keep_cap:
                         keep_stored = False
-                    unit = ((c * 5 + row) * m_count + sorted_rank[k]) * 3
+                    unit = ((c * ROWS + row) * m_count + sorted_rank[k]) * 3
                     for m in range(np.uint64(first), np.uint64(end)):
                         dx = sorted_x[m, 0] - xa
                         dy = sorted_x[m, 1] - ya
@@ -238,7 +235,7 @@ def search_changed(n_changed, changed_list, rows, cell_of, dims, cell_start, sor
                     if n < cap:
                         new_a[n] = a
                         new_b[n] = b
-                        new_key[n] = ((((ca * 5 + row) * m_count + ga) * 3 + e0 + 1)
+                        new_key[n] = ((((ca * ROWS + row) * m_count + ga) * 3 + e0 + 1)
                                       * m_count + gb)  # fmt: skip
                     n += 1
     if n <= cap:
