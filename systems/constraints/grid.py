@@ -31,8 +31,9 @@ grouped stably into [both ends on side 0 | both on side 1 | crossing]. The sides
 few pairs cross (only those across the cut), whatever the id order.
 
 numba's disk cache keys a compiled function on its own file only: the kernels here call those
-of :mod:`~motes.systems.constraints.neighbours`, so after editing that module touch this one
-(or clear ``__pycache__``), or a stale caller may run against the new callee's arrays.
+of :mod:`~motes.systems.constraints.neighbours` and :mod:`~motes.systems.constraints.stencil`,
+so after editing either, touch this one (and neighbours after editing stencil) or clear
+``__pycache__``, or a stale caller may run against the new callee's arrays.
 """
 
 from __future__ import annotations
