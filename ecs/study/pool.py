@@ -178,7 +178,10 @@ def open_pool(scheduler: str | None = None, workers: int | None = None) -> Itera
             host="127.0.0.1",
             dashboard_address=None,
             silence_logs=logging.ERROR,
-            env={"NUMBA_NUM_THREADS": "1"},  # before numba loads: no parallel regions at all
+            # No NUMBA_NUM_THREADS here: Dask sets a worker's env only after the process has
+            # imported its parent's main module, which under the `motes` script imports numba;
+            # numba then holds a thread count its environment contradicts, and its next compile
+            # raises. Each run pins numba to one thread instead (one_run).
         )
     with cluster, Client(cluster) as client:
         yield OnDask(client)

@@ -217,3 +217,39 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monke
         err.startswith("error: --scheduler tcp://127.0.0.1:9: cannot connect")
         and err.count("\n") == 1
     )
+
+
+WORKER_NUMBA = """\
+import numba  # as the motes command's main module does: spawned workers import it again
+
+from motes.ecs.study.pool import open_pool
+
+
+def seen():
+    import os
+
+    import numba
+
+    return os.environ.get("NUMBA_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS
+
+
+if __name__ == "__main__":
+    with open_pool(workers=2) as pool:
+        print(*pool.client.submit(seen, pure=False).result())
+"""
+
+
+def test_a_local_cluster_worker_environment_agrees_with_its_numba(tmp_path):
+    """Dask sets a worker's environment only after the spawned process has imported its parent's
+    main module; under ``motes`` (and ``python -m motes``) that imports numba, which reads its
+    thread count then. An environment set later that contradicts it (NUMBA_NUM_THREADS=1 against
+    numba's 2) made the worker's next compile raise once numba's threads ran: a study whose
+    workers had a kernel to compile failed (here, right after a kernel's source changed)."""
+    script = tmp_path / "worker_numba.py"
+    script.write_text(WORKER_NUMBA)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_NUM_THREADS"}
+    done = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True,
+                          timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    variable, configured = done.stdout.split()
+    assert variable in ("None", configured), (variable, configured)
