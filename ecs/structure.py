@@ -118,7 +118,6 @@ class Structure:
         others = set(ids[kinds == OTHER].tolist()) | bonds
         touched.kinds |= bool(bonds)
         for entity in sorted(others):
-            touched.kinds |= self._is_constraint(entity)
             self._forget_esper(entity)
             self.store.ids.kind[entity] = GONE
             touched.kinds = True
@@ -385,22 +384,18 @@ class Structure:
                     if not joined:
                         del self.bonds_of[end]
 
-    def _is_constraint(self, entity: int) -> bool:
-        found = self._esper_of.get(entity)
-        if found is None:
-            return False
-        with self.in_esper():
-            return any(esper.has_component(found, kind) for kind in CONSTRAINT_TYPES)
-
-    def _forget_esper(self, entity: int) -> None:
+    def _forget_esper(self, entity: int) -> bool:
+        """Delete ``entity``'s esper components; whether one was a plane, rod or cable."""
         self._unindex_bond(entity)
         found = self._esper_of.pop(entity, None)
         if found is None:
-            return
+            return False
         del self._motes_of[found]
         with self.in_esper():
-            self.constraint_version += any(esper.has_component(found, k) for k in CONSTRAINT_TYPES)
+            constraint = any(esper.has_component(found, k) for k in CONSTRAINT_TYPES)
             esper.delete_entity(found, immediate=True)
+        self.constraint_version += constraint
+        return constraint
 
 
 class _Switched:

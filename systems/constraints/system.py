@@ -200,12 +200,6 @@ def bond_rows(world: WorldView, bonds: Bonds) -> Links:
     return by_id._replace(a=np.ascontiguousarray(world.rows(by_id.a), dtype=np.int64), b=b)
 
 
-def gather_links(world: WorldView) -> tuple[Links, np.ndarray]:
-    """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
-    bonds = gather_bonds(world)
-    return bond_rows(world, bonds), bonds.ids
-
-
 class Gathered:
     """A world's planes and rods and cables as arrays, gathered again only when one comes or
     goes (``world.constraint_version``: they are frozen, so nothing else changes them). A
@@ -224,10 +218,10 @@ class Gathered:
         return self._gathered
 
     def planes(self, world: WorldView) -> Planes:
-        """:func:`gather_planes`, cached."""
+        """The world's planes as arrays, by entity id."""
         return self._of(world)[0]
 
     def links(self, world: WorldView) -> tuple[Links, np.ndarray]:
-        """:func:`gather_links`, its bonds cached."""
+        """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
         bonds = self._of(world)[1]
         return bond_rows(world, bonds), bonds.ids

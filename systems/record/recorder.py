@@ -26,7 +26,7 @@ import numba
 import numpy as np
 import rerun as rr
 
-from motes.components import Plane, Radius
+from motes.components import Radius
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
 from motes.systems.emit.system import Emit
@@ -220,8 +220,9 @@ class RerunRecorder:
         if static or world.version != self._contacts_version:
             self._contacts, self._contacts_version = ContactLayer.of(world), world.version
             if self._contacts is not None and not self._collides:  # spheres or planes yet?
+                planes = self._contacts.system.gathered.planes(world)  # (gathered already)
                 spheres = world.table(Radius).field("metres")
-                self._collides = bool(world.query(Plane)) or bool((spheres > 0.0).any())
+                self._collides = bool(planes.offset.shape[0]) or bool((spheres > 0.0).any())
             if static and self._contacts is not None:
                 self._drawn = self._contacts.log_static(self.stream, world)
         return self._contacts

@@ -217,11 +217,12 @@ def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeyp
     from motes.ecs.scene import builtin
     from motes.ecs.scene.build import build_world
     from motes.ecs.scene.schema import load_scene
-    from motes.systems.constraints.system import gather_links, gather_planes
+    from motes.systems.constraints.system import Gathered
     from motes.systems.record.contacts import plane_boxes
 
     start, _ = build_world(load_scene(builtin.resolve(name)))  # the state the recorder begins at
-    planes, links = gather_planes(start), gather_links(start)[0]
+    gathered = Gathered()
+    planes, links = gathered.planes(start), gathered.links(start)[0]
     fixed = [links.point[links.b < 0]]
     if planes.offset.shape[0]:
         fixed.append(plane_boxes(planes.normal, planes.offset, start.positions)[1])
