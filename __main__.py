@@ -1,5 +1,5 @@
 """``python -m motes`` is the ``motes`` command (the repository root is the ``motes`` package)."""
 
-from motes.ecs.cli.main import entry_point
+from motes.cli.main import entry_point
 
 entry_point()

@@ -1,15 +1,16 @@
-"""Packaging: the repository root is the ``motes`` package and its folders ``components/``,
-``ecs/`` and ``systems/`` are ``motes.components``, ``motes.ecs`` and ``motes.systems``.
+"""Packaging: the repository root is the ``motes`` package and its folders are its subpackages:
+the engine's ``components/``, ``ecs/`` and ``systems/``, and the front-ends' ``scene/``,
+``replay/``, ``study/`` and ``cli/`` (``motes.components`` ... ``motes.cli``).
 
 Everything else lives in pyproject.toml. This file exists because setuptools' own package
-finder names packages after their folders: it finds the packages under the three folders, and
+finder names packages after their folders: it finds the packages under these folders, and
 the names are prefixed here, so a new subpackage needs no edit.
 """
 
 from setuptools import find_packages, setup
 from setuptools.command.build_py import build_py
 
-LAYERS = ("components", "ecs", "systems")
+LAYERS = ("components", "ecs", "systems", "scene", "replay", "study", "cli")
 
 
 class BuildPy(build_py):

@@ -5,7 +5,7 @@ particle XPBD integrator on the CPU and pymunk (2-D circles).
     python benchmarks/contacts.py [--count N] [--repeats R] [--memory STEPS] [--only NAME ...]
     python benchmarks/bench.py --only contacts      # the same, from the main benchmark
 
-The scene (``motes.ecs.scene.pile.box_world``): a jittered 20 x 20 x 25 lattice of 1 kg spheres
+The scene (``motes.scene.pile.box_world``): a jittered 20 x 20 x 25 lattice of 1 kg spheres
 (spacing 0.11 m) in a box of a floor and four walls, friction 0.5 on the planes, no restitution,
 semi-implicit Euler; one sweep. Two ways of stepping it: dt = 1/600 s, and 60 Hz frames of 4
 substeps (dt = 1/240 s). Each engine settles for ``--settle`` s (not timed), then is timed over
@@ -29,8 +29,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from motes.ecs.scene.pile import box_world, half_width, lattice
 from motes.ecs.schedule import Stage
+from motes.scene.pile import box_world, half_width, lattice
 
 RADIUS = 0.05
 FRICTION = 0.5

@@ -31,7 +31,7 @@ import numpy as np
 
 from motes.components import Drag, Mass, Position, Spring, Velocity
 from motes.ecs import World
-from motes.ecs.scene.cloth import Cloth
+from motes.scene.cloth import Cloth
 
 DT = 1.0 / 60.0
 DRAG = (0.001, 0.0001)

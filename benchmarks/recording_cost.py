@@ -41,9 +41,9 @@ import scenes
 from motes_runner import MotesRunner
 
 from motes.ecs import World
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.builtin import scene_path
-from motes.ecs.scene.schema import load_scene
+from motes.scene.build import build_world
+from motes.scene.builtin import scene_path
+from motes.scene.schema import load_scene
 from motes.systems.record.recorder import RerunRecorder
 
 DT = 1 / 600

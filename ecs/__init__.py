@@ -3,9 +3,9 @@
 ``from motes.ecs import World`` and the components of :mod:`motes.components` are the API for
 composing worlds in code. The core imports no system and no front-end: the built-in systems
 register through an entry point (see :mod:`motes.ecs.registry`). The front-ends live in rooms of
-their own: :mod:`motes.ecs.scene` (scene files), :mod:`motes.ecs.replay` (recordings as data,
-replays, testing helpers), :mod:`motes.ecs.study` (the speed/accuracy study) and
-:mod:`motes.ecs.cli` (the ``motes`` command).
+their own: :mod:`motes.scene` (scene files), :mod:`motes.replay` (recordings as data,
+replays, testing helpers), :mod:`motes.study` (the speed/accuracy study) and
+:mod:`motes.cli` (the ``motes`` command).
 """
 
 from motes.ecs.contracts import ForceEvaluator, ForceModel, Integrator, Links, PostStep, WorldView

@@ -608,7 +608,7 @@ class World(Composing):
         ``keyframe_every``-th recorded frame and the last; ``layers`` as ``motes run --layers``;
         ``live``: True to stream to a spawned viewer too, or a viewer's ``rerun+http://`` URL.
         The recording embeds :meth:`to_scene`'s scene, so ``motes replay`` re-simulates it (see
-        :mod:`motes.ecs.replay.session`). It yields the :class:`RerunRecorder` system."""
+        :mod:`motes.replay.session`). It yields the :class:`RerunRecorder` system."""
         return front_end("record")(self, path, every, keyframe_every, layers, live)
 
     def to_scene(self, dt: float | None = None, frames: int | None = None) -> str:

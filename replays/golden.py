@@ -16,8 +16,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from motes.ecs.cli.main import main as motes
-from motes.ecs.scene.builtin import list_scenes
+from motes.cli.main import main as motes
+from motes.scene.builtin import list_scenes
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 SHORTENED = {

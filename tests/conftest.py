@@ -2,8 +2,8 @@
 
 esper keeps worlds in module globals, so every test starts from a clean slate. Builders that
 several test files need are fixtures here (test files never import each other); the builders
-that users and the study need too live in the library (``motes.ecs.scene.cloth``,
-``motes.ecs.study.problems``).
+that users and the study need too live in the library (``motes.scene.cloth``,
+``motes.study.problems``).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import io
 import math
 import os
 
-# As motes' command line does before Rerun loads (motes.ecs.cli.main.quiet_native_logs): the
+# As motes' command line does before Rerun loads (motes.cli.main.quiet_native_logs): the
 # in-process tests then see what a user of the command would, without Rerun's native log lines.
 os.environ.setdefault("RUST_LOG", "off")
 from collections.abc import Callable
@@ -26,8 +26,8 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from motes.ecs import World
-from motes.ecs.scene.cloth import Cloth
-from motes.ecs.study.problems import oscillator as oscillator_world
+from motes.scene.cloth import Cloth
+from motes.study.problems import oscillator as oscillator_world
 
 settings.register_profile(
     "motes-fuzz",
@@ -100,7 +100,7 @@ def rerun_strict_mode():
 def quick_study_run(tmp_path_factory) -> tuple[Path, str]:
     """``motes study --quick --workers 1 --out DIR``, run once for the session (the study's own
     tests and the comparison with a run on Dask share it): (DIR, what it printed)."""
-    from motes.ecs.cli.main import main
+    from motes.cli.main import main
 
     out = tmp_path_factory.mktemp("quick-study")
     printed = io.StringIO()
@@ -124,7 +124,7 @@ def golden_dir() -> Path:
 @pytest.fixture
 def oscillator() -> Callable[..., World]:
     """``oscillator(integrator, stiffness=1, mass=1, x0=1)``: an anchored zero-rest-length spring
-    along x without gravity, x'' = -(k/m) x (see ``motes.ecs.study.problems.oscillator``)."""
+    along x without gravity, x'' = -(k/m) x (see ``motes.study.problems.oscillator``)."""
     return oscillator_world
 
 
@@ -208,7 +208,7 @@ def stiff_scene() -> str:
 @pytest.fixture
 def rewrite_recording() -> Callable[..., Path]:
     """``rewrite_recording(recording, path, **edits)``: write ``path``, a copy of a read
-    :class:`~motes.ecs.replay.reader.Recording` laid out as motes records, with edits: ``scene``
+    :class:`~motes.replay.reader.Recording` laid out as motes records, with edits: ``scene``
     (text), ``settings`` (a dict, or text written as it is), ``frames`` (a list of indices into
     the recording's frames, in the order and numbering given by ``numbers``), ``state_field``,
     ``state_extra`` (values appended to each packed state), ``nudge`` (index, row, axis, metres

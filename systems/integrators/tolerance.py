@@ -4,7 +4,7 @@ A world makes a new integrator instance at every rebuild of its model (a compone
 system added, the integrator renamed), and an instance starts with its class's default
 tolerance. This post-step system, added to the world once, sets the tolerance on each new
 instance from its ``rebuild`` hook; its step does nothing. A scene's ``[world] tolerance`` and
-``motes run --tolerance`` add it (see :func:`motes.ecs.scene.build.build_world`).
+``motes run --tolerance`` add it (see :func:`motes.scene.build.build_world`).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The layout of a motes recording, defined once: entity paths, timelines and the exact state.
 
-The recorder writes with these names and the reader (:mod:`motes.ecs.replay.reader`) reads with
+The recorder writes with these names and the reader (:mod:`motes.replay.reader`) reads with
 them; ``docs/recording.md`` describes them for users.
 
 Timelines: :data:`FRAME` (sequence: steps taken, 0 is the initial state) and :data:`SIM_TIME`

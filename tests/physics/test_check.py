@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
+from motes.cli.main import main
 from motes.components import Anchor, Drag, Gravitating, Mass, Position
 from motes.ecs import World
-from motes.ecs.cli.main import main
 from motes.ecs.stability import estimate
 
 

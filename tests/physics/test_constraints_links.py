@@ -11,7 +11,7 @@ import pytest
 from motes.components import ContactSettings, Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.schedule import Stage
-from motes.ecs.study.problems import pendulum_period, rod_pendulum
+from motes.study.problems import pendulum_period, rod_pendulum
 
 G = 9.807
 DT = 1 / 600

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from motes.components import Plane
-from motes.ecs.scene.pile import box_world
 from motes.ecs.schedule import Stage
+from motes.scene.pile import box_world
 
 G = 9.807
 DT = 1 / 600

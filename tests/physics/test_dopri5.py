@@ -16,7 +16,7 @@ import pytest
 from motes.components import Anchor, Damping, Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.stability import estimate
-from motes.ecs.study.problems import build_kepler, exact_kepler, kepler_period, relative_position
+from motes.study.problems import build_kepler, exact_kepler, kepler_period, relative_position
 
 ECCENTRICITY = 0.9  # pericentre 0.1 m at 4.9 m/s, apocentre 1.9 m at 0.26 m/s: 19x in distance
 FRAMES = 64  # per orbit

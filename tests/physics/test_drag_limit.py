@@ -60,7 +60,7 @@ def test_the_decay_limits_are_the_textbook_ones(integrator, limit):
 def test_check_says_unstable_for_the_audited_scene(tmp_path, capsys):
     """k1 = 1000 N s/m at 1 kg and dt = 0.01 s (lambda dt = 10) blew up at frame 41 while
     ``motes check`` said stable for every integrator."""
-    from motes.ecs.cli.main import main
+    from motes.cli.main import main
 
     scene = tmp_path / "drag.toml"
     scene.write_text(

@@ -12,7 +12,7 @@ import pytest
 from motes.components import Emitter, Lifetime, Payload, Spark
 from motes.ecs import World
 from motes.ecs.errors import SceneError
-from motes.ecs.scene import parse_scene
+from motes.scene import parse_scene
 
 DT = 1 / 60
 
@@ -184,7 +184,7 @@ def test_an_emitter_name_must_not_repeat_a_particle_s():
     "command", [["study", "fountain"], ["tune", "fireworks", "--tolerance", "1e-3"]]
 )
 def test_study_and_tune_refuse_a_scene_with_emitters(command, capsys):
-    from motes.ecs.cli.main import main
+    from motes.cli.main import main
 
     assert main(command) == 2
     err = capsys.readouterr().err.strip()

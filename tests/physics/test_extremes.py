@@ -328,8 +328,8 @@ def test_hanging_mass_a_billion_metres_out_resolves_its_extension(integrator):
 
 
 def test_scene_a_billion_metres_out_records_its_exact_state(tmp_path):
-    from motes.ecs.cli.main import main
-    from motes.ecs.replay.reader import read_recording
+    from motes.cli.main import main
+    from motes.replay.reader import read_recording
 
     scene, out = tmp_path / "far.toml", tmp_path / "far.rrd"
     scene.write_text(FAR_SCENE)

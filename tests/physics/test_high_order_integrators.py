@@ -15,7 +15,7 @@ import pytest
 from motes.components import Anchor, Drag, Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.registry import integrator_class
-from motes.ecs.study.problems import build_kepler, exact_kepler, kepler_period, relative_position
+from motes.study.problems import build_kepler, exact_kepler, kepler_period, relative_position
 
 NO_GRAVITY = (0.0, 0.0, 0.0)
 SYMPLECTIC_4 = ["forest-ruth", "pefrl"]

@@ -10,7 +10,7 @@ import pytest
 from motes.components import Anchor, Buoyancy, Drag, Mass, Position, Velocity
 from motes.ecs import BlowUpError, World
 from motes.ecs.registry import integrator_class
-from motes.ecs.study.problems import oscillator
+from motes.study.problems import oscillator
 
 G = (0.0, 0.0, -9.807)
 

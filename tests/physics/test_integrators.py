@@ -10,7 +10,7 @@ import pytest
 from motes.components import Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.registry import integrator_class, integrators
-from motes.ecs.study.problems import oscillator
+from motes.study.problems import oscillator
 
 EXPLICIT = ("explicit-euler", "semi-implicit-euler", "velocity-verlet", "rk4")
 INTEGRATOR_ORDERS = {name: integrator_class(name).convergence_order for name in EXPLICIT}

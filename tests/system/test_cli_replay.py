@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import rerun as rr
 
-from motes.ecs.cli.main import main
-from motes.ecs.replay.reader import read_recording
+from motes.cli.main import main
+from motes.replay.reader import read_recording
 from motes.systems.forces.springs import Springs
 
 MOTES = [sys.executable, "-m", "motes"]

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import main
-from motes.ecs.replay.reader import read_recording
+from motes.cli.main import main
+from motes.replay.reader import read_recording
 
 SCENE = textwrap.dedent(
     """\

@@ -9,12 +9,12 @@ import pyarrow as pa
 import pytest
 import rerun.chunk as rrc
 
+from motes.cli.main import main
 from motes.components import Cable, ContactSettings, Plane, Radius, Rod
-from motes.ecs.cli.main import main
 from motes.ecs.errors import SceneError
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.pile import SCENE_FILE, scene_text
-from motes.ecs.scene.schema import parse_scene
+from motes.scene.build import build_world
+from motes.scene.pile import SCENE_FILE, scene_text
+from motes.scene.schema import parse_scene
 
 SCENE = textwrap.dedent(
     """\
@@ -175,9 +175,9 @@ def blueprints_asked(name, tmp_path, monkeypatch):
     every default blueprint the recorder asked for, as (bounds, contacts) pairs."""
     import rerun as rr
 
-    from motes.ecs.scene import builtin
-    from motes.ecs.scene.build import build_world
-    from motes.ecs.scene.schema import load_scene
+    from motes.scene import builtin
+    from motes.scene.build import build_world
+    from motes.scene.schema import load_scene
     from motes.systems.record import blueprint
     from motes.systems.record.recorder import RerunRecorder
 
@@ -214,9 +214,9 @@ def test_the_contact_plots_are_in_the_blueprint_where_contacts_can_happen(
 def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeypatch):
     """The bounds the blueprint frames hold every plane box's corners and every fixed end of a
     rod or cable, not only the particles' path (the box's walls and the bridge's supports)."""
-    from motes.ecs.scene import builtin
-    from motes.ecs.scene.build import build_world
-    from motes.ecs.scene.schema import load_scene
+    from motes.scene import builtin
+    from motes.scene.build import build_world
+    from motes.scene.schema import load_scene
     from motes.systems.constraints.system import Gathered
     from motes.systems.record.contacts import plane_boxes
 

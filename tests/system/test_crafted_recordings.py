@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import main
-from motes.ecs.replay.reader import read_recording
+from motes.cli.main import main
 from motes.ecs.world import World
+from motes.replay.reader import read_recording
 
 HUGE = "1" + "0" * 400
 

@@ -22,12 +22,12 @@ from pathlib import Path
 import psutil
 import pytest
 
-from motes.ecs.cli.main import main
-from motes.ecs.scene import builtin
-from motes.ecs.scene.schema import load_scene
-from motes.ecs.study.pool import InProcess, OnDask
-from motes.ecs.study.rows import CSV_COLUMNS, TIMING_COLUMNS
-from motes.ecs.study.scene_study import plan_sweep, study_scene
+from motes.cli.main import main
+from motes.scene import builtin
+from motes.scene.schema import load_scene
+from motes.study.pool import InProcess, OnDask
+from motes.study.rows import CSV_COLUMNS, TIMING_COLUMNS
+from motes.study.scene_study import plan_sweep, study_scene
 
 pytestmark = pytest.mark.slow  # starting a cluster takes seconds
 
@@ -209,7 +209,7 @@ def test_a_local_cluster_is_closed_by_the_command_and_leaves_no_process(tmp_path
 
 
 def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("motes.ecs.study.pool.CONNECT_TIMEOUT", "1s")
+    monkeypatch.setattr("motes.study.pool.CONNECT_TIMEOUT", "1s")
     args = ["study", *STUDY, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "x")]
     assert main(args) == 2
     err = capsys.readouterr().err
@@ -222,7 +222,7 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(tmp_path, capsys, monke
 WORKER_NUMBA = """\
 import numba  # as the motes command's main module does: spawned workers import it again
 
-from motes.ecs.study.pool import open_pool
+from motes.study.pool import open_pool
 
 
 def seen():
@@ -253,3 +253,47 @@ def test_a_local_cluster_worker_environment_agrees_with_its_numba(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     variable, configured = done.stdout.split()
     assert variable in ("None", configured), (variable, configured)
+
+
+@pytest.mark.parametrize("option", [["--workers", "2"], ["--scheduler", "tcp://127.0.0.1:9"]])
+def test_without_the_cluster_extra_a_cluster_option_names_the_extra(option, tmp_path, capsys,
+                                                                    monkeypatch):  # fmt: skip
+    monkeypatch.setattr("motes.study.pool.has_cluster_extra", lambda: False)
+    assert main(["study", *STUDY, *option, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'motes[cluster]'" in err, err
+    assert not (tmp_path / "x").exists()
+
+
+def test_without_the_cluster_extra_the_default_runs_in_this_process(monkeypatch):
+    from motes.study.pool import open_pool
+
+    monkeypatch.setattr("motes.study.pool.has_cluster_extra", lambda: False)
+    with open_pool() as pool:
+        assert isinstance(pool, InProcess)
+
+
+def test_workers_are_bounded_by_the_cores(capsys, tmp_path):
+    from motes.study.pool import WORKERS_PER_CORE, cores
+
+    most = WORKERS_PER_CORE * cores()
+    assert main(["study", *STUDY, "--workers", str(most + 1), "--out", str(tmp_path / "x")]) == 2
+    assert capsys.readouterr().err == (
+        f"error: --workers: at most {most} on this machine ({WORKERS_PER_CORE} a core), "
+        f"got {most + 1}\n"
+    )
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_game_and_an_in_process_sweep_never_import_dask(tmp_path):
+    probe = (
+        "import sys\n"
+        "from motes.cli.main import main\n"
+        f"assert main(['run', 'bounce', '--frames', '5', '--no-record']) == 0\n"
+        f"assert main(['study', *{STUDY!r}, '--workers', '1', '--out', {str(tmp_path / 's')!r}]) == 0\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed')))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.strip().splitlines()[-1] == "[]"

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from motes.ecs.cli.main import main
+from motes.cli.main import main
 
 LONG = "n" * 300
 
@@ -119,7 +119,7 @@ def test_out_in_an_unwritable_directory_is_one_line(unsearchable, tmp_path, caps
 @pytest.fixture()
 def no_study(monkeypatch):
     """Fail the test if the study itself starts: the output must be checked before."""
-    from motes.ecs.cli import study
+    from motes.cli import study
 
     def refuse(*args, **kwargs):
         raise AssertionError("the study ran before its output directory was checked")

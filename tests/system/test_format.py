@@ -11,10 +11,10 @@ import pytest
 import rerun as rr
 import rerun.chunk as rrc
 
-from motes.ecs.cli.main import main
-from motes.ecs.replay import testing
-from motes.ecs.replay.reader import read_recording
-from motes.ecs.replay.replay import replay
+from motes.cli.main import main
+from motes.replay import testing
+from motes.replay.reader import read_recording
+from motes.replay.replay import replay
 from motes.systems.record import layout
 from motes.systems.record.columns import POINTS, POSITIONS, Chunk, nanoseconds
 

@@ -26,11 +26,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from motes.ecs.cli.main import main
+from motes.cli.main import main
 from motes.ecs.errors import MotesError
-from motes.ecs.replay.reader import read_recording
-from motes.ecs.replay.replay import recorded_scene
 from motes.ecs.world import World
+from motes.replay.reader import read_recording
+from motes.replay.replay import recorded_scene
 
 pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
 

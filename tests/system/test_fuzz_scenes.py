@@ -37,10 +37,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from motes.ecs.cli.main import main
+from motes.cli.main import main
 from motes.ecs.registry import integrators
-from motes.ecs.replay.reader import read_recording
 from motes.ecs.world import World
+from motes.replay.reader import read_recording
 
 pytestmark = pytest.mark.slow  # seconds, not milliseconds: out of -m "not slow"
 

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from motes.ecs.cli.main import main
+from motes.cli.main import main
 from motes.ecs.registry import integrators
-from motes.ecs.scene import builtin
+from motes.scene import builtin
 
 ONE = textwrap.dedent(
     """\

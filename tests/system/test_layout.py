@@ -12,8 +12,9 @@ from pathlib import Path
 import grimp
 import pytest
 
-LAYERS = ("motes.components", "motes.ecs", "motes.systems")
-FRONT_ENDS = ("motes.ecs.scene", "motes.ecs.replay", "motes.ecs.study", "motes.ecs.cli")
+ENGINE = ("motes.components", "motes.ecs", "motes.systems")
+FRONT_ENDS = ("motes.scene", "motes.replay", "motes.study", "motes.cli")
+LAYERS = (*ENGINE, *FRONT_ENDS)
 
 
 def run(*command: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess[str]:
@@ -46,15 +47,16 @@ def test_import_contracts_are_kept(repository):
     assert " 0 broken" in done.stdout
 
 
-def test_the_core_contract_lists_every_core_module(repository):
-    """A new file in ecs/ is core unless it sits in a front-end room: the contract must say so."""
+def test_the_layers_contract_names_every_folder_the_package_maps(repository):
+    """Every folder setup.py maps is a layer of the one-way contract, front-ends above systems
+    above the engine: a new room must take its place there."""
     config = tomllib.loads((repository / "pyproject.toml").read_text())
-    contract = next(c for c in config["tool"]["importlinter"]["contracts"] if "core" in c["name"])
-    core = {
-        f"motes.ecs.{p.stem}" for p in (repository / "ecs").glob("*.py") if p.stem != "__init__"
-    }
-    assert set(contract["source_modules"]) == core
-    assert set(contract["forbidden_modules"]) == {"motes.systems", *FRONT_ENDS}
+    (contract,) = [c for c in config["tool"]["importlinter"]["contracts"] if c["type"] == "layers"]
+    assert contract["layers"] == ["motes.cli", "motes.study", "motes.replay", "motes.scene",
+                                  "motes.systems", "motes.ecs", "motes.components"]  # fmt: skip
+    assert set(config["tool"]["importlinter"]["root_packages"]) == set(LAYERS)
+    mapped = {p.name for p in repository.iterdir() if (p / "__init__.py").is_file()}
+    assert {f"motes.{name}" for name in mapped} == set(LAYERS)
 
 
 def test_no_import_cycle_between_modules():
@@ -101,18 +103,22 @@ def test_ruff_is_clean(repository):
 
 @pytest.mark.slow
 def test_type_checker_is_clean_on_the_library(repository, tmp_path):
-    """mypy cannot follow setup.py's folder mapping, so it checks a folder of links that has the
-    installed layout (motes/ecs -> ecs/ ...), with the repository's own mypy settings."""
-    top = tmp_path / "motes"
-    top.mkdir()
-    for layer in ("ecs", "systems", "components"):
-        (top / layer).symlink_to(repository / layer, target_is_directory=True)
-    packages = [arg for layer in LAYERS for arg in ("-p", layer)]
+    """mypy reads the installed package as any user's type checker would (motes ships
+    py.typed): after ``pip install .`` a copy of this checkout, after the README's
+    ``pip install -e . --config-settings editable_mode=strict`` links to its files."""
+    installed = Path(__import__("motes").__path__[0])
+    for source in repository.glob("*/**/*.py"):
+        layer = source.relative_to(repository).parts[0]
+        if f"motes.{layer}" not in LAYERS:
+            continue
+        copy = installed / source.relative_to(repository)
+        assert copy.is_file() and copy.read_bytes() == source.read_bytes(), (
+            f"the installed motes is not this checkout ({copy}): install it again"
+        )
     done = subprocess.run(
         [sys.executable, "-m", "mypy", "--config-file", str(repository / "pyproject.toml"),
-         "--cache-dir", str(tmp_path / "cache"), *packages],
+         "--cache-dir", str(tmp_path / "cache"), "-p", "motes"],
         cwd=tmp_path, capture_output=True, text=True, timeout=600,
-        env={**__import__("os").environ, "MYPYPATH": str(tmp_path)},
     )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
 
@@ -128,17 +134,19 @@ def test_the_wheel_holds_only_the_motes_package_and_runs_from_it(repository, tmp
     names = zipfile.ZipFile(wheel).namelist()
     packaged = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
     assert packaged == {"motes"}
-    assert "motes/__main__.py" in names and "motes/ecs/scene/scenes/cloth.toml" in names
+    assert "motes/__main__.py" in names and "motes/scene/scenes/cloth.toml" in names
     assert not any(n.startswith(("motes/tests", "motes/benchmarks", "motes/setup")) for n in names)
     site = tmp_path / "site"
     zipfile.ZipFile(wheel).extractall(site)
     env = {**__import__("os").environ, "PYTHONPATH": str(site)}
-    probe = "import motes.ecs, motes.systems, motes.components, motes.ecs.cli.main as m; print(m.__file__)"
+    probe = (
+        "import motes.ecs, motes.systems, motes.components, motes.cli.main as m; print(m.__file__)"
+    )
     done = subprocess.run(
         [sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert done.returncode == 0 and done.stdout.startswith(str(site)), done.stdout + done.stderr
-    for old in ("ecs", "systems", "components"):
+    for old in ("ecs", "systems", "components", "scene", "cli"):
         gone = subprocess.run(
             [sys.executable, "-c", f"import {old}"],
             cwd=tmp_path,

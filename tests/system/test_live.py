@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import main
-from motes.ecs.cli.view import rerun_executable
-from motes.ecs.replay.reader import read_recording
+from motes.cli.main import main
+from motes.cli.view import rerun_executable
+from motes.replay.reader import read_recording
 
 MOTES = [sys.executable, "-m", "motes"]
 pytestmark = pytest.mark.filterwarnings("ignore:RRD file has no footer")  # the saver's copy

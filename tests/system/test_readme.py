@@ -11,8 +11,8 @@ README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def test_composing_example_runs_and_does_what_it_says(capsys, tmp_path, monkeypatch):
+    from motes.cli.main import main
     from motes.ecs import World
-    from motes.ecs.cli.main import main
 
     text = README.read_text(encoding="utf-8")
     block = re.search(r"## Composing a world in code\n\n```python\n(.*?)```", text, re.S).group(1)
@@ -30,7 +30,7 @@ def test_composing_example_runs_and_does_what_it_says(capsys, tmp_path, monkeypa
 
 
 def test_readme_commands_name_real_subcommands():
-    from motes.ecs.cli.main import build_parser
+    from motes.cli.main import build_parser
 
     text = README.read_text(encoding="utf-8")
     blocks = "\n".join(re.findall(r"```sh\n(.*?)```", text, re.S))

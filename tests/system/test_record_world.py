@@ -8,6 +8,7 @@ import tomllib
 import numpy as np
 import pytest
 
+from motes.cli.main import main
 from motes.components import (
     Anchor,
     Buoyancy,
@@ -21,12 +22,11 @@ from motes.components import (
     Velocity,
 )
 from motes.ecs import Stage, World
-from motes.ecs.cli.main import main
-from motes.ecs.replay.reader import read_recording
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.builtin import list_scenes, scene_path
-from motes.ecs.scene.schema import load_scene
-from motes.ecs.scene.write import InexpressibleError
+from motes.replay.reader import read_recording
+from motes.scene.build import build_world
+from motes.scene.builtin import list_scenes, scene_path
+from motes.scene.schema import load_scene
+from motes.scene.write import InexpressibleError
 
 DT = 1 / 600
 

@@ -11,11 +11,11 @@ import pyarrow as pa
 import pytest
 import rerun.chunk as rrc
 
-from motes.ecs.cli.main import main
-from motes.ecs.cli.progress import Progress
-from motes.ecs.replay.reader import read_recording
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.schema import parse_scene
+from motes.cli.main import main
+from motes.cli.progress import Progress
+from motes.replay.reader import read_recording
+from motes.scene.build import build_world
+from motes.scene.schema import parse_scene
 
 LINKS = textwrap.dedent(
     """\

@@ -1,6 +1,6 @@
 """Where ``motes run`` leaves its recording when a run fails, is interrupted, or cannot write.
 
-The rule (README, docs/recording.md, ``motes.ecs.cli.run``): a failed or interrupted run never
+The rule (README, docs/recording.md, ``motes.cli.run``): a failed or interrupted run never
 replaces an existing file; with nothing at the output path its partial recording goes there,
 with a file there it goes to ``NAME.partial.rrd``; a write error keeps nothing.
 """
@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 import rerun as rr
 
-from motes.ecs.cli.main import main
-from motes.ecs.replay.reader import read_recording
+from motes.cli.main import main
 from motes.ecs.world import World
+from motes.replay.reader import read_recording
 from motes.systems.record.recorder import RerunRecorder
 
 RERUN = Path(sys.executable).parent / "rerun"
@@ -156,7 +156,7 @@ def test_a_write_error_keeps_nothing_names_the_cause_and_stops_the_run(
     tmp_path, previous, capsys, monkeypatch
 ):
     """A fake writer that runs out of space after 20 kB (as a full disk does)."""
-    from motes.ecs.cli import output
+    from motes.cli import output
 
     before = previous.read_bytes()
     written = [0]
@@ -181,7 +181,7 @@ def test_a_write_error_keeps_nothing_names_the_cause_and_stops_the_run(
 
 @pytest.mark.parametrize("cut", [1, 12, 31, 32, 33, 1000, -1])
 def test_a_stream_cut_short_is_found_incomplete(cut, previous, tmp_path):
-    from motes.ecs.cli import output
+    from motes.cli import output
 
     data = previous.read_bytes()
     assert output.stream_problem(previous, len(data)) is None
@@ -227,7 +227,7 @@ def test_max_bytes_refuses_before_running_a_recording_expected_to_exceed_it(tmp_
 def test_max_bytes_stops_a_recording_that_outgrows_its_estimate(
     tmp_path, previous, capsys, monkeypatch
 ):
-    from motes.ecs.cli import run as run_module
+    from motes.cli import run as run_module
 
     monkeypatch.setattr(run_module, "estimated_frame_bytes", lambda world, *settings: 1)
     before = previous.read_bytes()
@@ -259,7 +259,7 @@ def test_bad_max_bytes_is_one_line(capsys):
 
 
 def test_recording_bytes_are_counted_exactly(tmp_path, capsys):
-    from motes.ecs.cli import output
+    from motes.cli import output
 
     out = tmp_path / "counted.rrd"
     recording = output.AtomicRecording(out, "key")
@@ -270,7 +270,7 @@ def test_recording_bytes_are_counted_exactly(tmp_path, capsys):
 
 
 def test_the_max_bytes_default_is_the_documented_one():
-    from motes.ecs.cli.main import build_parser
-    from motes.ecs.cli.run import DEFAULT_MAX_BYTES
+    from motes.cli.main import build_parser
+    from motes.cli.run import DEFAULT_MAX_BYTES
 
     assert build_parser().parse_args(["run"]).max_bytes == DEFAULT_MAX_BYTES == 2_000_000_000

@@ -15,15 +15,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import main
+from motes.cli.main import main
 from motes.ecs.errors import MotesError
 from motes.ecs.registry import integrators
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.schema import parse_scene
-from motes.ecs.study.pool import InProcess
-from motes.ecs.study.rows import read_csv
-from motes.ecs.study.scene_runs import refuse_emitters
-from motes.ecs.study.scene_study import ReferenceCheck, common_spacing, plan_sweep, study_scene
+from motes.scene.build import build_world
+from motes.scene.schema import parse_scene
+from motes.study.pool import InProcess
+from motes.study.rows import read_csv
+from motes.study.scene_runs import refuse_emitters
+from motes.study.scene_study import ReferenceCheck, common_spacing, plan_sweep, study_scene
 
 SCENE = textwrap.dedent(
     """\

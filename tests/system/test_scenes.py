@@ -1,5 +1,5 @@
 """System-level tests of the built-in scenes, through the public testing API
-(:mod:`motes.ecs.replay.testing`)."""
+(:mod:`motes.replay.testing`)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import itertools
 import numpy as np
 import pytest
 
-from motes.ecs.replay import testing
-from motes.ecs.scene.builtin import list_scenes, scene_path
+from motes.replay import testing
+from motes.scene.builtin import list_scenes, scene_path
 
 SCENES = [name for name, _ in list_scenes()]
 REQUIRED = {"projectile", "hanging-spring", "bridge", "cloth", "buoys", "bungee", "orbits"}
@@ -128,6 +128,6 @@ def test_testing_api_failures_name_the_frame():
 
 
 def test_the_cloth_scene_file_is_what_its_generator_writes():
-    from motes.ecs.scene.cloth import SCENE_FILE, scene_text
+    from motes.scene.cloth import SCENE_FILE, scene_text
 
     assert scene_text() == SCENE_FILE.read_text(encoding="utf-8")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from motes.ecs.replay.reader import read_recording
+from motes.replay.reader import read_recording
 
 pytestmark = pytest.mark.slow
 

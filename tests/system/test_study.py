@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import build_parser
+from motes.cli.main import build_parser
 from motes.ecs.registry import integrators
-from motes.ecs.study.problems import (
+from motes.study.problems import (
     KEPLER_ECCENTRICITY,
     chain_problem,
     eccentric_anomaly,
@@ -18,8 +18,8 @@ from motes.ecs.study.problems import (
     kepler_period,
     oscillator_problem,
 )
-from motes.ecs.study.report import measured_order
-from motes.ecs.study.rows import StudyRow, read_csv
+from motes.study.report import measured_order
+from motes.study.rows import StudyRow, read_csv
 
 pytestmark = pytest.mark.slow  # the quick study takes seconds; most tests here share it
 
@@ -52,9 +52,9 @@ def runs(rows: list[StudyRow], problem: str, integrator: str) -> list[StudyRow]:
     return [r for r in rows if r.problem == problem and r.integrator == integrator]
 
 
-def test_default_out_dir_is_study():
+def test_default_out_dir_is_studies_not_the_study_package_folder():
     args = build_parser().parse_args(["study"])
-    assert (args.out, args.quick) == ("study", False)
+    assert (args.out, args.quick) == ("studies", False)
 
 
 def test_every_registered_integrator_has_a_theoretical_order():
@@ -158,7 +158,7 @@ def test_chain_has_ten_particles_with_one_fixed():
 def test_energy_drift_per_period_matches_the_per_step_factor(integrator, factor):
     # On x'' = -x both Eulers multiply the energy by an exact factor every step, so the drift of
     # the period-averaged energy per period is factor ** (steps per period) - 1.
-    from motes.ecs.study.price import energy_drift
+    from motes.study.price import energy_drift
 
     for z in (0.1, 0.5):
         steps = round(2 * math.pi / z)
@@ -167,7 +167,7 @@ def test_energy_drift_per_period_matches_the_per_step_factor(integrator, factor)
 
 
 def test_symplectic_and_rk4_drift_little_and_the_price_section_is_written(quick_study):
-    from motes.ecs.study.price import energy_drift
+    from motes.study.price import energy_drift
 
     for integrator in ("semi-implicit-euler", "velocity-verlet"):
         assert abs(energy_drift(integrator, 0.1, periods=4).per_period) < 1e-4

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from motes.cli.main import main
 from motes.components import Mass, Position
-from motes.ecs.cli.main import main
 from motes.ecs.errors import SceneError
-from motes.ecs.replay.reader import read_recording
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.schema import parse_scene
+from motes.replay.reader import read_recording
+from motes.scene.build import build_world
+from motes.scene.schema import parse_scene
 
 SCENE = textwrap.dedent(
     """\

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motes.ecs.replay import testing
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.builtin import resolve
-from motes.ecs.scene.schema import load_scene
+from motes.replay import testing
+from motes.scene.build import build_world
+from motes.scene.builtin import resolve
+from motes.scene.schema import load_scene
 
 
 def fountain_world():

@@ -20,11 +20,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from motes.ecs.cli.main import main
-from motes.ecs.scene import builtin
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.schema import Scene, load_scene
-from motes.ecs.study.tune import reference_level, substep_counts
+from motes.cli.main import main
+from motes.scene import builtin
+from motes.scene.build import build_world
+from motes.scene.schema import Scene, load_scene
+from motes.study.tune import reference_level, substep_counts
 
 STIFF = textwrap.dedent(
     """\

@@ -8,8 +8,8 @@ import pytest
 
 from motes.components import ContactSettings
 from motes.ecs import World
-from motes.ecs.scene.pile import box_world
 from motes.ecs.schedule import Stage
+from motes.scene.pile import box_world
 from motes.systems.constraints import grid, solver
 from motes.systems.constraints.solver import Kept, Scratch
 

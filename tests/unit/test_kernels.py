@@ -205,7 +205,7 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
 WORKQUEUE_RUN = """
 import numpy as np
 from motes.ecs.halves import threads_pay
-from motes.ecs.scene.cloth import Cloth
+from motes.scene.cloth import Cloth
 world = Cloth(70, pins="top").world()
 world.run(30, 1 / 600)
 print(threads_pay(), world.evaluator.row_halves)

@@ -1,4 +1,4 @@
-"""The pool a sweep runs on (motes.ecs.study.pool) and the progress bar over its tasks."""
+"""The pool a sweep runs on (motes.study.pool) and the progress bar over its tasks."""
 
 from __future__ import annotations
 
@@ -6,9 +6,9 @@ import io
 
 import pytest
 
-from motes.ecs.cli.taskbar import TaskBar
+from motes.cli.taskbar import TaskBar
 from motes.ecs.errors import MotesError
-from motes.ecs.study.pool import Call, InProcess, Shared, drive, open_pool
+from motes.study.pool import Call, InProcess, Shared, drive, open_pool
 
 CALLS: list[int] = []
 

@@ -10,9 +10,9 @@ import pytest
 
 from motes.components import Mass, Position
 from motes.ecs import World
-from motes.ecs.scene.build import build_world
-from motes.ecs.scene.builtin import scene_path
-from motes.ecs.scene.schema import load_scene
+from motes.scene.build import build_world
+from motes.scene.builtin import scene_path
+from motes.scene.schema import load_scene
 from motes.systems.record.blueprint import FIELD_OF_VIEW, MARGIN, eye
 from motes.systems.record.figure import Figure
 from motes.systems.record.kernels import draw_links, draw_particles
