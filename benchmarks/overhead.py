@@ -22,7 +22,7 @@ from motes_runner import MotesRunner
 
 from motes.components import Mass, Position, Velocity
 from motes.ecs import World
-from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_halves
+from motes.systems.integrators.kernels import STATE_LIMIT, kick_drift, kick_drift_parallel
 
 DT = 1.0 / 600.0
 
@@ -40,7 +40,7 @@ def bare_kernels(world: World) -> Callable[[], None]:
         forces.clear(force)
         for model in forces.models:
             model.accumulate(position, velocity, force)
-        update = kick_drift_halves if forces.threads else kick_drift
+        update = kick_drift_parallel if forces.threads else kick_drift
         update(position, velocity, w, force, DT, DT, STATE_LIMIT)
 
     return step

@@ -3,7 +3,6 @@
 from motes.components.contacts import Cable, ContactSettings, Plane, Radius, Rod
 from motes.components.emit import Emitter, Payload, Spark
 from motes.components.fluid import Buoyancy
-from motes.components.links import Anchor, Spring
 from motes.components.particle import (
     Damping,
     Drag,
@@ -15,6 +14,7 @@ from motes.components.particle import (
     Position,
     Velocity,
 )
+from motes.components.springs import Anchor, Spring
 
 __all__ = [
     "Anchor",

@@ -8,11 +8,18 @@ replays, testing helpers), :mod:`motes.study` (the speed/accuracy study) and
 :mod:`motes.cli` (the ``motes`` command).
 """
 
-from motes.ecs.contracts import ForceEvaluator, ForceModel, Integrator, Links, PostStep, WorldView
+from motes.ecs.columns import Columns, State
+from motes.ecs.contracts import (
+    ForceEvaluator,
+    ForceModel,
+    Integrator,
+    PostStep,
+    Segments,
+    WorldView,
+)
 from motes.ecs.errors import BlowUpError, MotesError, SceneError, UnknownEntityError
 from motes.ecs.registry import register_integrator, register_system
 from motes.ecs.schedule import Stage
-from motes.ecs.storage import Columns, State
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT, World
 
 __all__ = [
@@ -24,10 +31,10 @@ __all__ = [
     "ForceEvaluator",
     "ForceModel",
     "Integrator",
-    "Links",
     "MotesError",
     "PostStep",
     "SceneError",
+    "Segments",
     "Stage",
     "State",
     "UnknownEntityError",

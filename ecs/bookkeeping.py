@@ -1,11 +1,12 @@
 """The compiled bookkeeping of a batch of changes: ids looked up, rows freed and filled, table
 entries removed and put.
 
-Each kernel does in one call what :mod:`motes.ecs.store` and :mod:`motes.ecs.tables` once did in
-a dozen or two numpy calls, so that a changing frame costs a few microseconds of fixed work and
-then what changed (a numpy call on a hundred rows costs about as much as the work on them). They
-write exactly what those numpy calls wrote, in the same order, so nothing of a world's layout
-(which row a particle gets, which slot an entry takes) and no bit of its state differs.
+Each kernel does in one call what :mod:`motes.ecs.particle_store` and :mod:`motes.ecs.tables`
+once did in a dozen or two numpy calls, so that a changing frame costs a few microseconds of
+fixed work and then what changed (a numpy call on a hundred rows costs about as much as the work
+on them). They write exactly what those numpy calls wrote, in the same order, so nothing of a
+world's layout (which row a particle gets, which slot an entry takes) and no bit of its state
+differs.
 
 Arrays are the store's and the tables' own (not views of the rows in use); callers grow them
 first, so no kernel allocates more than its result.
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# The kinds of id, as in motes.ecs.store (kept here as literals numba folds; store imports
+# The kinds of id, as in motes.ecs.particle_store (kept here as literals numba folds; store imports
 # this module, not the other way round).
 _GONE, _PARTICLE, _PENDING, _PENDING_PARTICLE = 0, 1, 4, 6
 

@@ -40,7 +40,7 @@ class ParticleSpawn:
 
 
 @dataclass
-class Single:
+class SingleSpawn:
     """One particle from ``spawn``, as plain values until the queue is applied."""
 
     entity: int
@@ -54,7 +54,7 @@ class Single:
 
 
 @dataclass
-class LinkSpawn:
+class SpringSpawn:
     """Springs to make: ids int64 (s,), ends ``a``/``b`` (particle ids), checked columns."""
 
     ids: np.ndarray
@@ -71,9 +71,9 @@ class Changes:
 
     despawns: list[int] = field(default_factory=list)
     despawn_arrays: list[np.ndarray] = field(default_factory=list)
-    spawns: list[ParticleSpawn | Single | tuple[int, list[Any]]] = field(default_factory=list)
+    spawns: list[ParticleSpawn | SingleSpawn | tuple[int, list[Any]]] = field(default_factory=list)
     edits: list[tuple[str, int, Any]] = field(default_factory=list)
-    links: list[LinkSpawn] = field(default_factory=list)
+    springs: list[SpringSpawn] = field(default_factory=list)
     marked: int = 0
     """Ids marked as despawning in the id table (``Ids.marked``), so a second despawn of the
     same id fails at once; the world unmarks them when it applies the queue."""
@@ -83,7 +83,9 @@ class Changes:
     """Whether some queued despawn names a queued spawn (which is then dropped, not applied)."""
 
     def __bool__(self) -> bool:
-        return bool(self.despawns or self.despawn_arrays or self.spawns or self.edits or self.links)
+        return bool(
+            self.despawns or self.despawn_arrays or self.spawns or self.edits or self.springs
+        )
 
     def despawned_ids(self) -> np.ndarray:
         """Every queued despawn, sorted by id (each once: a second despawn fails when asked)."""
@@ -97,20 +99,20 @@ class Changes:
         self.despawn_arrays.clear()
         self.spawns.clear()
         self.edits.clear()
-        self.links.clear()
+        self.springs.clear()
         self.marked = 0
         self.others = False
         self.cancels = False
 
 
-def merged_links(batches: list[LinkSpawn]) -> LinkSpawn | None:
+def merged_springs(batches: list[SpringSpawn]) -> SpringSpawn | None:
     """Queued springs as one batch (their ids ascend across the batches), or None."""
     batches = [b for b in batches if b.ids.size]
     if not batches:
         return None
     if len(batches) == 1:
         return batches[0]
-    return LinkSpawn(
+    return SpringSpawn(
         np.concatenate([b.ids for b in batches]),
         np.concatenate([b.a for b in batches]),
         np.concatenate([b.b for b in batches]),
@@ -119,7 +121,7 @@ def merged_links(batches: list[LinkSpawn]) -> LinkSpawn | None:
     )
 
 
-def gather_singles(singles: list[Single]) -> ParticleSpawn:
+def gather_singles(singles: list[SingleSpawn]) -> ParticleSpawn:
     """Columns of consecutive single spawns that carry the same parameter component types."""
     n = len(singles)
     spawn = ParticleSpawn(
@@ -142,7 +144,7 @@ def gather_singles(singles: list[Single]) -> ParticleSpawn:
     return spawn
 
 
-def _parameter(single: Single, kind: type) -> Any:
+def _parameter(single: SingleSpawn, kind: type) -> Any:
     for parameter in single.parameters:
         if type(parameter) is kind:
             return parameter

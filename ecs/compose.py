@@ -32,13 +32,13 @@ from motes.components import (
 )
 from motes.components.base import Field, Parameters
 from motes.ecs.bookkeeping import mark_despawns
-from motes.ecs.changes import Changes, LinkSpawn, ParticleSpawn, Single
+from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, SpringSpawn
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.pages import small_pages
-from motes.ecs.store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE, QUEUED
+from motes.ecs.particle_store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE, QUEUED
 
 if TYPE_CHECKING:
-    from motes.ecs.structure import Structure
+    from motes.ecs.entities import Entities
 
 C = TypeVar("C")
 
@@ -53,10 +53,10 @@ VELOCITY_FIELD = Field(np.float64, shape=(3,), unit="m/s", default=0.0)
 
 
 class Composing:
-    """The composing half of :class:`motes.ecs.World` (it needs ``_structure``, ``_changes``,
+    """The composing half of :class:`motes.ecs.World` (it needs ``_entities``, ``_changes``,
     ``_flush`` and ``_stepping``)."""
 
-    _structure: Structure
+    _entities: Entities
     _changes: Changes
     _stepping: bool
 
@@ -76,7 +76,7 @@ class Composing:
         """
         single = _particle(components)
         if single is not None:  # a particle: its values kept as they are until applied
-            single.entity = self._structure.store.ids.allocate_one(PENDING_PARTICLE)
+            single.entity = self._entities.store.ids.allocate_one(PENDING_PARTICLE)
             self._changes.spawns.append(single)
             return single.entity
         kinds = [type(c) for c in components]
@@ -86,7 +86,7 @@ class Composing:
         for bond in components:
             if isinstance(bond, Rod | Cable):
                 self._check_bond(bond)
-        entity = int(self._structure.store.ids.allocate(1, PENDING)[0])
+        entity = int(self._entities.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
         self._changes.others = True
         return entity
@@ -193,7 +193,7 @@ class Composing:
             if len(names) != n:
                 raise ValueError(f"names: expected {n}, got {len(names)}")
             texts = [str(name) for name in names]
-        table = self._structure.store.ids
+        table = self._entities.store.ids
         if ids is None:
             made = table.allocate(n, PENDING_PARTICLE)
         else:
@@ -206,12 +206,12 @@ class Composing:
         """Make ``next_id`` the next id handed out (for a restart, which must give its entities
         the ids of the run it restarts); the ids passed over can be given once, by
         ``spawn_particles(..., ids=...)``."""
-        self._structure.store.ids.skip_to(int(next_id))
+        self._entities.store.ids.skip_to(int(next_id))
 
     def despawn(self, entity: int) -> None:
         """Despawn ``entity``; a particle takes the springs attached to it along."""
         kind = self._check_alive(entity, "despawn")
-        self._structure.store.ids.marked[int(entity)] = 1
+        self._entities.store.ids.marked[int(entity)] = 1
         self._changes.marked += 1
         self._changes.cancels |= kind in QUEUED
         self._changes.despawns.append(int(entity))
@@ -219,7 +219,7 @@ class Composing:
     def despawn_many(self, ids: Any) -> None:
         """Despawn every entity of ``ids`` (int (K,), unique); as many :meth:`despawn` calls."""
         ids = np.asarray(ids, dtype=np.int64).reshape(-1)
-        table = self._structure.store.ids
+        table = self._entities.store.ids
         bad, queued = mark_despawns(ids, table.kind, table.next_id, table.marked)
         if bad >= 0:
             raise UnknownEntityError(int(ids[bad]), "despawn")
@@ -341,12 +341,12 @@ class Composing:
             position = self.positions_of(a), self.positions_of(b)  # type: ignore[attr-defined]
             values = {**values, "rest_length": _distances(*position)}
         columns = Spring.columns(a.shape[0], {**values, "a": a, "b": b})
-        ids = self._structure.store.ids.allocate(a.shape[0], PENDING)
-        links = LinkSpawn(
+        ids = self._entities.store.ids.allocate(a.shape[0], PENDING)
+        links = SpringSpawn(
             ids, a, b, {k: columns[k] for k in ("stiffness", "rest_length", "bungee")}
         )
         links.bind = [(int(ids[0]), obj) for obj in bind]
-        self._changes.links.append(links)
+        self._changes.springs.append(links)
         return ids
 
     # --- planes, rods and cables ---------------------------------------------------------------
@@ -416,7 +416,7 @@ class Composing:
         bad = ~self._particles_or_pending(ends)
         if bad.any():
             raise UnknownEntityError(int(ends[np.flatnonzero(bad)[0]]), f"a {bond.kind}'s end")
-        store = self._structure.store
+        store = self._entities.store
         known = store.ids.kinds(ends) == PARTICLE
         if known.all():
             immovable = store.inverse_mass[store.ids.index[ends]] == 0.0
@@ -428,21 +428,21 @@ class Composing:
     # --- checks -------------------------------------------------------------------------------
 
     def _check_alive(self, entity: int, what: str) -> int:
-        kind = self._structure.kind(int(entity))
-        if kind == GONE or self._structure.store.ids.marked[int(entity)]:
+        kind = self._entities.kind(int(entity))
+        if kind == GONE or self._entities.store.ids.marked[int(entity)]:
             raise UnknownEntityError(int(entity), what)
         return kind
 
     def _particles_or_pending(self, ids: np.ndarray) -> np.ndarray:
         """Whether each id is a particle or a particle queued for spawning, and not despawning."""
-        kinds = self._structure.store.ids.kinds(ids)
+        kinds = self._entities.store.ids.kinds(ids)
         ok = (kinds == PARTICLE) | (kinds == PENDING_PARTICLE)
         if self._changes.marked:  # ok ids are in the table's range
-            ok[ok] = self._structure.store.ids.marked[ids[ok]] == 0
+            ok[ok] = self._entities.store.ids.marked[ids[ok]] == 0
         return ok
 
 
-def _particle(components: Sequence[Any]) -> Single | None:
+def _particle(components: Sequence[Any]) -> SingleSpawn | None:
     """A particle's spawn (id still 0) from ``spawn``'s components, or None if they hold no
     :class:`Position` or no :class:`Mass` (then they are no particle)."""
     position = velocity = mass = None
@@ -471,7 +471,7 @@ def _particle(components: Sequence[Any]) -> Single | None:
             others.append(component)
     if position is None or mass is None:
         return None
-    return Single(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
+    return SingleSpawn(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
                   mass, parameters, name, others, bind)  # fmt: skip
 
 

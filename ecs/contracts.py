@@ -15,9 +15,9 @@ from typing import Any, ClassVar, Protocol, TypeVar
 import numpy as np
 
 from motes.components.base import Parameters
+from motes.ecs.columns import Columns, State
 from motes.ecs.schedule import Stage
-from motes.ecs.storage import Columns, State
-from motes.ecs.tables import LinkTable, RowTable
+from motes.ecs.tables import RowTable, SpringTable
 
 C = TypeVar("C")
 
@@ -56,7 +56,7 @@ class WorldView(Protocol):
         ...
 
     @property
-    def links(self) -> LinkTable:
+    def springs(self) -> SpringTable:
         """The springs' table."""
         ...
 
@@ -107,12 +107,12 @@ class WorldView(Protocol):
 
 
 @dataclass(frozen=True)
-class Links:
-    """Straight links a force model draws in a recording: springs, anchors.
+class Segments:
+    """Straight segments a force model draws in a recording: springs, anchors.
 
     ``start_rows``: int64 (L,), the particle at one end. ``end_rows``: int64 (L,), the particle at
-    the other end, or None when every link ends at a fixed point of ``points`` (float64 (L, 3),
-    m). ``rest_length``: float64 (L,), m, from which the drawing computes the strain. Links are
+    the other end, or None when every segment ends at a fixed point of ``points`` (float64 (L, 3),
+    m). ``rest_length``: float64 (L,), m, from which the drawing computes the strain. Segments are
     listed in entity-id order.
     """
 
@@ -206,11 +206,11 @@ class ForceModel:
         """
         return None
 
-    def links(self) -> Links | None:
-        """The straight links this model draws in a recording, or None (the default)."""
+    def segments(self) -> Segments | None:
+        """The straight segments this model draws in a recording, or None (the default)."""
         return None
 
-    def prime(self) -> None:
+    def load_kernels(self) -> None:
         """Load every kernel a step may call now, not inside a step. Default: nothing."""
 
 
@@ -274,8 +274,8 @@ class Integrator:
     def describe(self) -> str:
         return self.summary
 
-    def prime(self) -> None:
-        """Load the kernels of both ways of running row halves (see :mod:`motes.ecs.halves`), so
+    def load_kernels(self) -> None:
+        """Load the kernels of both ways of running row halves (see :mod:`motes.ecs.parallel`), so
         that the governor's first switch does not load one inside a step. Default: nothing."""
 
     def forces_at_start(self, columns: Columns, forces: ForceEvaluator) -> bool:

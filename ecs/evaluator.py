@@ -3,7 +3,7 @@
 Integrators call it at the states they need (RK4's stages, Verlet's end of step); the world calls
 it once a step at the current state. It counts its evaluations, folds the constant forces
 (uniform gravity) into the clear stage, and decides whether a world's per-row passes may run in
-row halves on two threads (see :mod:`motes.ecs.halves`).
+row halves on two threads (see :mod:`motes.ecs.parallel`).
 """
 
 from __future__ import annotations
@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from motes.ecs.columns import State
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
-from motes.ecs.storage import State
+from motes.ecs.parallel import PARALLEL_MIN_PARTICLES, copy_parallel, threads_pay, zero_parallel
 
 
 class Evaluator:
@@ -41,16 +41,16 @@ class Evaluator:
         only_zeroing = all(getattr(s, "zeroes_forces", False) for s in clear_systems)
         self.start_from_base = self.base is not None and only_zeroing
         split = count >= PARALLEL_MIN_PARTICLES or any(
-            getattr(m, "row_halves", False) for m in models
+            getattr(m, "splits_rows", False) for m in models
         )
-        self.row_halves = split and threads_pay()
+        self.splits_rows = split and threads_pay()
         """Whether the per-row passes of a step may run in halves on two threads (see
-        :mod:`motes.ecs.halves`); then ``governor`` chooses, window by window, whether they do. A
+        :mod:`motes.ecs.parallel`); then ``governor`` chooses, window by window, whether they do. A
         world hands its governor on from one rebuild to the next, so what it learnt and a pin
         last."""
-        self.governor = (governor or ThreadGovernor()) if self.row_halves else None
+        self.governor = (governor or ThreadGovernor()) if self.splits_rows else None
         for model in models:
-            if getattr(model, "row_halves", False):
+            if getattr(model, "splits_rows", False):
                 model.governor = self.governor
         self.only_zeroing = only_zeroing
         self.evaluations = 0
@@ -73,12 +73,12 @@ class Evaluator:
         if self.start_from_base:
             assert self.base is not None
             if threads:
-                copy_halves(self.base, out)
+                copy_parallel(self.base, out)
             else:
                 np.copyto(out, self.base)
             return
         if threads and self.only_zeroing:
-            zero_halves(out)
+            zero_parallel(out)
         else:
             for system in self.clear_systems:
                 system.clear(out)

@@ -1,6 +1,6 @@
 """The thread governor: one or two threads for a world's row halves, by the clock.
 
-See :mod:`motes.ecs.halves` for what the halves are and why either way gives the same bits.
+See :mod:`motes.ecs.parallel` for what the halves are and why either way gives the same bits.
 """
 
 from __future__ import annotations

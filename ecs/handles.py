@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from motes.ecs.errors import UnknownEntityError
-from motes.ecs.store import LINK, PARTICLE, ParticleStore
-from motes.ecs.tables import LinkTable, RowTable
+from motes.ecs.particle_store import PARTICLE, SPRING, ParticleStore
+from motes.ecs.tables import RowTable, SpringTable
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -26,10 +26,10 @@ def particle_row(store: ParticleStore, entity: int) -> int:
     return int(ids.index[entity])
 
 
-def link_slot(store: ParticleStore, entity: int) -> int:
+def spring_slot_of(store: ParticleStore, entity: int) -> int:
     """The slot of spring ``entity`` now; :class:`UnknownEntityError` if it is none."""
     ids = store.ids
-    if not 0 < entity < ids.next_id or ids.kind[entity] != LINK:
+    if not 0 < entity < ids.next_id or ids.kind[entity] != SPRING:
         raise UnknownEntityError(entity, "not a spring")
     return int(ids.index[entity])
 
@@ -86,22 +86,22 @@ class TableBinding:
         self.table.set(self._row(), field, value)
 
 
-class LinkBinding:
-    """A spring's slot of the :class:`LinkTable`; its ends read as particle entities."""
+class SpringBinding:
+    """A spring's slot of the :class:`SpringTable`; its ends read as particle entities."""
 
-    __slots__ = ("entity", "links", "store")
+    __slots__ = ("entity", "store", "table")
 
-    def __init__(self, store: ParticleStore, links: LinkTable, entity: int) -> None:
-        self.store, self.links, self.entity = store, links, entity
+    def __init__(self, store: ParticleStore, table: SpringTable, entity: int) -> None:
+        self.store, self.table, self.entity = store, table, entity
 
     def get(self, field: str) -> Any:
-        slot = link_slot(self.store, self.entity)
+        slot = spring_slot_of(self.store, self.entity)
         if field in ("a", "b"):
-            return self.store.row_entity[self.links.get(slot, field)]
-        return self.links.get(slot, field)
+            return self.store.row_entity[self.table.get(slot, field)]
+        return self.table.get(slot, field)
 
     def set(self, field: str, value: Any) -> None:
-        slot = link_slot(self.store, self.entity)
+        slot = spring_slot_of(self.store, self.entity)
         if field in ("a", "b"):
             raise ValueError("a spring's ends cannot change: despawn it and connect another")
-        self.links.set(slot, field, value)
+        self.table.set(slot, field, value)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from motes.ecs.storage import State
+from motes.ecs.columns import State
 
 
 @dataclass

@@ -5,7 +5,7 @@
   Adding appends, removing moves the last entry into the hole (so a change costs what changed);
   every particle has at most one entry, and each model adds one term per entry, so the order of
   the slots never changes a bit of the result.
-- :class:`LinkTable` holds springs, whose order matters: each particle sums its springs in
+- :class:`SpringTable` holds springs, whose order matters: each particle sums its springs in
   entity-id order. Springs are appended (ids only grow) and removed by tombstone; a stable
   compaction drops the tombstones when they outnumber the live springs. A list per particle row
   (head, next) names its springs in id order: what despawning a particle takes with it, and
@@ -193,7 +193,7 @@ class RowTable:
         self.version += 1
 
 
-class LinkTable:
+class SpringTable:
     """Springs in entity-id order: per slot ``a`` and ``b`` (particle rows), ``stiffness``,
     ``rest_length``, ``bungee``, ``alive`` and ``entity``, in slots [0, :attr:`count`)
     including tombstones; per particle row, ``head`` and ``tail`` of the list of its springs'

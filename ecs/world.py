@@ -1,6 +1,6 @@
 """The world: a particle store, its model tables and the systems that step it.
 
-motes owns its particles' rows (:mod:`motes.ecs.store`) and their parameters' tables
+motes owns its particles' rows (:mod:`motes.ecs.particle_store`) and their parameters' tables
 (:mod:`motes.ecs.tables`); other components live in an esper world. A structural change costs
 what changed: it is queued (:mod:`motes.ecs.changes`), applied in one batch at the frame
 boundary, and only the rows and entries it names are written. The per-frame work runs on the
@@ -31,21 +31,21 @@ from motes.components import (
     Velocity,
 )
 from motes.components.base import Parameters, vector3
-from motes.ecs.changes import Changes, ParticleSpawn, Single, gather_singles, merged_links
+from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, gather_singles, merged_springs
+from motes.ecs.columns import Columns, State
 from motes.ecs.compose import Composing
 from motes.ecs.contracts import ForceModel, Integrator
+from motes.ecs.entities import STATE_COLUMNS, BatchEffects, Entities
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.handles import link_slot, particle_row
+from motes.ecs.handles import particle_row, spring_slot_of
 from motes.ecs.pages import small_pages
+from motes.ecs.particle_store import GONE, OTHER, PARTICLE, QUEUED, SPRING
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
-from motes.ecs.storage import Columns, State
-from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, QUEUED
-from motes.ecs.structure import STATE_COLUMNS, Structure, Touched
-from motes.ecs.tables import LinkTable, RowTable
+from motes.ecs.tables import RowTable, SpringTable
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.807)
 """m/s^2, z up."""
@@ -77,7 +77,7 @@ class World(Composing):
         softening: float = 0.0,
         contacts: ContactSettings | None = None,
     ) -> None:
-        self._structure = Structure()
+        self._entities = Entities()
         self._changes = Changes()
         self._stepping = False
         self._user_systems: list[Any] = []
@@ -113,7 +113,7 @@ class World(Composing):
         """The dt of the latest step, s."""
         self.state_check: tuple[int, int] | None = None
         """(row, 0 position / 1 velocity) of the first bad value the integrator saw, (-1, -1)."""
-        weakref.finalize(self, _forget_esper_world, self._structure.esper_name)
+        weakref.finalize(self, _forget_esper_world, self._entities.esper_name)
 
     # --- settings that change the model --------------------------------------------------------
 
@@ -207,7 +207,7 @@ class World(Composing):
     def columns(self) -> Columns:
         """Views of the rows in use (holes included) after the pending changes are applied."""
         self._ensure_built()
-        return self._structure.store.columns
+        return self._entities.store.columns
 
     @property
     def state(self) -> State:
@@ -218,7 +218,7 @@ class World(Composing):
     def entity_ids(self) -> np.ndarray:
         """The live particles' ids, int64 (N,), ascending (a copy)."""
         self._flush()
-        store = self._structure.store
+        store = self._entities.store
         return store.row_entity[store.live_rows()].copy()
 
     particles = entity_ids
@@ -237,7 +237,7 @@ class World(Composing):
 
     def _in_id_order(self, column: str) -> np.ndarray:
         self._flush()
-        store = self._structure.store
+        store = self._entities.store
         array = getattr(store, column)
         if store.in_id_order():
             return array[: store.rows]
@@ -248,19 +248,19 @@ class World(Composing):
     def live_rows(self) -> np.ndarray:
         """The rows of the live particles in :attr:`entity_ids` order, int64 (N,)."""
         self._flush()
-        return self._structure.store.live_rows()
+        return self._entities.store.live_rows()
 
     @property
     def next_id(self) -> int:
         """The id the next entity will get (ids only grow)."""
-        return self._structure.store.ids.next_id
+        return self._entities.store.ids.next_id
 
     def rows(self, ids: Any) -> np.ndarray:
         """The store rows of particles ``ids`` (int64, same shape), for indexing
         :attr:`columns`; :class:`UnknownEntityError` names an id that is no particle."""
         self._flush()
         ids = np.asarray(ids, dtype=np.int64)
-        store = self._structure.store
+        store = self._entities.store
         bad = store.ids.kinds(ids.reshape(-1)) != PARTICLE
         if bad.any():
             raise UnknownEntityError(int(ids.reshape(-1)[np.flatnonzero(bad)[0]]), "not a particle")
@@ -268,12 +268,12 @@ class World(Composing):
 
     def positions_of(self, ids: Any) -> np.ndarray:
         """Positions (m) of particles ``ids``, float64 (K, 3), a copy."""
-        return self._structure.store.position[self.rows(ids)]
+        return self._entities.store.position[self.rows(ids)]
 
     def particle_count(self) -> int:
         """Number of live particles N."""
         self._flush()
-        return self._structure.store.live
+        return self._entities.store.live
 
     def component(self, entity: int, component_type: type[C]) -> C:
         """The ``component_type`` component of ``entity``: a live view of the world's data.
@@ -282,56 +282,56 @@ class World(Composing):
         such component.
         """
         self._flush()
-        kind = self._structure.kind(int(entity))
+        kind = self._entities.kind(int(entity))
         if kind == GONE or kind in QUEUED:
             raise UnknownEntityError(int(entity), "component")
         if not self.has(entity, component_type):
             raise KeyError(f"entity {entity} has no {component_type.__name__} component")
-        structure = self._structure
+        entities = self._entities
         if kind == PARTICLE and component_type is Name:
-            return Name(structure.names[int(entity)])  # type: ignore[return-value,unused-ignore]
+            return Name(entities.names[int(entity)])  # type: ignore[return-value,unused-ignore]
         if (
             kind == PARTICLE
             and (
                 component_type in STATE_COLUMNS
                 or component_type is Mass
-                or component_type in structure.tables
+                or component_type in entities.tables
             )
-        ) or kind == LINK:
-            return structure.handle(int(entity), component_type)  # type: ignore[no-any-return,unused-ignore]
-        esper_id = structure.esper_id(int(entity))
+        ) or kind == SPRING:
+            return entities.handle(int(entity), component_type)  # type: ignore[no-any-return,unused-ignore]
+        esper_id = entities.esper_id(int(entity))
         assert esper_id is not None  # has() said so
-        with structure.in_esper():
+        with entities.in_esper():
             found = esper.component_for_entity(esper_id, component_type)
         return found  # type: ignore[no-any-return,unused-ignore]
 
     def has(self, entity: int, component_type: type) -> bool:
         """Whether ``entity`` has a component of ``component_type``."""
         self._flush()
-        structure = self._structure
-        kind = structure.kind(int(entity))
+        entities = self._entities
+        kind = entities.kind(int(entity))
         if kind == PARTICLE:
             if component_type in STATE_COLUMNS or component_type is Mass:
                 return True
             if component_type is Name:
-                return int(entity) in structure.names
-            table = structure.tables.get(component_type)
+                return int(entity) in entities.names
+            table = entities.tables.get(component_type)
             if table is not None:
-                return table.has(structure.row(int(entity)))
-        if kind == LINK:
+                return table.has(entities.row(int(entity)))
+        if kind == SPRING:
             return component_type is Spring
-        esper_id = structure.esper_id(int(entity))
+        esper_id = entities.esper_id(int(entity))
         if esper_id is None:
             return False
-        with structure.in_esper():
+        with entities.in_esper():
             return esper.has_component(esper_id, component_type)
 
     def name(self, entity: int) -> str | None:
         """The text of ``entity``'s :class:`Name`, or None when it has none."""
-        name = self._structure.names.get(int(entity))
-        if name is None and self._structure.kind(int(entity)) == OTHER:
-            esper_id = self._structure.esper_id(int(entity))
-            with self._structure.in_esper():
+        name = self._entities.names.get(int(entity))
+        if name is None and self._entities.kind(int(entity)) == OTHER:
+            esper_id = self._entities.esper_id(int(entity))
+            with self._entities.in_esper():
                 found = esper.try_component(esper_id, Name) if esper_id is not None else None
             name = found.text if found is not None else None
         return name
@@ -344,65 +344,65 @@ class World(Composing):
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
         """(entity, component) pairs for ``component_type``, sorted by entity id."""
         self._flush()
-        structure = self._structure
+        entities = self._entities
         if component_type in STATE_COLUMNS or component_type is Mass:
             ids = self.entity_ids.tolist()
         elif component_type is Spring:
-            links = structure.links
-            ids = links.entities[links.alive].tolist()
+            springs = entities.springs
+            ids = springs.entities[springs.alive].tolist()
         elif component_type is Name:
-            ids = sorted(structure.names)
-        elif component_type in structure.tables:
-            ids = sorted(structure.tables[component_type].entities.tolist())
+            ids = sorted(entities.names)
+        elif component_type in entities.tables:
+            ids = sorted(entities.tables[component_type].entities.tolist())
         else:
-            with structure.in_esper():
+            with entities.in_esper():
                 found = esper.get_component(component_type)
-            pairs = [(structure.motes_id(e), c) for e, c in found]
+            pairs = [(entities.motes_id(e), c) for e, c in found]
             return sorted(pairs, key=lambda pair: pair[0])
         return [(entity, self.component(entity, component_type)) for entity in ids]
 
     def parameter_types(self) -> list[type]:
         """The per-particle parameter component types some live particle has (their tables)."""
         self._flush()
-        return [kind for kind, table in self._structure.tables.items() if table.count]
+        return [kind for kind, table in self._entities.tables.items() if table.count]
 
     def esper_components(self) -> list[tuple[int, tuple[Any, ...]]]:
         """(entity, components) of every entity whose components live in esper (entities that
         are neither particles nor springs, and particles' user components), by id."""
         self._flush()
-        structure = self._structure
-        with structure.in_esper():
+        entities = self._entities
+        with entities.in_esper():
             found: list[tuple[int, tuple[Any, ...]]] = [
-                (structure.motes_id(e), tuple(esper.components_for_entity(e)))
-                for e in structure.esper_entities()
+                (entities.motes_id(e), tuple(esper.components_for_entity(e)))
+                for e in entities.esper_entities()
             ]
         return sorted(found, key=lambda pair: pair[0])
 
     def table(self, component_type: type[Parameters]) -> RowTable:
         """The table of a per-particle parameter component type (for systems)."""
-        return self._structure.table(component_type)
+        return self._entities.table(component_type)
 
     @property
-    def links(self) -> LinkTable:
+    def springs(self) -> SpringTable:
         """The springs' table (for systems)."""
-        return self._structure.links
+        return self._entities.springs
 
     @property
     def mass_version(self) -> int:
         """A count that moves whenever any particle's mass is written (for models)."""
-        return self._structure.store.mass_version
+        return self._entities.store.mass_version
 
     @property
     def constraint_version(self) -> int:
         """A count that moves whenever a plane, rod or cable is added or removed (for systems
         that cache what they gather of them)."""
         self._flush()
-        return self._structure.constraint_version
+        return self._entities.constraint_version
 
     @property
     def born(self) -> np.ndarray:
         """Per row in use, the simulated time (s) at which its particle was spawned."""
-        store = self._structure.store
+        store = self._entities.store
         return store.born[: store.rows]
 
     @property
@@ -432,7 +432,7 @@ class World(Composing):
     def built_columns(self) -> Columns:
         """The columns of the structure the step under way began with: for systems that run
         inside a step; elsewhere use :attr:`columns`."""
-        return self._structure.store.columns
+        return self._entities.store.columns
 
     # --- stepping ------------------------------------------------------------------------------
 
@@ -449,7 +449,7 @@ class World(Composing):
         """Advance by ``dt`` seconds: clear, force, integrate, then apply the structural changes
         the step made (lifetimes, emitters, systems), then record."""
         self._ensure_built()
-        columns, forces, integrator = self._structure.store.columns, self._forces, self._integrator
+        columns, forces, integrator = self._entities.store.columns, self._forces, self._integrator
         assert forces is not None and integrator is not None
         self._stepping = True
         try:
@@ -523,7 +523,7 @@ class World(Composing):
         return self._accumulated / step
 
     def _keep_previous(self) -> None:
-        store = self._structure.store
+        store = self._entities.store
         self._flush()
         self._previous = (
             store.position[: store.rows].copy(),
@@ -535,7 +535,7 @@ class World(Composing):
         :attr:`entity_ids` order: (1 - alpha) of the previous step's plus alpha of the last
         one's, for the particles that existed at both (new ones are drawn where they are)."""
         self._flush()
-        store = self._structure.store
+        store = self._entities.store
         rows = store.live_rows()
         now = store.position[rows]
         if self._previous is None:
@@ -644,16 +644,16 @@ class World(Composing):
 
     def _flush(self) -> None:
         """Apply the queued changes (not during a step: then at its end)."""
-        edits = self._structure.mass_changed
+        edits = self._entities.mass_changed
         if self._stepping or not (self._changes or edits):
             return
-        touched = Touched()
+        touched = BatchEffects()
         if edits:
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
-        changes, structure = self._changes, self._structure
+        changes, entities = self._changes, self._entities
         batches = None  # the spawns as batches, made once (nothing below changes them then)
-        if not (changes.cancels or changes.edits or changes.links or changes.others):
+        if not (changes.cancels or changes.edits or changes.springs or changes.others):
             batches = _batches(changes.spawns)
             if len(batches) == 1:  # a churning frame's: particles out, particles in, no more
                 out = changes.despawn_arrays
@@ -661,51 +661,51 @@ class World(Composing):
                     gone = changes.despawned_ids()
                 else:
                     gone = out[0] if out else _NONE
-                if structure.churn(gone, batches[0], self.time, touched):
+                if entities.churn(gone, batches[0], self.time, touched):
                     self._applied(touched)
                     return
         despawned = changes.despawned_ids()
-        structure.store.ids.marked[despawned] = 0
+        entities.store.ids.marked[despawned] = 0
         if changes.cancels:
-            queued = structure.store.ids.pending(despawned)
+            queued = entities.store.ids.pending(despawned)
             self._cancel(despawned[queued])
-            structure.despawn(despawned[~queued], touched)
+            entities.despawn(despawned[~queued], touched)
         else:
-            structure.despawn(despawned, touched)
-        if changes.links:
-            self._drop_links_to(despawned)
+            entities.despawn(despawned, touched)
+        if changes.springs:
+            self._drop_springs_to(despawned)
         self._drop_bonds_to(despawned)
         for batch in _batches(changes.spawns) if batches is None else batches:
             if isinstance(batch, ParticleSpawn):
-                structure.spawn(batch, self.time, touched)
+                entities.spawn(batch, self.time, touched)
             else:
                 entity, components = batch
-                structure.spawn_other(entity, components, touched)
+                entities.spawn_other(entity, components, touched)
         for action, entity, component in changes.edits:
             if action == "add_many":
                 ids, kind, values = component
-                structure.add_many(ids, kind, values, touched)
+                entities.add_many(ids, kind, values, touched)
                 continue
-            if structure.kind(entity) == GONE:
+            if entities.kind(entity) == GONE:
                 continue  # despawned in this batch
             if action == "add":
-                structure.add_component(entity, component, touched)
+                entities.add_component(entity, component, touched)
             else:
-                structure.remove_component(entity, component, touched)
-        links = merged_links(changes.links)
-        if links is not None:
-            structure.connect(links)
+                entities.remove_component(entity, component, touched)
+        springs = merged_springs(changes.springs)
+        if springs is not None:
+            entities.connect(springs)
         self._applied(touched)
 
-    def _applied(self, touched: Touched) -> None:
+    def _applied(self, touched: BatchEffects) -> None:
         """The end of a batch: empty the queue, compact if holes abound, update the model."""
-        structure = self._structure
+        entities = self._entities
         self._changes.clear()
         self.version += 1
-        if structure.store.wants_compaction():
-            structure.compact(touched)
-        if structure.links.wants_compaction():
-            structure.compact_links()
+        if entities.store.wants_compaction():
+            entities.compact(touched)
+        if entities.springs.wants_compaction():
+            entities.compact_springs()
         self._touched(touched)
 
     def _cancel(self, ids: np.ndarray) -> None:
@@ -715,7 +715,7 @@ class World(Composing):
         gone = set(ids.tolist())
         kept: list[Any] = []
         for item in self._changes.spawns:
-            if isinstance(item, Single):
+            if isinstance(item, SingleSpawn):
                 if item.entity not in gone:
                     kept.append(item)
             elif isinstance(item, ParticleSpawn):
@@ -724,28 +724,28 @@ class World(Composing):
             elif item[0] not in gone:
                 kept.append(item)
         self._changes.spawns[:] = kept
-        for links in self._changes.links:
-            keep = ~np.isin(links.ids, ids)
-            links.ids, links.a, links.b = links.ids[keep], links.a[keep], links.b[keep]
-            links.values = {k: v[keep] for k, v in links.values.items()}
-        self._structure.store.ids.kind[ids] = GONE
+        for springs in self._changes.springs:
+            keep = ~np.isin(springs.ids, ids)
+            springs.ids, springs.a, springs.b = springs.ids[keep], springs.a[keep], springs.b[keep]
+            springs.values = {k: v[keep] for k, v in springs.values.items()}
+        self._entities.store.ids.kind[ids] = GONE
 
-    def _drop_links_to(self, ids: np.ndarray) -> None:
+    def _drop_springs_to(self, ids: np.ndarray) -> None:
         """Drop queued springs with an end in ``ids``: a despawned particle takes its springs
         along, those asked for before its despawn in the same batch too."""
         if not ids.size:
             return
-        for links in self._changes.links:
-            keep = ~(np.isin(links.a, ids) | np.isin(links.b, ids))
+        for springs in self._changes.springs:
+            keep = ~(np.isin(springs.a, ids) | np.isin(springs.b, ids))
             if keep.all():
                 continue
-            dropped = links.ids[~keep]
-            self._structure.store.ids.kind[dropped] = GONE
-            links.ids, links.a, links.b = links.ids[keep], links.a[keep], links.b[keep]
-            links.values = {k: v[keep] for k, v in links.values.items()}
+            dropped = springs.ids[~keep]
+            self._entities.store.ids.kind[dropped] = GONE
+            springs.ids, springs.a, springs.b = springs.ids[keep], springs.a[keep], springs.b[keep]
+            springs.values = {k: v[keep] for k, v in springs.values.items()}
 
     def _drop_bonds_to(self, ids: np.ndarray) -> None:
-        """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_links_to`)."""
+        """Drop queued rods and cables with an end in ``ids`` (as :meth:`_drop_springs_to`)."""
         spawns = self._changes.spawns
         if not ids.size or not self._changes.others:
             return
@@ -755,18 +755,18 @@ class World(Composing):
             if isinstance(item, tuple) and any(
                 isinstance(c, Rod | Cable) and gone.intersection(c.ends()) for c in item[1]
             ):
-                self._structure.store.ids.kind[item[0]] = GONE
+                self._entities.store.ids.kind[item[0]] = GONE
                 continue
             kept.append(item)
         spawns[:] = kept
 
     def _compact_now(self) -> None:
         self.version += 1
-        touched = Touched()
-        self._structure.compact(touched)
+        touched = BatchEffects()
+        self._entities.compact(touched)
         self._touched(touched)
 
-    def _touched(self, touched: Touched) -> None:
+    def _touched(self, touched: BatchEffects) -> None:
         """Tell the model what a batch changed: wire again, or just refresh the rows."""
         if touched.kinds or touched.grew or touched.moved is not None:
             self._layout_dirty = True
@@ -795,7 +795,7 @@ class World(Composing):
 
     def _wire_now(self) -> None:
         self._layout_dirty = False
-        store = self._structure.store
+        store = self._entities.store
         columns = store.columns
         if self._integrator is None or self._integrator_rows != columns.count:
             self._integrator = integrator_class(self.integrator)(columns.count)
@@ -829,8 +829,8 @@ class World(Composing):
         if self._forces.governor is not None:
             self._governor = self._forces.governor
             for system in (*self._forces.models, self._integrator):
-                if hasattr(system, "prime"):
-                    system.prime()
+                if hasattr(system, "load_kernels"):
+                    system.load_kernels()
         integrate = schedule.stage(Stage.INTEGRATE)
         self._post_step = [s for s in integrate if s is not self._integrator]
         self._post_step_keeps_finite = all(
@@ -857,17 +857,17 @@ class World(Composing):
 
     def _esper(self) -> Any:
         """A context in which esper's current world is this world's (for its other entities)."""
-        return self._structure.in_esper()
+        return self._entities.in_esper()
 
     def spring_slot(self, entity: int) -> int:
-        """The slot of spring ``entity`` in :attr:`links`."""
+        """The slot of spring ``entity`` in :attr:`springs`."""
         self._flush()
-        return link_slot(self._structure.store, int(entity))
+        return spring_slot_of(self._entities.store, int(entity))
 
     def particle_row(self, entity: int) -> int:
         """The row of particle ``entity`` in :attr:`columns`."""
         self._flush()
-        return particle_row(self._structure.store, int(entity))
+        return particle_row(self._entities.store, int(entity))
 
 
 _NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
@@ -877,10 +877,10 @@ def _batches(items: list[Any]) -> list[Any]:
     """Queued spawns as batches: runs of single spawns with the same parameter types become one
     :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
     out: list[Any] = []
-    run: list[Single] = []
+    run: list[SingleSpawn] = []
     kinds: set[type] = set()  # the parameter types of the run's singles
     for item in items:
-        if isinstance(item, Single):
+        if isinstance(item, SingleSpawn):
             mine = {type(p) for p in item.parameters}
             if run and kinds != mine:
                 out.append(gather_singles(run))

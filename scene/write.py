@@ -181,7 +181,7 @@ def _particles(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
 
 
 def _springs(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
-    links = world.links
+    links = world.springs
     alive = np.flatnonzero(links.alive)
     owner = world.columns.entity_ids
     stiffness = links.field("stiffness")[alive].tolist()

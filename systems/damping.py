@@ -10,9 +10,9 @@ import numpy as np
 from numba import njit
 
 from motes.components import Damping
+from motes.ecs.columns import Columns
 from motes.ecs.contracts import ForceEvaluator, PostStep, WorldView
 from motes.ecs.registry import register_system
-from motes.ecs.storage import Columns
 
 
 @njit(cache=True, nogil=True)

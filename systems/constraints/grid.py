@@ -422,7 +422,7 @@ def _search_part(t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x
 
 
 NO_CHANGES, RANKS, CHANGES = 0, 1, 2
-"""What :func:`prepare_halves` does for the kept list: nothing (the grid is searched afresh),
+"""What :func:`prepare_parallel` does for the kept list: nothing (the grid is searched afresh),
 the ranks a build keys its pairs by, or the change marks and the changed particles' pairs that
 a reuse merges (the ranks instead when the marks say build: see :func:`_changes`)."""
 
@@ -513,7 +513,7 @@ def _prepare_part(
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def prepare_halves(
+def prepare_parallel(
     plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
     sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
     v_int, corrected, cp, ci, counts, work,
@@ -534,12 +534,12 @@ def prepare_halves(
 
 
 @njit(cache=True, nogil=True)
-def prepare_in_turn(
+def prepare_serial(
     plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
     sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
     v_int, corrected, cp, ci, counts, work,
 ):  # fmt: skip
-    """:func:`prepare_halves` on one thread, part 0 then part 1: the same results."""
+    """:func:`prepare_parallel` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _prepare_part(
             t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
@@ -574,11 +574,11 @@ def _candidates_part(
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def candidates_halves(
+def candidates_parallel(
     x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
     sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
-    """The pair candidates in two parts on a thread each (after :func:`prepare_halves`).
+    """The pair candidates in two parts on a thread each (after :func:`prepare_parallel`).
 
     Part t searches the pairs met from side t's cells. raw_a, raw_b: int64 (2, cap) working
     space. counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see
@@ -594,11 +594,11 @@ def candidates_halves(
 
 
 @njit(cache=True, nogil=True)
-def candidates_in_turn(
+def candidates_serial(
     x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
     sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
 ):  # fmt: skip
-    """:func:`candidates_halves` on one thread, part 0 then part 1: the same results."""
+    """:func:`candidates_parallel` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _candidates_part(
             t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,

@@ -7,7 +7,7 @@ its own or in turn on one. The sides touch disjoint particles (see
 order either way and the results are the same bits.
 
 Arrays as in :mod:`~motes.systems.constraints.pairs`, :mod:`~motes.systems.constraints.planes`
-and :mod:`~motes.systems.constraints.links`; ``sides`` int64 (4,) holds (grid count M, first
+and :mod:`~motes.systems.constraints.bonds`; ``sides`` int64 (4,) holds (grid count M, first
 sorted index of side 1, point count P, first point of side 1): side h's particles are
 sorted_row[side's range] and points[side's range].
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motes.systems.constraints.links import sweep_links, velocity_links
+from motes.systems.constraints.bonds import sweep_links, velocity_links
 from motes.systems.constraints.pairs import sweep_pairs, velocity_pairs
 from motes.systems.constraints.planes import sweep_planes, velocity_planes
 
@@ -69,7 +69,7 @@ def _sweep_side(h, counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, 
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def sweep_halves(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
+def sweep_parallel(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
                  inverse_mass, radius, friction, normal, offset, plane_friction, la, lb, point,
                  length, is_cable, link_active, pair_active, plane_active, corrected, first,
                  last, dt):  # fmt: skip
@@ -89,11 +89,11 @@ def sweep_halves(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_
 
 
 @njit(cache=True, nogil=True)
-def sweep_in_turn(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
+def sweep_serial(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
                   inverse_mass, radius, friction, normal, offset, plane_friction, la, lb, point,
                   length, is_cable, link_active, pair_active, plane_active, corrected, first,
                   last, dt):  # fmt: skip
-    """:func:`sweep_halves` on one thread, side 0 then side 1: the same bits."""
+    """:func:`sweep_parallel` on one thread, side 0 then side 1: the same bits."""
     sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, link_active, corrected,
                 first)  # fmt: skip
     sweep_pairs(2, counts, pa, pb, x, x0, inverse_mass, radius, friction, pair_active,
@@ -123,7 +123,7 @@ def _velocity_side(h, counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass,
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def velocity_halves(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
+def velocity_parallel(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
                     restitution, friction, threshold, normal, offset, plane_restitution,
                     plane_friction, la, lb, point, length, is_cable, link_restitution,
                     link_active, pair_active, plane_active, pair_jn, pair_jt, plane_jn, plane_jt,
@@ -147,12 +147,12 @@ def velocity_halves(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, r
 
 
 @njit(cache=True, nogil=True)
-def velocity_in_turn(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
+def velocity_serial(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
                      restitution, friction, threshold, normal, offset, plane_restitution,
                      plane_friction, la, lb, point, length, is_cable, link_restitution,
                      link_active, pair_active, plane_active, pair_jn, pair_jt, plane_jn,
                      plane_jt, first, stats):  # fmt: skip
-    """:func:`velocity_halves` on one thread, side 0 then side 1: the same bits."""
+    """:func:`velocity_parallel` on one thread, side 0 then side 1: the same bits."""
     velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cable,
                    link_restitution, threshold, link_active)  # fmt: skip
     stats[2, 0], stats[2, 2] = velocity_pairs(2, counts, pa, pb, x, x0, v, v0, v_int,

@@ -101,7 +101,7 @@ class Scratch:
         self.ensure_pairs(64)
         self.ensure_planes(64)
         self.ensure_links(0)
-        self.kept = Kept()
+        self.kept = VerletList()
         self.grow_events = 0
         """How many times a buffer had to grow (memory is flat once this stops rising)."""
 
@@ -161,7 +161,7 @@ class Scratch:
         return own + self.kept.nbytes()
 
 
-class Kept:
+class VerletList:
     """The candidate list kept from the latest build (:mod:`~motes.systems.constraints.neighbours`)
     and what it was built from. Only speed depends on it: a step that reuses it finds the pairs
     a fresh search would, in the same order. Arrays grow and never shrink."""
@@ -295,7 +295,7 @@ def _mode(x, radius, count, c_half, s: Scratch) -> int:
     if s.plan == grid.NO_CHANGES:
         return grid.SEARCH
     changed = int(k.outcome[0])
-    if s.plan == grid.CHANGES and 0 <= changed <= Kept.REBUILD * count:
+    if s.plan == grid.CHANGES and 0 <= changed <= VerletList.REBUILD * count:
         fresh = int(k.outcome[1])
         while fresh > k.new_a.shape[0]:  # nothing was stored: grow and search them again
             s.grow_events += 1
@@ -323,7 +323,7 @@ def _keep(x, radius, count, s: Scratch) -> None:
         k.ensure_pairs(Scratch.GROWTH * max(-1 - n0, -1 - n1, n0, n1))
         return
     neighbours.remember(x, radius, s.rows, count, s.cell_of, k.rows, k.r, k.cell_of, k.x)
-    k.ensure_new(Kept.PAIRS_PER_CHANGE * (int(Kept.REBUILD * count) + 1))
+    k.ensure_new(VerletList.PAIRS_PER_CHANGE * (int(VerletList.REBUILD * count) + 1))
     k.count, k.cell = count, s.cell
     k.k_lo[:], k.dims[:] = s.k_lo, s.dims
     k.valid = True
@@ -335,12 +335,12 @@ def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, thread
     First the preparation: the kept list's marks and the changed particles' pairs (or the
     ranks for a build) on one thread while the other copies the state and finds the plane
     candidates; then the pair search in two parts."""
-    prepare = grid.prepare_halves if threads else grid.prepare_in_turn
-    search = grid.candidates_halves if threads else grid.candidates_in_turn
+    prepare = grid.prepare_parallel if threads else grid.prepare_serial
+    search = grid.candidates_parallel if threads else grid.candidates_serial
     s.plan = _plan(x, count, s)
     k = s.kept
     limit = neighbours.LIMIT * neighbours.SKIN * 2.0 * float(s.bounds[6])
-    work = k.work(limit, Kept.REBUILD * count)
+    work = k.work(limit, VerletList.REBUILD * count)
     while True:
         prepare(
             s.plan, x, v, radius, inverse_mass, count, c_half, s.dims, s.cell_start, s.sorted_x,
@@ -410,7 +410,7 @@ def solve(
     t1 = clock() if clock else 0.0
     _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads)
     t2 = clock() if clock else 0.0
-    sweep = passes.sweep_halves if threads else passes.sweep_in_turn
+    sweep = passes.sweep_parallel if threads else passes.sweep_serial
     for it in range(iterations):
         sweep(
             s.counts, s.pa, s.pb, s.cp, s.ci, s.sides, s.sorted_row, s.points, x, x0, v, s.x_int,
@@ -419,7 +419,7 @@ def solve(
             s.pair_active, s.plane_active, s.corrected, it == 0, it == iterations - 1, dt,
         )  # fmt: skip
     t3 = clock() if clock else 0.0
-    velocity = passes.velocity_halves if threads else passes.velocity_in_turn
+    velocity = passes.velocity_parallel if threads else passes.velocity_serial
     for it in range(iterations):
         velocity(
             s.counts, s.pa, s.pb, s.cp, s.ci, x, x0, v, v0, s.v_int, inverse_mass, radius,

@@ -9,7 +9,7 @@ state the integrate stage left. It keeps nothing between steps that the results 
 world restarted from a recorded state steps bit for bit like the unbroken run.
 
 Threads: from ``PARALLEL_MIN_SPHERES`` spheres on, and when threads pay at all
-(:func:`motes.ecs.halves.threads_pay`), the solver's two sides run on two threads or in turn on
+(:func:`motes.ecs.parallel.threads_pay`), the solver's two sides run on two threads or in turn on
 one, whichever its own :class:`~motes.ecs.governor.ThreadGovernor` finds faster by the clock:
 the bits are the same either way.
 """
@@ -22,11 +22,11 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from motes.components import Cable, Plane, Radius, Rod
+from motes.ecs.columns import Columns, State
 from motes.ecs.contracts import Constraint, WorldView
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.halves import threads_pay
+from motes.ecs.parallel import threads_pay
 from motes.ecs.registry import register_system
-from motes.ecs.storage import Columns, State
 from motes.systems.constraints.solver import (
     NOTHING,
     Diagnostics,
@@ -106,7 +106,7 @@ class Constraints(Constraint):
         if spheres >= PARALLEL_MIN_SPHERES and threads_pay():
             if self.governor is None:
                 self.governor = ThreadGovernor()
-                self.prime()
+                self.load_kernels()
         else:
             self.governor = None
 
@@ -132,11 +132,11 @@ class Constraints(Constraint):
         if governor is not None:
             governor.observe(perf_counter() - began)
 
-    def prime(self) -> None:
+    def load_kernels(self) -> None:
         """Load both ways' kernels now, not inside the step where the governor first switches."""
-        from motes.systems.constraints.prime import prime
+        from motes.systems.constraints.load import load_kernels
 
-        prime()
+        load_kernels()
 
     def describe(self) -> str:
         spheres = int(np.count_nonzero(self.radius > 0.0))

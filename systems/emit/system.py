@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from motes.components import Emitter, Lifetime, Spark
+from motes.ecs.columns import Columns
 from motes.ecs.contracts import ForceEvaluator, PostStep
 from motes.ecs.registry import register_system
-from motes.ecs.storage import Columns
 from motes.ecs.world import World
 from motes.systems.emit.sampling import (
     EMISSION,

@@ -3,7 +3,7 @@
 As for free springs, a compressed anchor pushes, a bungee only pulls, and a particle exactly on
 its anchor (L = 0) feels no force rather than NaN.
 
-The differential is the spring's (see :mod:`motes.systems.forces.links`), particle block only:
+The differential is the spring's (see :mod:`motes.systems.forces.hooke`), particle block only:
 df/dp = -k [u u^T + max(0, 1 - l / L) (I - u u^T)], clamped so it is negative semi-definite.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 import numpy as np
 
 from motes.components import Anchor
-from motes.ecs.contracts import Links
+from motes.ecs.contracts import Segments
 from motes.ecs.registry import register_system
 from motes.systems.forces.base import PerParticleModel
-from motes.systems.forces.links import (
+from motes.systems.forces.hooke import (
     accumulate_anchors,
     differential_anchors,
     link_energy,
@@ -41,9 +41,9 @@ class Anchors(PerParticleModel):
             t.field("bungee"),
         )
 
-    def links(self) -> Links:
+    def segments(self) -> Segments:
         t = self.table
-        return Links(t.rows, None, t.field("point"), t.field("rest_length"))
+        return Segments(t.rows, None, t.field("point"), t.field("rest_length"))
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         accumulate_anchors(position, *self._arrays(), force)

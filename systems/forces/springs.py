@@ -1,7 +1,7 @@
 """Springs between two particles: the model over the world's spring table.
 
-The law, its differential and the kernels are in :mod:`motes.systems.forces.links`; the table
-(:class:`motes.ecs.tables.LinkTable`) keeps the springs in entity-id order, so each particle sums
+The law, its differential and the kernels are in :mod:`motes.systems.forces.hooke`; the table
+(:class:`motes.ecs.tables.SpringTable`) keeps the springs in entity-id order, so each particle sums
 its springs in that order whatever changed before.
 
 Threads: from ``PARALLEL_MIN_SPRINGS`` live springs on, the sum goes in two passes when the
@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from motes.ecs.contracts import ForceModel, Links, WorldView
+from motes.ecs.contracts import ForceModel, Segments, WorldView
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.registry import register_system
-from motes.systems.forces.links import (
+from motes.systems.forces.hooke import (
     accumulate_springs,
     differential_springs,
     gather_spring_terms,
@@ -32,22 +32,22 @@ PARALLEL_MIN_SPRINGS = 8192
 
 @register_system
 class Springs(ForceModel):
-    """Every spring of the world's :class:`~motes.ecs.tables.LinkTable`."""
+    """Every spring of the world's :class:`~motes.ecs.tables.SpringTable`."""
 
     name = "springs"
     has_differential = True
 
     @classmethod
     def wanted(cls, world: WorldView) -> bool:
-        return world.links.live > 0
+        return world.springs.live > 0
 
     def __init__(self, world: WorldView) -> None:
         self.world = world
-        self.table = world.links
+        self.table = world.springs
         self.terms = np.zeros((0, 3))  # N, each spring's force on its end a (parallel sum)
         self.pulls = np.zeros(0, dtype=np.bool_)
         self.governor: ThreadGovernor | None = None
-        """Set by the force evaluator when the halves may run on two threads (motes.ecs.halves)."""
+        """Set by the force evaluator when halves may run on two threads (motes.ecs.parallel)."""
 
     def _arrays(self) -> tuple[np.ndarray, ...]:
         t = self.table
@@ -56,11 +56,11 @@ class Springs(ForceModel):
         )  # fmt: skip
 
     @property
-    def row_halves(self) -> bool:
+    def splits_rows(self) -> bool:
         """Whether the sum may go in two parallel passes (see the module docstring)."""
         return self.table.live >= PARALLEL_MIN_SPRINGS
 
-    def prime(self) -> None:
+    def load_kernels(self) -> None:
         """Load both ways' kernels now, not in the step where the governor first switches."""
         empty, none = np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
         flags = np.zeros(0, dtype=np.bool_)
@@ -70,7 +70,7 @@ class Springs(ForceModel):
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
         arrays = self._arrays()
-        if self.governor is None or not self.governor.threads or not self.row_halves:
+        if self.governor is None or not self.governor.threads or not self.splits_rows:
             accumulate_springs(position, *arrays, force)
             return
         count = self.table.count
@@ -82,10 +82,10 @@ class Springs(ForceModel):
         rows = force.shape[0]
         gather_spring_terms(self.table.head[:rows], self.table.next, terms, pulls, force)
 
-    def links(self) -> Links:
+    def segments(self) -> Segments:
         t = self.table
         alive = t.alive
-        return Links(t.a[alive], t.b[alive], None, t.field("rest_length")[alive])
+        return Segments(t.a[alive], t.b[alive], None, t.field("rest_length")[alive])
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
         differential_springs(position, *self._arrays(), dx, out)

@@ -7,10 +7,15 @@ never stable there: it is here as Cyclone's method and as the baseline of the st
 
 from __future__ import annotations
 
+from motes.ecs.columns import Columns
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
-from motes.ecs.storage import Columns
-from motes.systems.integrators.kernels import STATE_LIMIT, drift_kick, drift_kick_halves, prime
+from motes.systems.integrators.kernels import (
+    STATE_LIMIT,
+    drift_kick,
+    drift_kick_parallel,
+    load_each,
+)
 
 
 @register_integrator
@@ -23,11 +28,11 @@ class ExplicitEuler(Integrator):
         "Particle::integrate)"
     )
 
-    def prime(self) -> None:
-        prime(drift_kick, drift_kick_halves)
+    def load_kernels(self) -> None:
+        load_each(drift_kick, drift_kick_parallel)
 
     def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state = columns.state
         w, f = columns.inverse_mass_xyz, columns.force
-        update = drift_kick_halves if forces.threads else drift_kick  # see motes.ecs.halves
+        update = drift_kick_parallel if forces.threads else drift_kick  # see motes.ecs.parallel
         return update(state.position, state.velocity, w, f, dt, STATE_LIMIT)

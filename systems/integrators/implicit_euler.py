@@ -34,9 +34,9 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
+from motes.ecs.columns import Columns, State
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
-from motes.ecs.storage import Columns, State
 
 
 @njit(cache=True, nogil=True)

@@ -6,7 +6,7 @@ The loops that write the final state also check it: they return (row, 0) for the
 so the recording can hold it), or (-1, -1). That saves the blow-up guard a pass over the state.
 
 The loops run over the 3N flat components with the inverse mass repeated per component
-(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`motes.ecs.storage.Columns.inverse_mass_xyz`) and
+(``inverse_mass_xyz``, (N, 3), 1/kg, :attr:`motes.ecs.columns.Columns.inverse_mass_xyz`) and
 fold the check into one and-reduction; only when it fails is the state scanned again for the
 first bad row. That way LLVM vectorizes them, which a row loop with a branchy first-bad-row
 check prevents (docs/speed.md). Each component sees the same operations in the same order as
@@ -118,7 +118,7 @@ def apply_increment(position, velocity, dp, dv, limit):
     return first_bad(position, velocity, limit, 0, position.shape[0])
 
 
-# Each update comes serial and in row halves (see motes.ecs.halves); rows are independent, so both
+# Each update comes serial and in row halves (see motes.ecs.parallel); rows are independent, so both
 # give the same bits, and the halves report the first half's bad row if it has one.
 
 
@@ -132,7 +132,7 @@ def kick_drift(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, l
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def kick_drift_halves(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit):
+def kick_drift_parallel(position, velocity, inverse_mass_xyz, force, kick_dt, drift_dt, limit):
     """:func:`kick_drift` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
     same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
@@ -143,7 +143,7 @@ def kick_drift_halves(position, velocity, inverse_mass_xyz, force, kick_dt, drif
             position, velocity, w, force, kick_dt, drift_dt, limit, start, stop
         )
         found[half, 0], found[half, 1] = row, kind
-    return first_of_halves(found)
+    return first_found(found)
 
 
 @njit(cache=True, nogil=True)
@@ -154,7 +154,7 @@ def kick_checked(velocity, inverse_mass_xyz, force, dt, position, limit):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def kick_checked_halves(velocity, inverse_mass_xyz, force, dt, position, limit):
+def kick_checked_parallel(velocity, inverse_mass_xyz, force, dt, position, limit):
     """:func:`kick_checked` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
     same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
@@ -163,7 +163,7 @@ def kick_checked_halves(velocity, inverse_mass_xyz, force, dt, position, limit):
         start, stop = half * n // 2, (half + 1) * n // 2
         row, kind = kick_checked_rows(velocity, w, force, dt, position, limit, start, stop)
         found[half, 0], found[half, 1] = row, kind
-    return first_of_halves(found)
+    return first_found(found)
 
 
 @njit(cache=True, nogil=True)
@@ -174,7 +174,7 @@ def drift_kick(position, velocity, inverse_mass_xyz, force, dt, limit):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def drift_kick_halves(position, velocity, inverse_mass_xyz, force, dt, limit):
+def drift_kick_parallel(position, velocity, inverse_mass_xyz, force, dt, limit):
     """:func:`drift_kick` with each half of the rows on a thread of its own."""
     n, w = position.shape[0], inverse_mass_xyz
     same_sizes(position, velocity, w, force)  # raising inside the threads would not propagate
@@ -183,7 +183,7 @@ def drift_kick_halves(position, velocity, inverse_mass_xyz, force, dt, limit):
         start, stop = half * n // 2, (half + 1) * n // 2
         row, kind = drift_kick_rows(position, velocity, w, force, dt, limit, start, stop)
         found[half, 0], found[half, 1] = row, kind
-    return first_of_halves(found)
+    return first_found(found)
 
 
 @njit(cache=True, nogil=True)
@@ -195,19 +195,19 @@ def same_sizes(position, velocity, inverse_mass_xyz, force):
 
 
 @njit(cache=True, nogil=True)
-def first_of_halves(found):
+def first_found(found):
     """The first half's (row, kind) if it found a bad value, else the second's; found (2, 2)."""
     first = 0 if found[0, 0] >= 0 else 1
     return found[first, 0], found[first, 1]
 
 
-def prime(*kernels) -> None:
+def load_each(*kernels) -> None:
     """Call each update kernel once on empty (0, 3) arrays, loading it from numba's cache now."""
     empty = np.zeros((0, 3))
     for kernel in kernels:
-        if kernel is kick_checked or kernel is kick_checked_halves:
+        if kernel is kick_checked or kernel is kick_checked_parallel:
             kernel(empty, empty, empty, 0.0, empty, STATE_LIMIT)
-        elif kernel is kick_drift or kernel is kick_drift_halves:
+        elif kernel is kick_drift or kernel is kick_drift_parallel:
             kernel(empty, empty, empty, empty, 0.0, 0.0, STATE_LIMIT)
         else:
             kernel(empty, empty, empty, empty, 0.0, STATE_LIMIT)

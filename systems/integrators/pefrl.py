@@ -27,9 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from motes.ecs.columns import Columns, State
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
-from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT
 from motes.systems.integrators.splitting import (
     drift_into,

@@ -15,9 +15,9 @@ import numpy as np
 from numba import njit
 from numpy.polynomial import Polynomial
 
+from motes.ecs.columns import Columns, State
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
-from motes.ecs.storage import Columns, State
 from motes.systems.integrators.kernels import STATE_LIMIT, apply_increment
 from motes.systems.integrators.splitting import decay_limit
 

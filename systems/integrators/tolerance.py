@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from motes.ecs.columns import Columns
 from motes.ecs.contracts import ForceEvaluator, WorldView
 from motes.ecs.schedule import Stage
-from motes.ecs.storage import Columns
 
 
 class AdaptiveTolerance:

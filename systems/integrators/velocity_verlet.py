@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from motes.ecs.columns import Columns
 from motes.ecs.contracts import ForceEvaluator, Integrator
 from motes.ecs.registry import register_integrator
-from motes.ecs.storage import Columns
 from motes.systems.integrators.kernels import (
     STATE_LIMIT,
     kick_checked,
-    kick_checked_halves,
+    kick_checked_parallel,
     kick_drift,
-    kick_drift_halves,
-    prime,
+    kick_drift_parallel,
+    load_each,
 )
 
 
@@ -51,15 +51,15 @@ class VelocityVerlet(Integrator):
         np.copyto(columns.force, self.force_end)
         return True
 
-    def prime(self) -> None:
-        prime(kick_drift, kick_drift_halves, kick_checked, kick_checked_halves)
+    def load_kernels(self) -> None:
+        load_each(kick_drift, kick_drift_parallel, kick_checked, kick_checked_parallel)
 
     def step(self, columns: Columns, dt: float, forces: ForceEvaluator) -> tuple[int, int]:
         state, w = columns.state, columns.inverse_mass_xyz
         half = 0.5 * dt
-        # Row halves (see motes.ecs.halves) keep each row on the thread that sums its forces.
-        kick_drift_ = kick_drift_halves if forces.threads else kick_drift
-        kick_checked_ = kick_checked_halves if forces.threads else kick_checked
+        # Row halves (see motes.ecs.parallel) keep each row on the thread that sums its forces.
+        kick_drift_ = kick_drift_parallel if forces.threads else kick_drift
+        kick_checked_ = kick_checked_parallel if forces.threads else kick_checked
         # Kick by dt/2, drift by dt. Its check is not needed: the end of the step is checked.
         kick_drift_(state.position, state.velocity, w, columns.force, half, dt, STATE_LIMIT)
         forces(state, self.force_end)

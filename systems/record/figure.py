@@ -1,4 +1,4 @@
-"""What a recorded frame is drawn from besides the state: the links, the masses, gravity, fixed
+"""What a recorded frame is drawn from besides the state: the segments, the masses, gravity, fixed
 between two structural changes of the world, copied so the worker never reads the live world.
 
 The force models whose potential energy the recorder's kernels compute themselves (Hooke springs
@@ -13,19 +13,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from motes.components import Anchor
-from motes.ecs.contracts import ForceModel, Links
+from motes.ecs.contracts import ForceModel, Segments
 from motes.ecs.world import World
 from motes.systems.forces.anchors import Anchors
 from motes.systems.forces.springs import Springs
 from motes.systems.forces.uniform_gravity import UniformGravity
 
 HOOKE = (Springs, Anchors)
-"""Models whose links are Hooke springs: their energy is the kernel's k (|d| - l)^2 / 2."""
+"""Models whose segments are Hooke springs: their energy is the kernel's k (|d| - l)^2 / 2."""
 
 
 @dataclass(frozen=True)
-class LinkSet:
-    """Straight links to draw: from ``start`` rows to ``end`` rows, or to ``point`` (L, 3) m
+class SegmentSet:
+    """Straight segments to draw: from ``start`` rows to ``end`` rows, or to ``point`` (L, 3) m
     where ``end`` is negative; ``rest`` (m), ``stiffness`` (N/m, 0 where the model's energy is
     not the kernel's) and ``bungee`` (bool), all (L,), in the models' order, entity-id order
     within a model."""
@@ -51,26 +51,26 @@ class LinkSet:
         return int(self.start.shape[0])
 
     @classmethod
-    def joined(cls, parts: list[tuple[Links, np.ndarray, np.ndarray]]) -> LinkSet:
-        """One set of several models' links, each with its stiffness and bungee flags."""
+    def joined(cls, parts: list[tuple[Segments, np.ndarray, np.ndarray]]) -> SegmentSet:
+        """One set of several models' segments, each with its stiffness and bungee flags."""
         if not parts:
             none = np.zeros(0, dtype=np.int64)
             return cls(none, none, np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
-        start = np.concatenate([links.start_rows for links, _, _ in parts])
+        start = np.concatenate([segments.start_rows for segments, _, _ in parts])
         ends: list[np.ndarray] = []
         points: list[np.ndarray] = []
-        for links, _, _ in parts:
-            n = links.start_rows.shape[0]
-            if links.end_rows is None:
+        for segments, _, _ in parts:
+            n = segments.start_rows.shape[0]
+            if segments.end_rows is None:
                 ends.append(np.full(n, -1, np.int64))
-                points.append(links.points if links.points is not None else np.zeros((n, 3)))
+                points.append(segments.points if segments.points is not None else np.zeros((n, 3)))
             else:
-                ends.append(links.end_rows)
+                ends.append(segments.end_rows)
                 points.append(np.zeros((n, 3)))
         return cls(
             start.astype(np.int64), np.concatenate(ends).astype(np.int64),
             np.ascontiguousarray(np.concatenate(points), dtype=np.float64),
-            np.concatenate([links.rest_length for links, _, _ in parts]).astype(np.float64),
+            np.concatenate([segments.rest_length for segments, _, _ in parts]).astype(np.float64),
             np.concatenate([k for _, k, _ in parts]).astype(np.float64),
             np.concatenate([b for _, _, b in parts]).astype(np.bool_),
         )  # fmt: skip
@@ -80,14 +80,14 @@ class LinkSet:
 class Figure:
     """The parts of a frame's drawing that change only with the world's structure.
 
-    ``springs``: links between two particles; ``anchors``: links to fixed points; ``mass``
+    ``springs``: segments between two particles; ``anchors``: segments to fixed points; ``mass``
     (kg, float64 (rows,)) and ``order`` (the live rows in entity-id order, int64 (N,)) of the
     rows as they were; ``gravity`` (m/s^2, (3,), zeros without the uniform-gravity model);
     ``others``: the force models whose energy the kernels do not compute.
     """
 
-    springs: LinkSet
-    anchors: LinkSet
+    springs: SegmentSet
+    anchors: SegmentSet
     mass: np.ndarray
     order: np.ndarray
     gravity: np.ndarray
@@ -96,23 +96,25 @@ class Figure:
     @classmethod
     def of(cls, world: World) -> Figure:
         """Gather (copies of) what ``world`` draws now."""
-        pairs: list[tuple[Links, np.ndarray, np.ndarray]] = []
-        fixed: list[tuple[Links, np.ndarray, np.ndarray]] = []
+        pairs: list[tuple[Segments, np.ndarray, np.ndarray]] = []
+        fixed: list[tuple[Segments, np.ndarray, np.ndarray]] = []
         others: list[ForceModel] = []
         gravity = np.zeros(3)
         for model in world.force_models():
-            links = model.links()
+            segments = model.segments()
             if type(model) is UniformGravity:
                 gravity = np.array(model.gravity, dtype=np.float64)
             elif type(model) not in HOOKE:
                 others.append(model)
-            if links is None:
+            if segments is None:
                 continue
-            stiffness, bungee = _hooke(model, links)
-            (pairs if links.end_rows is not None else fixed).append((links, stiffness, bungee))
+            stiffness, bungee = _hooke(model, segments)
+            (pairs if segments.end_rows is not None else fixed).append(
+                (segments, stiffness, bungee)
+            )
         columns = world.columns
         return cls(
-            LinkSet.joined(pairs), LinkSet.joined(fixed), columns.mass.copy(),
+            SegmentSet.joined(pairs), SegmentSet.joined(fixed), columns.mass.copy(),
             world.live_rows().copy(), gravity, tuple(others),
         )  # fmt: skip
 
@@ -121,10 +123,10 @@ class Figure:
         return float(sum(model.potential_energy(position) for model in self.others))
 
 
-def _hooke(model: ForceModel, links: Links) -> tuple[np.ndarray, np.ndarray]:
-    """Per link, the stiffness (N/m) and bungee flag the kernel's energy uses: the model's own
+def _hooke(model: ForceModel, segments: Segments) -> tuple[np.ndarray, np.ndarray]:
+    """Per segment, the stiffness (N/m) and bungee flag the kernel's energy uses: the model's own
     for Hooke models, zero stiffness (no energy: the model computes its own) for others."""
-    count = links.start_rows.shape[0]
+    count = segments.start_rows.shape[0]
     if isinstance(model, Springs) and type(model) in HOOKE:
         springs = model.table
         alive = springs.alive
@@ -138,8 +140,8 @@ def _hooke(model: ForceModel, links: Links) -> tuple[np.ndarray, np.ndarray]:
 def structure_key(world: World) -> tuple[int, ...]:
     """What a :class:`Figure` depends on: the spring and anchor tables' structure and parameter
     versions, the rows in use, the masses' version and the live particle count."""
-    links, anchors = world.links, world.table(Anchor)
+    springs, anchors = world.springs, world.table(Anchor)
     return (
-        links.version, links.edits, anchors.version, anchors.edits, world.columns.count,
+        springs.version, springs.edits, anchors.version, anchors.edits, world.columns.count,
         world.mass_version, world.particle_count(),
     )  # fmt: skip

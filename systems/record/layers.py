@@ -18,7 +18,7 @@ from motes.components import Anchor, Buoyancy, Cable, Emitter, Gravitating, Plan
 from motes.ecs.world import World
 from motes.systems.record import layout
 from motes.systems.record.columns import POINT
-from motes.systems.record.figure import Figure, LinkSet
+from motes.systems.record.figure import Figure, SegmentSet
 from motes.systems.record.layout import FLOAT32_MAX
 
 MOVABLE = 0x8CC8FFFF
@@ -156,7 +156,7 @@ def scene_bounds(world: World, figure: Figure, particles: bool = True) -> np.nda
     return np.array([points.min(axis=0), points.max(axis=0)])
 
 
-def strains(links: LinkSet, position: np.ndarray) -> np.ndarray:
+def strains(links: SegmentSet, position: np.ndarray) -> np.ndarray:
     """Relative strains (|d| - l) / l of ``links`` at ``position`` (rows, m), float64 (L,)."""
     start = position[links.start]
     end = np.where((links.end >= 0)[:, None], position[np.maximum(links.end, 0)], links.point)

@@ -33,7 +33,7 @@ from motes.systems.record.columns import (
     nanoseconds,
 )
 from motes.systems.record.contacts import ContactFrame
-from motes.systems.record.figure import LinkSet
+from motes.systems.record.figure import SegmentSet
 from motes.systems.record.kernels import draw_links, draw_particles
 from motes.systems.record.snapshot import Snapshot
 
@@ -151,7 +151,9 @@ class FrameWriter:
                 row = self.chunk.row(path, frame, ns, {SCALARS: (FLOATS, 1, CHUNK_FRAMES)})
                 row[SCALARS][0] = value
 
-    def _links(self, path: str, links: LinkSet, position: np.ndarray, frame: int, ns: int) -> float:
+    def _links(
+        self, path: str, links: SegmentSet, position: np.ndarray, frame: int, ns: int
+    ) -> float:
         """Draw ``links`` into the chunk (if springs are recorded); their energy, J."""
         count = links.count
         if not count:

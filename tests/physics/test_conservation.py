@@ -101,7 +101,7 @@ def test_parallel_spring_sum_is_bit_identical_to_the_serial_one_for_any_thread_c
 def test_parallel_update_is_bit_identical_for_any_thread_count():
     import numba
 
-    from motes.ecs.halves import PARALLEL_MIN_PARTICLES
+    from motes.ecs.parallel import PARALLEL_MIN_PARTICLES
 
     rng = np.random.default_rng(3)
     count = PARALLEL_MIN_PARTICLES + 1000
@@ -128,11 +128,11 @@ def test_parallel_update_is_bit_identical_for_any_thread_count():
     "integrator", ["explicit-euler", "velocity-verlet", "rk4", "forest-ruth", "pefrl", "dopri5"]
 )
 def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(integrator, big_cloth):
-    """The halves (motes.ecs.halves) change where rows are computed, never what: one thread, two
+    """The halves (motes.ecs.parallel) change where rows are computed, never what: one thread, two
     threads and the serial loops give the same bits."""
     import numba
 
-    from motes.ecs.halves import threads_pay
+    from motes.ecs.parallel import threads_pay
 
     threads, runs = numba.get_num_threads(), []
     dt = 1 / 1200 if integrator == "explicit-euler" else 1 / 600  # explicit Euler grows energy
@@ -141,7 +141,7 @@ def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(inte
             numba.set_num_threads(used)
             world = big_cloth(integrator=integrator)
             world.run(1, dt)
-            assert world.evaluator.row_halves == threads_pay()  # the split path, if it pays
+            assert world.evaluator.splits_rows == threads_pay()  # the split path, if it pays
             world.run(59, dt)
             runs.append(world.positions.copy())
     finally:

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from motes.components import Anchor, Drag
-from motes.ecs.store import PARTICLE, PENDING_PARTICLE, ParticleStore
+from motes.ecs.particle_store import PARTICLE, PENDING_PARTICLE, ParticleStore
 from motes.ecs.tables import RowTable
 
 STORE_COLUMNS = ("position", "velocity", "force", "mass", "inverse_mass", "inverse_mass_xyz",

@@ -11,7 +11,7 @@ from motes.ecs import World
 from motes.ecs.schedule import Stage
 from motes.scene.pile import box_world
 from motes.systems.constraints import grid, solver
-from motes.systems.constraints.solver import Kept, Scratch
+from motes.systems.constraints.solver import Scratch, VerletList
 
 DT = 1 / 240
 
@@ -84,7 +84,7 @@ def test_a_fast_particle_through_the_pile_changes_nothing(monkeypatch):
 
 
 def test_two_threads_and_one_reuse_alike(monkeypatch):
-    monkeypatch.setattr(Kept, "REBUILD", 0.2)  # reuse longer: more changed particles
+    monkeypatch.setattr(VerletList, "REBUILD", 0.2)  # reuse longer: more changed particles
     monkeypatch.setattr("motes.systems.constraints.system.PARALLEL_MIN_SPHERES", 0)
     monkeypatch.setattr("motes.systems.constraints.system.threads_pay", lambda: True)
     runs = []
@@ -101,7 +101,7 @@ def test_two_threads_and_one_reuse_alike(monkeypatch):
 @pytest.mark.parametrize("rebuild", [0.0, 0.02, 1.0])
 def test_any_rebuild_policy_gives_the_same_bits(monkeypatch, rebuild):
     # Whether a step builds or reuses depends on the history, the list's content does not.
-    monkeypatch.setattr(Kept, "REBUILD", rebuild)
+    monkeypatch.setattr(VerletList, "REBUILD", rebuild)
     expected = searched(monkeypatch, pile, 60)
     same(run(pile(), 60), expected)
 

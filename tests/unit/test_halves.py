@@ -1,4 +1,4 @@
-"""The thread governor of motes.ecs.halves: it follows the clock, and the bits never depend on it."""
+"""The thread governor of motes.ecs.parallel: it follows the clock, and the bits never depend on it."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.halves import threads_pay
+from motes.ecs.parallel import threads_pay
 
 US = 1e-6
 

@@ -18,8 +18,8 @@ import pytest
 
 from motes.components import Mass, Position, Velocity
 from motes.ecs import World
-from motes.ecs.halves import PARALLEL_MIN_PARTICLES, copy_halves, threads_pay, zero_halves
-from motes.systems.forces.links import accumulate_springs, gather_spring_terms, spring_terms
+from motes.ecs.parallel import PARALLEL_MIN_PARTICLES, copy_parallel, threads_pay, zero_parallel
+from motes.systems.forces.hooke import accumulate_springs, gather_spring_terms, spring_terms
 from motes.systems.integrators import kernels
 from motes.systems.integrators.kernels import STATE_LIMIT
 
@@ -62,11 +62,11 @@ def semi_implicit(kernel):
 
 UPDATES = {
     "kick_drift": (semi_implicit(kernels.kick_drift), kick_drift_reference),
-    "kick_drift_halves": (semi_implicit(kernels.kick_drift_halves), kick_drift_reference),
+    "kick_drift_parallel": (semi_implicit(kernels.kick_drift_parallel), kick_drift_reference),
     "drift_kick": (kernels.drift_kick, drift_kick_reference),
-    "drift_kick_halves": (kernels.drift_kick_halves, drift_kick_reference),
+    "drift_kick_parallel": (kernels.drift_kick_parallel, drift_kick_reference),
 }
-KICK_CHECKED = [kernels.kick_checked, kernels.kick_checked_halves]
+KICK_CHECKED = [kernels.kick_checked, kernels.kick_checked_parallel]
 
 
 @pytest.mark.parametrize("name", UPDATES)
@@ -79,7 +79,7 @@ def test_update_matches_numpy_bit_for_bit(name, count):
     assert np.array_equal(p, want_p) and np.array_equal(v, want_v)
 
 
-@pytest.mark.parametrize("kick_drift", [kernels.kick_drift, kernels.kick_drift_halves])
+@pytest.mark.parametrize("kick_drift", [kernels.kick_drift, kernels.kick_drift_parallel])
 @pytest.mark.parametrize("kick_checked", KICK_CHECKED)
 def test_kick_checked_and_verlet_half_step_match_numpy_bit_for_bit(kick_drift, kick_checked):
     p, v, f, inverse, inverse_xyz = random_state(2 * PARALLEL_MIN_PARTICLES + 1, seed=5)
@@ -151,9 +151,9 @@ def test_halves_copy_and_zero():
     rng = np.random.default_rng(9)
     for count in (0, 1, 2, 7, 1001):
         source, target = rng.normal(size=(count, 3)), np.full((count, 3), 5.0)
-        copy_halves(source, target)
+        copy_parallel(source, target)
         assert np.array_equal(target, source)
-        zero_halves(target)
+        zero_parallel(target)
         assert np.array_equal(target, np.zeros((count, 3)))
 
 
@@ -166,15 +166,15 @@ def free_world(count: int) -> World:
 
 
 def test_rows_split_from_the_threshold_or_when_springs_split():
-    assert not free_world(100).evaluator.row_halves
-    assert free_world(PARALLEL_MIN_PARTICLES).evaluator.row_halves == threads_pay()
+    assert not free_world(100).evaluator.splits_rows
+    assert free_world(PARALLEL_MIN_PARTICLES).evaluator.splits_rows == threads_pay()
     cloth = World(gravity=(0.0, 0.0, -9.807))
     ids = [cloth.spawn(Position(i, 0, 0), Velocity(0, 0, 0), Mass(1.0)) for i in range(4500)]
     cloth.connect_grid(ids, columns=90, stiffness=10.0, rest_length=1.0)  # 8,910 springs
     cloth.schedule  # noqa: B018
     springs = cloth.force_models()[0]
-    assert springs.row_halves  # the order is the scene's, whatever the machine
-    assert cloth.evaluator.row_halves == threads_pay()  # the threads are the machine's
+    assert springs.splits_rows  # the order is the scene's, whatever the machine
+    assert cloth.evaluator.splits_rows == threads_pay()  # the threads are the machine's
 
 
 def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
@@ -187,7 +187,7 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
     world.connect_many(ids[1:300:7], ids[2:301:7], 5.0)  # new springs, ids above the others
     fresh = world.spawn_particles(np.zeros((50, 3)))  # into the holes, out of id order
     world.connect_many(fresh, np.setdiff1d(ids[3:80], ids[::7])[:50], 7.0, rest_length=0.1)
-    links = world.links
+    links = world.springs
     columns = world.columns
     p = columns.state.position + np.random.default_rng(4).normal(
         0.0, 0.05, columns.state.position.shape
@@ -204,11 +204,11 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
 
 WORKQUEUE_RUN = """
 import numpy as np
-from motes.ecs.halves import threads_pay
+from motes.ecs.parallel import threads_pay
 from motes.scene.cloth import Cloth
 world = Cloth(70, pins="top").world()
 world.run(30, 1 / 600)
-print(threads_pay(), world.evaluator.row_halves)
+print(threads_pay(), world.evaluator.splits_rows)
 np.save({path!r}, world.positions)
 """
 

@@ -85,7 +85,7 @@ def rebuilt(old: World, particles: dict[int, dict]) -> World:
 def test_a_churned_world_steps_bit_for_bit_like_one_built_from_scratch():
     world, particles = churned()
     fresh = rebuilt(world, particles)
-    assert not world._structure.store.in_id_order()  # holes were reused: rows out of id order
+    assert not world._entities.store.in_id_order()  # holes were reused: rows out of id order
     for _ in range(50):
         world.step(0.01)
         fresh.step(0.01)
@@ -125,7 +125,7 @@ def test_a_world_churned_frame_after_frame_steps_like_one_built_from_scratch(bul
             position, _, mass, drag, _ = given[-1]
             assert np.array_equal(position.value, world.positions_of([made[-1]])[0])
             assert mass.kg == m and drag.k2 == 0.002
-    assert not world._structure.store.in_id_order()
+    assert not world._entities.store.in_id_order()
     fresh = rebuilt(world, snapshot(world))
     for _ in range(20):
         world.step(0.01)
@@ -256,7 +256,7 @@ def test_compaction_keeps_every_bit_and_puts_rows_back_in_id_order():
     world, particles = churned()
     before = world.positions.copy()
     world.compact()
-    assert world._structure.store.in_id_order()
+    assert world._entities.store.in_id_order()
     assert np.array_equal(world.positions, before)
     fresh = rebuilt(world, particles)
     world.run(20, 0.01)

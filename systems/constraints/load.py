@@ -7,7 +7,7 @@ import numpy as np
 from motes.systems.constraints.solver import Links, Planes, Scratch, solve
 
 
-def prime() -> None:
+def load_kernels() -> None:
     """Compile (or load from numba's cache) every kernel of :func:`solve` now."""
     x = np.array([[0.0, 0.0, 0.05], [0.0, 0.0, 0.149]])
     v = np.zeros((2, 3))

@@ -1,9 +1,8 @@
 """What integrators and force models see of a world: its state and its columns, as views.
 
-The arrays belong to the particle store (:mod:`motes.ecs.store`); these are views of the rows in
-use, holes included (a hole is inert: inverse mass 0 and zero state), so every kernel runs over
-dense arrays without a mask.
-"""
+The arrays belong to the particle store (:mod:`motes.ecs.particle_store`); these are views of
+the rows in use, holes included (a hole is inert: inverse mass 0 and zero state), so every
+kernel runs over dense arrays without a mask."""
 
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ are in docs/speed.md). Rows are independent in these passes, so the results do n
 the number of threads.
 
 A world splits its rows when it has ``PARALLEL_MIN_PARTICLES`` particles or when a force model
-sums by halves (``row_halves = True``, the spring model from its own threshold on), and only if
+sums by halves (``splits_rows = True``, the spring model from its own threshold on), and only if
 :func:`threads_pay`; then its governor (:mod:`motes.ecs.governor`) picks, from the measured step
 times, whether the halves run on two threads or in turn on one. On one thread the same passes
 run in the same order: the results are the same bits either way.
@@ -28,7 +28,7 @@ costs more than the clear and the update save (measured: docs/speed.md)."""
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def copy_halves(source, target):
+def copy_parallel(source, target):
     """``target[:] = source`` (float64 (N, 3) each), each half of the rows on its own thread."""
     n = source.shape[0]
     for half in prange(2):
@@ -37,7 +37,7 @@ def copy_halves(source, target):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def zero_halves(target):
+def zero_parallel(target):
     """``target[:] = 0`` (float64 (N, 3)), each half of the rows on its own thread."""
     n = target.shape[0]
     for half in prange(2):

@@ -1,10 +1,10 @@
 """What a world is made of, and how a batch of changes is applied to it.
 
-:class:`Structure` holds the particle store, one :class:`~motes.ecs.tables.RowTable` per
-per-particle parameter component type, the springs' :class:`~motes.ecs.tables.LinkTable`, the
+:class:`Entities` holds the particle store, one :class:`~motes.ecs.tables.RowTable` per
+per-particle parameter component type, the springs' :class:`~motes.ecs.tables.SpringTable`, the
 particles' names, and an esper world for every other component (user components, entities that
 are not particles). Everything it applies was checked when the change was asked for, so a batch
-never fails halfway. Each method reports what it changed in a :class:`Touched`, from which the
+never fails halfway. Each method reports what it changed in a :class:`BatchEffects`, from which the
 world updates its models.
 """
 
@@ -21,18 +21,18 @@ from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters
 from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
 from motes.ecs.bookkeeping import particle_rows
-from motes.ecs.changes import LinkSpawn, ParticleSpawn
-from motes.ecs.handles import ColumnHandle, LinkBinding, MassBinding, TableBinding
+from motes.ecs.changes import ParticleSpawn, SpringSpawn
+from motes.ecs.handles import ColumnHandle, MassBinding, SpringBinding, TableBinding
 from motes.ecs.pages import small_pages
-from motes.ecs.store import GONE, LINK, OTHER, PARTICLE, ParticleStore
-from motes.ecs.tables import LinkTable, RowTable
+from motes.ecs.particle_store import GONE, OTHER, PARTICLE, SPRING, ParticleStore
+from motes.ecs.tables import RowTable, SpringTable
 
 STATE_COLUMNS = {Position: "position", Velocity: "velocity", Force: "force"}
 _esper_names = itertools.count(1)
 
 
 @dataclass
-class Touched:
+class BatchEffects:
     """What a batch changed: rows whose mass (and so weight) changed, whether the rows in use
     moved (a compaction's old-to-new map) or grew, and which component types gained or lost
     their first or last entry."""
@@ -49,13 +49,13 @@ class Touched:
         return np.concatenate(self.mass_rows) if len(self.mass_rows) > 1 else self.mass_rows[0]
 
 
-class Structure:
+class Entities:
     """A world's entities and components (see the module docstring)."""
 
     def __init__(self) -> None:
         self.store = ParticleStore()
         self.tables: dict[type, RowTable] = {}
-        self.links = LinkTable(self.store.capacity)
+        self.springs = SpringTable(self.store.capacity)
         self.names: dict[int, str] = {}
         self.esper_name = f"motes-world-{next(_esper_names)}"
         self._esper_of: dict[int, int] = {}  # motes id -> esper id
@@ -81,28 +81,28 @@ class Structure:
             return False
         for table in self.tables.values():
             table.grow_rows(capacity)
-        self.links.grow_rows(capacity)
+        self.springs.grow_rows(capacity)
         return True
 
     # --- applying a batch -----------------------------------------------------------------------
 
-    def despawn(self, ids: np.ndarray, touched: Touched) -> None:
+    def despawn(self, ids: np.ndarray, touched: BatchEffects) -> None:
         """Despawn ``ids`` (sorted): particles with their springs, springs, other entities."""
-        if not (self.links.live or self.names or self._esper_of or self.bonds_of):
+        if not (self.springs.live or self.names or self._esper_of or self.bonds_of):
             table = self.store.ids
             only = particle_rows(ids, table.kind, table.index, table.next_id)
             if only is not None:  # particles only, nothing joined to them: just their rows
                 self._free(only, touched)
                 return
         kinds = self.store.ids.kinds(ids)
-        particles, springs = ids[kinds == PARTICLE], ids[kinds == LINK]
+        particles, springs = ids[kinds == PARTICLE], ids[kinds == SPRING]
         rows = self.store.ids.index[particles]
         slots = self.store.ids.index[springs]
-        if self.links.live:
-            slots = np.union1d(slots, self.links.slots_of_rows(rows))
+        if self.springs.live:
+            slots = np.union1d(slots, self.springs.slots_of_rows(rows))
         if slots.size:
-            dead = self.links.entities[slots]
-            self.links.kill(slots)
+            dead = self.springs.entities[slots]
+            self.springs.kill(slots)
             self.store.ids.kind[dead] = GONE
             self.store.ids.index[dead] = -1
         if rows.size:
@@ -126,10 +126,10 @@ class Structure:
             for entity in [e for e in particles.tolist() if e in esper_of]:
                 self._forget_esper(entity)
 
-    def _free(self, rows: np.ndarray, touched: Touched) -> None:
+    def _free(self, rows: np.ndarray, touched: BatchEffects) -> None:
         """Make the particles' ``rows`` holes, their table entries and spring lists gone."""
-        if self.links.count:  # (dead springs too: a reused row must start with no list)
-            self.links.forget_rows(rows)
+        if self.springs.count:  # (dead springs too: a reused row must start with no list)
+            self.springs.forget_rows(rows)
         for table in self.tables.values():
             if table.count:
                 table.remove(rows)
@@ -137,7 +137,7 @@ class Structure:
         self.store.remove(rows)
         touched.mass_rows.append(rows)
 
-    def spawn(self, batch: ParticleSpawn, born: float, touched: Touched) -> None:
+    def spawn(self, batch: ParticleSpawn, born: float, touched: BatchEffects) -> None:
         """Give ``batch``'s particles rows, table entries, names and esper components."""
         store = self.store
         before, rows_before = store.capacity, store.rows
@@ -159,7 +159,7 @@ class Structure:
             self._bind_all(batch.bind)
 
     def churn(
-        self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: Touched
+        self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: BatchEffects
     ) -> bool:
         """:meth:`despawn` of ``despawned`` (unique ids, in any order; their despawn marks are
         cleared here), then :meth:`spawn` of ``batch``, in one kernel call for the store and
@@ -167,7 +167,7 @@ class Structure:
         at a time): particles only, with no springs, names, esper components or partial
         tables. Otherwise returns False, having changed nothing but perhaps the capacity
         (which the tables follow)."""
-        if self.links.live or self.names or self._esper_of or self.bonds_of:
+        if self.springs.live or self.names or self._esper_of or self.bonds_of:
             return False
         if batch.names is not None or batch.others:
             return False
@@ -184,8 +184,8 @@ class Structure:
         freed, rows = done[:k], done[k:]
         touched.grew |= store.rows != rows_before
         touched.mass_rows.append(done)
-        if self.links.count:  # as _free(): a reused row starts with no list
-            self.links.forget_rows(freed)
+        if self.springs.count:  # as _free(): a reused row starts with no list
+            self.springs.forget_rows(freed)
         spawned = batch.tables
         for kind, (_, values) in spawned.items():  # as remove() then put(): was it empty?
             touched.kinds |= self.table(kind).churn(freed, rows, batch.ids, values) == 0
@@ -214,23 +214,23 @@ class Structure:
                 else:
                     bind(entity, obj)
 
-    def spawn_other(self, entity: int, components: list[Any], touched: Touched) -> None:
+    def spawn_other(self, entity: int, components: list[Any], touched: BatchEffects) -> None:
         """An entity that is not a particle nor a spring: its components live in esper (and
         may make a system wanted: an emitter, a plane)."""
         self.store.ids.kind[entity] = OTHER
         self._add_esper(entity, components)
         touched.kinds = True
 
-    def connect(self, batch: LinkSpawn) -> None:
+    def connect(self, batch: SpringSpawn) -> None:
         """Make ``batch``'s springs (ids above every spring's, so id order is kept)."""
         index = self.store.ids.index
-        slots = self.links.append(batch.ids, index[batch.a], index[batch.b], batch.values)
-        self.store.ids.kind[batch.ids] = LINK
+        slots = self.springs.append(batch.ids, index[batch.a], index[batch.b], batch.values)
+        self.store.ids.kind[batch.ids] = SPRING
         self.store.ids.index[batch.ids] = slots
         for entity, obj in batch.bind:
             self.bind(entity, obj)
 
-    def add_component(self, entity: int, component: Any, touched: Touched) -> None:
+    def add_component(self, entity: int, component: Any, touched: BatchEffects) -> None:
         """Give ``entity`` a component (replacing one of the same type)."""
         kind = type(component)
         is_particle = self.store.ids.kind[entity] == PARTICLE
@@ -257,7 +257,7 @@ class Structure:
             touched.kinds = True
 
     def add_many(
-        self, ids: np.ndarray, kind: type, values: dict[str, np.ndarray], touched: Touched
+        self, ids: np.ndarray, kind: type, values: dict[str, np.ndarray], touched: BatchEffects
     ) -> None:
         """Give the particles ``ids`` (those still live) a parameter component, as columns."""
         live = self.store.ids.kinds(ids) == PARTICLE
@@ -266,7 +266,7 @@ class Structure:
         rows = self.store.ids.index[ids[live]]
         table.put(rows, ids[live], {k: v[live] for k, v in values.items()})
 
-    def remove_component(self, entity: int, kind: type, touched: Touched) -> None:
+    def remove_component(self, entity: int, kind: type, touched: BatchEffects) -> None:
         """Take ``entity``'s component of type ``kind`` off (checked to exist)."""
         if self.store.ids.kind[entity] == PARTICLE and kind in self.tables:
             table = self.tables[kind]
@@ -283,25 +283,25 @@ class Structure:
                 esper.remove_component(self._esper_of[entity], kind)
             touched.kinds = True
 
-    def compact(self, touched: Touched) -> None:
+    def compact(self, touched: BatchEffects) -> None:
         """Move the live particles to the first rows, in id order, and remap every table."""
         with small_pages():  # its temporaries are as large as the columns (ecs/pages.py)
             self._compact(touched)
 
-    def _compact(self, touched: Touched) -> None:
+    def _compact(self, touched: BatchEffects) -> None:
         moved = self.store.compact()
         capacity = self.store.capacity
         for table in self.tables.values():
             table.remap(moved, capacity)
-        self.links.remap_rows(moved, capacity)
+        self.springs.remap_rows(moved, capacity)
         touched.moved = moved
         touched.grew = True
 
-    def compact_links(self) -> None:
+    def compact_springs(self) -> None:
         """Drop the springs' tombstones (their ids' slots move down)."""
-        moved = self.links.compact()
+        moved = self.springs.compact()
         live = np.flatnonzero(moved >= 0)
-        self.store.ids.index[self.links.entities] = moved[live]
+        self.store.ids.index[self.springs.entities] = moved[live]
 
     # --- reading ------------------------------------------------------------------------------
 
@@ -320,7 +320,7 @@ class Structure:
         elif kind is Mass:
             obj._bind(MassBinding(self.store, entity, self.mass_changed.append))
         elif kind is Spring:
-            obj._bind(LinkBinding(self.store, self.links, entity))
+            obj._bind(SpringBinding(self.store, self.springs, entity))
         elif kind in self.tables:
             obj._bind(TableBinding(self.store, self.tables[kind], entity))
         return obj

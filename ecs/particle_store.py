@@ -19,10 +19,10 @@ import math
 import numpy as np
 
 from motes.ecs.bookkeeping import churn_rows, fill_rows, free_rows, kinds_of
+from motes.ecs.columns import Columns, State
 from motes.ecs.pages import small_pages
-from motes.ecs.storage import Columns, State
 
-GONE, PARTICLE, LINK, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
+GONE, PARTICLE, SPRING, OTHER, PENDING, SKIPPED, PENDING_PARTICLE = 0, 1, 2, 3, 4, 5, 6
 """Kinds of entity id: despawned (or never made), particle, spring, another entity (esper),
 spawned but not yet applied (see :mod:`motes.ecs.changes`; a particle so has a kind of its
 own, which springs may join), or passed over by :meth:`Ids.skip_to` and so still free to be
