@@ -613,7 +613,7 @@ class World(Composing):
 
     def to_scene(self, dt: float | None = None, frames: int | None = None) -> str:
         """The TOML text of a scene of this world's current state and parameters, exact: the
-        world :meth:`from_scene` builds from it steps bit for bit as this one. ``dt`` (s) and
+        world :meth:`from_scene_text` builds from it steps bit for bit as this one. ``dt`` (s) and
         ``frames`` fill its ``[world]`` table. Raises an error naming what a scene cannot
         express (user systems, user components, live sparks' lifetimes)."""
         text: str = front_end("to_scene")(self, dt, frames)
@@ -621,8 +621,14 @@ class World(Composing):
 
     @classmethod
     def from_scene(cls, source: Any) -> World:
-        """The world of a scene file's path, a built-in scene's name, or a scene's TOML text."""
+        """The world of a scene file's path (a ``Path`` or a string) or a built-in scene's name."""
         world: World = front_end("from_scene")(source)
+        return world
+
+    @classmethod
+    def from_scene_text(cls, text: str) -> World:
+        """The world of a scene's TOML ``text``, such as :meth:`to_scene` returns."""
+        world: World = front_end("from_scene_text")(text)
         return world
 
     # --- energy --------------------------------------------------------------------------------

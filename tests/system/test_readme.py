@@ -25,7 +25,7 @@ def test_composing_example_runs_and_does_what_it_says(capsys, tmp_path, monkeypa
     assert np.all(np.isfinite(world.positions))
     assert "Position(" in capsys.readouterr().out
     assert main(["replay", "replays/mine.rrd"]) == 0  # as the comment says
-    copy = World.from_scene(namespace["scene"])
+    copy = World.from_scene_text(namespace["scene"])
     assert copy.positions.tobytes() == world.positions.tobytes()
 
 

@@ -22,6 +22,7 @@ from motes.components import (
     Velocity,
 )
 from motes.ecs import Stage, World
+from motes.ecs.errors import SceneError
 from motes.replay.reader import read_recording
 from motes.scene.build import build_world
 from motes.scene.builtin import list_scenes, scene_path
@@ -54,7 +55,7 @@ def same_bits(a: World, b: World) -> bool:
 
 def test_to_scene_reads_back_to_a_world_that_steps_bit_for_bit():
     world = readme_world()
-    copy = World.from_scene(world.to_scene(dt=DT))
+    copy = World.from_scene_text(world.to_scene(dt=DT))
     assert same_bits(world, copy)
     world.run(600, DT)
     copy.run(600, DT)
@@ -68,7 +69,7 @@ def test_to_scene_of_a_stepped_world_holds_its_current_state():
     world.velocities[0] = -0.0  # the post: immovable, its sign of zero kept anyway
     text = world.to_scene()
     assert tomllib.loads(text)["world"]["dt"] == DT
-    copy = World.from_scene(text)
+    copy = World.from_scene_text(text)
     assert same_bits(world, copy)
     world.run(300, DT)
     copy.run(300, DT)
@@ -87,7 +88,7 @@ def test_ids_are_written_only_when_they_are_not_the_scene_order():
 def test_every_built_in_scene_round_trips(name):
     scene = load_scene(scene_path(name))
     original, _ = build_world(scene)
-    copy = World.from_scene(original.to_scene(dt=scene.settings.dt))
+    copy = World.from_scene_text(original.to_scene(dt=scene.settings.dt))
     steps = min(scene.settings.frames, 120)
     original.run(steps, scene.settings.dt)
     copy.run(steps, scene.settings.dt)
@@ -100,7 +101,7 @@ def test_an_emitter_made_before_its_particles_keeps_its_id_and_its_sparks():
     world.spawn(Emitter((0.0, 0.0, 0.0), rate=300.0, speed=(2.0, 3.0), spread=0.4,
                         lifetime=0.5, mass=0.01, direction=(1.0, 2.0, 3.0), seed=7), Name("jet"))  # fmt: skip
     world.spawn_particle((1.0, 0.0, 0.0), mass=1.0)
-    copy = World.from_scene(world.to_scene())
+    copy = World.from_scene_text(world.to_scene())
     world.run(120, 1 / 60)
     copy.run(120, 1 / 60)
     assert world.particle_count() > 10 and same_bits(world, copy)
@@ -126,11 +127,24 @@ def test_to_scene_names_what_a_scene_cannot_express():
         tagged.to_scene()
 
 
-def test_from_scene_takes_a_path_a_built_in_name_or_text(tmp_path):
+def test_from_scene_takes_a_path_or_a_built_in_name_and_from_scene_text_text(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text(scene_path("bungee").read_text())
-    worlds = [World.from_scene(source) for source in (path, "bungee", path.read_text())]
+    worlds = [World.from_scene(source) for source in (path, str(path), "bungee")]
+    worlds.append(World.from_scene_text(path.read_text()))
     assert all(same_bits(worlds[0], w) for w in worlds[1:])
+
+
+def test_a_path_with_an_equals_sign_is_a_path_and_text_is_not_one(tmp_path):
+    """A string is a path whatever it holds (it was read as TOML once it held a '=')."""
+    folder = tmp_path / "levels"
+    folder.mkdir()
+    path = folder / "dt=0.01.toml"
+    path.write_text(scene_path("bungee").read_text())
+    assert same_bits(World.from_scene(str(path)), World.from_scene("bungee"))
+    with pytest.raises(SceneError, match=r"no such scene file \(for a scene's TOML text use "
+                       r"World.from_scene_text\)"):  # fmt: skip
+        World.from_scene(path.read_text())
 
 
 def test_a_recorded_code_world_replays_bit_for_bit(tmp_path, capsys):
@@ -184,7 +198,7 @@ def test_a_contact_world_round_trips_and_replays(tmp_path, capsys):
     data = tomllib.loads(text)
     assert [len(data[k]) for k in ("planes", "rods", "cables")] == [2, 1, 1]
     assert data["contacts"]["iterations"] == 2 and "id" in data["planes"][0]
-    copy = World.from_scene(text)
+    copy = World.from_scene_text(text)
     assert [e for e, _ in copy.query(Plane)] == [e for e, _ in world.query(Plane)]
     world.run(240, 1 / 120)
     copy.run(240, 1 / 120)
