@@ -64,7 +64,7 @@ class Fountain:
         for start in range(0, live, chunk):
             n = min(chunk, live - start)
             queue.append(world.spawn_particles(
-                rng.normal(0.0, 1.0, (n, 3)), rng.normal(0.0, 5.0, (n, 3)), MASS, drag=DRAG
+                rng.normal(0.0, 1.0, (n, 3)), rng.normal(0.0, 5.0, (n, 3)), MASS, drags=DRAG
             ))  # fmt: skip
         count = churn * frames
         positions = rng.normal(0.0, 1.0, (count, 3))
@@ -79,7 +79,7 @@ class Fountain:
             i = self.cursor
             self.cursor += churn
             ids = world.spawn_particles(
-                self.positions[i : i + churn], self.velocities[i : i + churn], MASS, drag=DRAG
+                self.positions[i : i + churn], self.velocities[i : i + churn], MASS, drags=DRAG
             )
             self.queue.append(ids)
         world.step(DT)

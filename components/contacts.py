@@ -16,48 +16,70 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from motes.components.base import Field, Parameters
+from motes.components.base import Field, FieldError, Parameters
+from motes.components.fields import FLOAT32_MAX, UNIT_TOLERANCE, direction
 
 
 class Radius(Parameters):
-    """The radius of a particle's sphere, m (>= 0). Spheres (radius > 0) collide with each other
-    and with planes; a particle without one, or with 0, is a point: it meets planes (and rods and
-    cables hold it), not spheres or other points."""
+    """The radius of a particle's sphere, m (>= 0, within float32). Spheres (radius > 0) collide
+    with each other and with planes; a particle without one, or with 0, is a point: it meets
+    planes (and rods and cables hold it), not spheres or other points."""
 
-    FIELDS: ClassVar[dict[str, Field]] = {"metres": Field(np.float64, unit="m", minimum=0.0)}
+    FIELDS: ClassVar[dict[str, Field]] = {
+        "metres": Field(np.float64, unit="m", minimum=0.0, within=FLOAT32_MAX)
+    }
     __slots__ = ()
 
     def __init__(self, metres: float) -> None:
         self._init(metres=metres)
 
 
+FRACTION = Field(np.float64, minimum=0.0, maximum=1.0)
+"""A restitution: the fraction of the approach speed a contact gives back, in [0, 1]."""
+FRICTION = Field(np.float64, minimum=0.0)
+"""A Coulomb friction coefficient mu, >= 0."""
+POINT = Field(np.float64, shape=(3,), unit="m", within=FLOAT32_MAX)
+"""A fixed point in space (a rod's or cable's), m, within float32 (what a recording draws)."""
+OFFSET = Field(np.float64, unit="m", within=FLOAT32_MAX)
+"""A plane's offset along its unit normal, m."""
+LENGTH = Field(np.float64, unit="m", positive=True)
+"""A rod's or cable's length, m, > 0."""
+THRESHOLD = Field(np.float64, unit="m/s", minimum=0.0)
+"""The restitution threshold, m/s, >= 0."""
+ITERATIONS = Field(np.int64, minimum=1)
+"""Gauss-Seidel sweeps per step, >= 1."""
+
+
 def _fraction(value: float, what: str) -> float:
-    value = float(value)
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"{what}: must be in [0, 1], got {value}")
-    return value
+    return float(FRACTION.one(value, what))
 
 
 def _friction(value: float, what: str) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{what}: must be finite and >= 0, got {value}")
-    return value
+    return float(FRICTION.one(value, what))
 
 
 def _point(value: Any, what: str) -> tuple[float, float, float]:
-    array = np.array(value, dtype=np.float64)
-    if array.shape != (3,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{what}: must be 3 finite numbers, got {value!r}")
-    x, y, z = (float(c) for c in array)
+    x, y, z = POINT.one(value, what).tolist()
     return (x, y, z)
+
+
+def joins_itself(end: str) -> str:
+    """Why a spring, rod or cable whose ends are both ``end`` is refused."""
+    return f"joins {end} to itself"
+
+
+def does_nothing(kind: str, to_point: bool) -> str:
+    """Why a rod or cable (``kind``) between immovable ends is refused."""
+    what = "an immovable particle to a fixed point" if to_point else "two immovable particles"
+    return f"the {kind} joins {what}: it can do nothing"
 
 
 @dataclass(frozen=True)
 class Plane:
     """The half-space n . x >= offset that particles are kept in; an entity of its own.
 
-    ``normal`` (3,) any non-zero length, normalised here; ``offset`` m along the unit normal, so
+    ``normal`` (3,) any non-zero length, normalised here (one of unit length kept as given, so
+    a scene written and read back keeps its bits); ``offset`` m along the unit normal, so
     a particle of radius r rests at n . x = offset + r. ``restitution`` in [0, 1] and Coulomb
     ``friction`` mu >= 0 of the contacts with it.
     """
@@ -68,18 +90,15 @@ class Plane:
     friction: float = 0.0
 
     def __post_init__(self) -> None:
-        normal = np.array(_point(self.normal, "plane normal"))
+        normal = direction(self.normal, "Plane.normal")
         length = float(np.sqrt(normal @ normal))
-        if not length > 0.0:
-            raise ValueError(f"plane normal: must be non-zero, got {list(self.normal)}")
+        if abs(length - 1.0) <= UNIT_TOLERANCE:
+            length = 1.0  # a unit normal is kept as given: written out and read back, same bits
         x, y, z = (float(c) for c in normal / length)
         object.__setattr__(self, "normal", (x, y, z))
-        offset = float(self.offset)
-        if not math.isfinite(offset):
-            raise ValueError(f"plane offset: must be finite, got {offset}")
-        object.__setattr__(self, "offset", offset)
-        object.__setattr__(self, "restitution", _fraction(self.restitution, "plane restitution"))
-        object.__setattr__(self, "friction", _friction(self.friction, "plane friction"))
+        object.__setattr__(self, "offset", float(OFFSET.one(self.offset, "Plane.offset")))
+        object.__setattr__(self, "restitution", _fraction(self.restitution, "Plane.restitution"))
+        object.__setattr__(self, "friction", _friction(self.friction, "Plane.friction"))
 
 
 @dataclass(frozen=True)
@@ -98,19 +117,17 @@ class _Bond:
     kind: ClassVar[str] = "bond"
 
     def __post_init__(self) -> None:
+        name = type(self).__name__
         if (self.b is None) == (self.point is None):
-            raise ValueError(f"{self.kind}: give exactly one of b and point")
+            raise FieldError(f"{name}.b", "give exactly one of b and point")
         object.__setattr__(self, "a", int(self.a))
         if self.b is not None:
             object.__setattr__(self, "b", int(self.b))
             if self.b == self.a:
-                raise ValueError(f"{self.kind}: joins particle {self.a} to itself")
+                raise FieldError(f"{name}.b", joins_itself(f"particle {self.a}"))
         else:
-            object.__setattr__(self, "point", _point(self.point, f"{self.kind} point"))
-        length = float(self.length)
-        if not (math.isfinite(length) and length > 0.0):
-            raise ValueError(f"{self.kind} length: must be finite and > 0 m, got {length}")
-        object.__setattr__(self, "length", length)
+            object.__setattr__(self, "point", _point(self.point, f"{name}.point"))
+        object.__setattr__(self, "length", float(LENGTH.one(self.length, f"{name}.length")))
 
     def ends(self) -> tuple[int, ...]:
         """The particle entities it joins."""
@@ -136,7 +153,7 @@ class Cable(_Bond):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "restitution", _fraction(self.restitution, "cable restitution"))
+        object.__setattr__(self, "restitution", _fraction(self.restitution, "Cable.restitution"))
 
 
 @dataclass(frozen=True)
@@ -160,14 +177,9 @@ class ContactSettings:
         object.__setattr__(self, "friction", _friction(self.friction, "friction"))
         threshold = self.restitution_threshold
         if threshold is not None:
-            threshold = float(threshold)
-            if not (math.isfinite(threshold) and threshold >= 0.0):
-                raise ValueError(f"restitution_threshold: must be finite and >= 0, got {threshold}")
+            threshold = float(THRESHOLD.one(threshold, "restitution_threshold"))
             object.__setattr__(self, "restitution_threshold", threshold)
-        iterations = self.iterations
-        if isinstance(iterations, bool) or int(iterations) != iterations or iterations < 1:
-            raise ValueError(f"iterations: must be an integer >= 1, got {iterations}")
-        object.__setattr__(self, "iterations", int(iterations))
+        object.__setattr__(self, "iterations", int(ITERATIONS.one(self.iterations, "iterations")))
 
     def threshold(self, dt: float, gravity_norm: float) -> float:
         """The restitution threshold in force for a step of ``dt`` s under |g| (m/s^2), m/s."""

@@ -15,10 +15,15 @@ from typing import Any, ClassVar
 import numpy as np
 
 from motes.components.base import Field, Parameters
+from motes.components.fields import FLOAT32_MAX, UNIT_TOLERANCE
+from motes.components.fields import direction as _direction
+from motes.components.particle import MIN_MASS
 
-UNIT_TOLERANCE = 4 * float(np.finfo(np.float64).eps)
-"""A direction this close to unit length is taken as normalised already (dividing a normalised
-vector by its computed length changes a third of them by an ulp)."""
+SPEED = Field(np.float64, shape=(2,), unit="m/s", minimum=0.0, ordered=True)
+"""A (min, max) speed range, m/s (one number: min = max)."""
+LIFETIME = Field(np.float64, unit="s", positive=True)
+SPARK_MASS = Field(np.float64, unit="kg", positive=True, minimum=MIN_MASS, note="1/m finite")
+"""A spark's mass, kg: a particle's (:class:`~motes.components.Mass`), but never immovable."""
 
 
 class Payload(Parameters):
@@ -27,10 +32,10 @@ class Payload(Parameters):
     sphere, living ``lifetime`` s, of ``mass`` kg."""
 
     FIELDS: ClassVar[dict[str, Field]] = {
-        "count": Field(np.int64),
-        "speed": Field(np.float64, shape=(2,), unit="m/s", minimum=0.0),
-        "lifetime": Field(np.float64, unit="s", positive=True),
-        "mass": Field(np.float64, unit="kg", positive=True),
+        "count": Field(np.int64, minimum=1),
+        "speed": SPEED,
+        "lifetime": LIFETIME,
+        "mass": SPARK_MASS,
     }
     __slots__ = ()
     count: int
@@ -39,9 +44,7 @@ class Payload(Parameters):
     mass: float
 
     def __init__(self, count: int, speed: Any, lifetime: float, mass: float) -> None:
-        if isinstance(count, bool) or int(count) != count or count < 1:
-            raise ValueError(f"payload count must be an integer >= 1, got {count!r}")
-        self._init(count=count, speed=_speed_range(speed, "payload"), lifetime=lifetime, mass=mass)
+        self._init(count=count, speed=speed, lifetime=lifetime, mass=mass)
 
 
 class Emitter(Parameters):
@@ -58,15 +61,15 @@ class Emitter(Parameters):
     """
 
     FIELDS: ClassVar[dict[str, Field]] = {
-        "position": Field(np.float64, shape=(3,), unit="m"),
+        "position": Field(np.float64, shape=(3,), unit="m", within=FLOAT32_MAX),
         "direction": Field(np.float64, shape=(3,), default=(0.0, 0.0, 1.0)),
         "rate": Field(np.float64, unit="1/s", minimum=0.0),
-        "speed": Field(np.float64, shape=(2,), unit="m/s", minimum=0.0),
-        "spread": Field(np.float64, unit="rad", minimum=0.0, maximum=math.pi),
-        "lifetime": Field(np.float64, unit="s", positive=True),
-        "mass": Field(np.float64, unit="kg", positive=True),
+        "speed": SPEED,
+        "spread": Field(np.float64, unit="rad", minimum=0.0, maximum=math.pi, maximum_name="pi"),
+        "lifetime": LIFETIME,
+        "mass": SPARK_MASS,
         "drag": Field(np.float64, shape=(2,), default=(0.0, 0.0), minimum=0.0),
-        "seed": Field(np.int64, default=0),
+        "seed": Field(np.int64, default=0, minimum=0),
     }
     __slots__ = ("payload",)
     position: np.ndarray
@@ -92,18 +95,15 @@ class Emitter(Parameters):
         seed: int = 0,
         payload: Payload | None = None,
     ) -> None:
-        norm = float(np.linalg.norm(np.asarray(direction, dtype=np.float64)))
-        if not (math.isfinite(norm) and norm > 0.0):
-            raise ValueError(f"emitter direction must be a non-zero vector, got {direction!r}")
+        aim = _direction(direction, "Emitter.direction")
+        norm = float(np.linalg.norm(aim))
         if abs(norm - 1.0) <= UNIT_TOLERANCE:
             norm = 1.0  # a unit vector is kept as given: written out and read back, same bits
-        if isinstance(seed, bool) or int(seed) != seed:
-            raise ValueError(f"emitter seed must be an integer, got {seed!r}")
         self._init(
             position=position,
-            direction=np.asarray(direction, dtype=np.float64) / norm,
+            direction=aim / norm,
             rate=rate,
-            speed=_speed_range(speed, "emitter"),
+            speed=speed,
             spread=spread,
             lifetime=lifetime,
             mass=mass,
@@ -127,11 +127,3 @@ class Spark(Parameters):
 
     def __init__(self, emitter: int, generation: int = 0) -> None:
         self._init(emitter=emitter, generation=generation)
-
-
-def _speed_range(speed: Any, what: str) -> np.ndarray:
-    """(min, max) m/s from a pair (or one number: min = max); ``ValueError`` if min > max."""
-    pair = np.broadcast_to(np.asarray(speed, dtype=np.float64), (2,)).copy()
-    if pair[0] > pair[1]:
-        raise ValueError(f"{what} speed: min {pair[0]} is above max {pair[1]}")
-    return pair

@@ -6,19 +6,27 @@ from typing import ClassVar
 
 import numpy as np
 
-from motes.components.base import Field, Parameters, StateVector
+from motes.components.base import Field, FieldError, Parameters, StateVector
+from motes.components.fields import FLOAT32_MAX
+
+MIN_MASS = 1.0 / float(np.finfo(np.float64).max)
+"""The smallest finite mass, kg (5.6e-309): below it 1 / m overflows float64."""
 
 
 class Position(StateVector):
-    """Position of a particle: ``value`` is float64, shape (3,), metres, z up."""
+    """Position of a particle: ``value`` is float64, shape (3,), metres, z up, each coordinate
+    within float32 (what a recording holds)."""
 
     __slots__ = ()
+    FIELD: ClassVar[Field] = Field(np.float64, shape=(3,), unit="m", within=FLOAT32_MAX)
 
 
 class Velocity(StateVector):
-    """Velocity of a particle: ``value`` is float64, shape (3,), m/s."""
+    """Velocity of a particle: ``value`` is float64, shape (3,), m/s, each component within
+    float32 (what a recording holds)."""
 
     __slots__ = ()
+    FIELD: ClassVar[Field] = Field(np.float64, (3,), "m/s", default=0.0, within=FLOAT32_MAX)
 
 
 class Force(StateVector):
@@ -32,18 +40,23 @@ class Force(StateVector):
     """
 
     __slots__ = ()
+    FIELD: ClassVar[Field] = Field(np.float64, shape=(3,), unit="N")
 
 
 class Mass(Parameters):
-    """Mass in kg: finite and > 0, or ``math.inf`` for an immovable particle.
+    """Mass in kg: finite and at least :data:`MIN_MASS`, or ``math.inf`` for an immovable
+    particle.
 
     The world stores inverse mass (1/kg); an infinite mass has inverse mass 0, so no force moves
     it. Every particle has one.
     """
 
     FIELDS: ClassVar[dict[str, Field]] = {
-        "kg": Field(np.float64, unit="kg", positive=True, allow_inf=True)
-    }
+        "kg": Field(
+            np.float64, unit="kg", positive=True, allow_inf=True, minimum=MIN_MASS,
+            note="1/m finite",
+        )
+    }  # fmt: skip
     __slots__ = ()
     kg: float
 
@@ -52,13 +65,14 @@ class Mass(Parameters):
 
 
 class Damping(Parameters):
-    """Cyclone-style damping: the fraction of velocity kept per second, in (0, 1].
+    """Cyclone-style damping: the fraction of velocity kept over one second, in (0, 1]
+    (dimensionless: a ratio of speeds, not a rate).
 
     After each step the velocity is scaled by ``keep_per_second ** dt`` (1 means no damping).
     """
 
     FIELDS: ClassVar[dict[str, Field]] = {
-        "keep_per_second": Field(np.float64, unit="1/s", positive=True, maximum=1.0)
+        "keep_per_second": Field(np.float64, unit="", positive=True, maximum=1.0)
     }
     __slots__ = ()
     keep_per_second: float
@@ -86,13 +100,27 @@ class Drag(Parameters):
 
 
 class Gravitating(Parameters):
-    """Marker: the particle takes part in pairwise (Newtonian) gravity with other marked ones."""
+    """Marker: the particle takes part in pairwise (Newtonian) gravity with other marked ones;
+    it must be movable (:func:`check_gravitating`)."""
 
     FIELDS: ClassVar[dict[str, Field]] = {}
     __slots__ = ()
 
     def __init__(self) -> None:
         self._init()
+
+
+IMMOVABLE_GRAVITATING = "an immovable (inf mass) particle cannot gravitate"
+
+
+def check_gravitating(masses_kg: np.ndarray, gravitating: np.ndarray, what: str) -> None:
+    """``FieldError`` naming ``what[i]`` (or ``what`` for one particle) for the first particle
+    marked ``gravitating`` (bool (N,)) whose mass (kg (N,)) is inf: its pull would be
+    infinite."""
+    bad = np.flatnonzero(gravitating & np.isinf(masses_kg))
+    if bad.size:
+        where = what if masses_kg.shape[0] == 1 else f"{what}[{int(bad[0])}]"
+        raise FieldError(where, IMMOVABLE_GRAVITATING)
 
 
 class Lifetime(Parameters):

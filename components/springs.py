@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from motes.components.base import Field, Parameters
+from motes.components.contacts import POINT
 
 
 class Spring(Parameters):
@@ -39,13 +40,13 @@ class Spring(Parameters):
 
 
 class Anchor(Parameters):
-    """A spring from its particle to the fixed ``point`` (float64, shape (3,), m).
+    """A spring from its particle to the fixed ``point`` (float64, shape (3,), m, within float32).
 
     Same law and units as :class:`Spring`, with d = p - point; ``bungee`` pulls only when stretched.
     """
 
     FIELDS: ClassVar[dict[str, Field]] = {
-        "point": Field(np.float64, shape=(3,), unit="m"),
+        "point": POINT,
         "stiffness": Field(np.float64, unit="N/m", minimum=0.0),
         "rest_length": Field(np.float64, unit="m", default=0.0, minimum=0.0),
         "bungee": Field(np.bool_, default=False),

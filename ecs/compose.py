@@ -1,9 +1,18 @@
 """Composing a world: spawning, despawning, components and springs, one at a time or in bulk.
 
 Every call is checked at once (an unknown or despawned id raises
-:class:`~motes.ecs.errors.UnknownEntityError`, a bad value ``ValueError``, and the world is left
+:class:`~motes.ecs.errors.UnknownEntityError`, a bad value the component's
+:class:`~motes.components.fields.FieldError`, a ``ValueError``, and the world is left
 unchanged), hands out its ids at once, and queues the change (:mod:`motes.ecs.changes`); the
 world applies the queue before its next read, or at the end of the step that made it.
+
+Bulk calls (``spawn_particles``, ``connect_many``, ``add_many``, ``despawn_many``,
+``connect_grid``) take each value as one for all or one per entity, checked by the same
+component fields as a single call (vectorised: no Python loop per entity). A keyword that takes
+a quantity per entity is plural (``positions``, ``masses``, ``dampings``, ``stiffnesses``...), a
+flag keeps its adjective (``gravitating``, ``bungee``), a component's own fields keep their names
+(``columns={"stiffness": ...}``); a bad entity is named by the keyword and its index
+(``masses[3]: must be > 0 or inf, got -1.0``). They return the ids they made as int64 arrays.
 """
 
 from __future__ import annotations
@@ -30,7 +39,9 @@ from motes.components import (
     Spring,
     Velocity,
 )
-from motes.components.base import Field, Parameters
+from motes.components.base import FieldError, Parameters
+from motes.components.contacts import does_nothing, joins_itself
+from motes.components.particle import IMMOVABLE_GRAVITATING, check_gravitating
 from motes.ecs.bookkeeping import mark_despawns
 from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, SpringSpawn
 from motes.ecs.errors import UnknownEntityError
@@ -43,13 +54,13 @@ if TYPE_CHECKING:
 C = TypeVar("C")
 
 STATE_TYPES = (Position, Velocity, Force)
+PARTICLE_TYPES = (Position, Velocity, Force, Mass)
+"""What only a particle has: ``spawn`` of one without both a Position and a Mass is refused."""
 LARGE_BATCH = 100_000
 """From this many particles a bulk spawn allocates on ordinary pages (ecs/pages.py): its
 columns pass numpy's 4 MB huge-page threshold."""
 _PLAIN = (float, int)
 _PAIR = (tuple, list)
-POSITION_FIELD = Field(np.float64, shape=(3,), unit="m")
-VELOCITY_FIELD = Field(np.float64, shape=(3,), unit="m/s", default=0.0)
 
 
 class Composing:
@@ -69,10 +80,12 @@ class Composing:
         """Create an entity with ``components`` and return its id.
 
         An entity with a :class:`Position` and a :class:`Mass` is a particle (it gets a zero
-        :class:`Velocity` and a :class:`Force` accumulator if it has none); one with a
-        :class:`Spring` is a spring between the spring's ``a`` and ``b``; any other entity keeps
-        its components in the world's esper world. Components given here become live: after
-        the change is applied, reading a field reads the world, assigning one writes it.
+        :class:`Velocity` and a :class:`Force` accumulator if it has none; a Position, Velocity,
+        Force or Mass without the other two of Position and Mass is refused, as it would never
+        be simulated); one with a :class:`Spring` is a spring between the spring's ``a`` and
+        ``b``; any other entity keeps its components in the world's esper world. Components
+        given here become live: after the change is applied, reading a field reads the world,
+        assigning one writes it.
         """
         single = _particle(components)
         if single is not None:  # a particle: its values kept as they are until applied
@@ -94,12 +107,24 @@ class Composing:
     def spawn_particle(
         self,
         position: Iterable[float],
+        *components: Any,
         velocity: Iterable[float] = (0.0, 0.0, 0.0),
         mass: float = 1.0,
-        *components: Any,
     ) -> int:
-        """Spawn a particle at ``position`` (m) with ``velocity`` (m/s) and ``mass`` (kg)."""
-        return self.spawn(Position(position), Velocity(velocity), Mass(mass), *components)
+        """Spawn a particle at ``position`` (m) with ``velocity`` (m/s), ``mass`` (kg) and any
+        other ``components``: ``spawn_particle(p, Radius(0.1), mass=2.0)``. The velocity and
+        mass may also come first among the positional arguments, as 3 numbers and a number:
+        ``spawn_particle(p, (1.0, 0.0, 0.0), 2.0, Drag(k1=0.1))``."""
+        rest = list(components)
+        if rest and _is_vector(rest[0]):
+            velocity = rest.pop(0)
+            if rest and _is_number(rest[0]):
+                mass = rest.pop(0)
+        kinds = {type(c) for c in rest}  # a Velocity or Mass among them is the one to use
+        given = [Position(position)] + [
+            kind(value) for kind, value in ((Velocity, velocity), (Mass, mass)) if kind not in kinds
+        ]
+        return self.spawn(*given, *rest)
 
     def spawn_particles(
         self,
@@ -107,8 +132,8 @@ class Composing:
         velocities: Any = None,
         masses: Any = 1.0,
         *,
-        damping: Any = None,
-        drag: Any = None,
+        dampings: Any = None,
+        drags: Any = None,
         gravitating: Any = False,
         names: Sequence[str] | None = None,
         lifetimes: Any = None,
@@ -120,7 +145,7 @@ class Composing:
 
         ``positions`` (N, 3) m; ``velocities`` (N, 3) m/s or None (at rest); ``masses`` kg,
         scalar or (N,) (``inf``: immovable). Optional, each a scalar (for all) or one per
-        particle: ``damping`` (fraction kept per second), ``drag`` ((2,) or (N, 2) as
+        particle: ``dampings`` (fraction kept per second), ``drags`` ((2,) or (N, 2) as
         (k1, k2)), ``gravitating`` (bool), ``lifetimes`` (s), ``radii`` (m, >= 0: spheres that
         collide; 0 a point); ``names``: N strings; ``components``: other per-particle parameter
         components, by class, as columns: ``components={Anchor: {"point": points,
@@ -129,7 +154,7 @@ class Composing:
         over by :meth:`skip_ids` to give these particles.
         """
         count = positions.shape[0] if type(positions) is np.ndarray else np.shape(positions)[0]
-        args = (positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
+        args = (positions, velocities, masses, dampings, drags, gravitating, names, lifetimes,
                 radii, components, ids)  # fmt: skip
         if count < LARGE_BATCH:  # (the common case, a frame's few: no switch to pay for)
             return self._spawn_particles(count, *args)
@@ -142,8 +167,8 @@ class Composing:
         positions: Any,
         velocities: Any,
         masses: Any,
-        damping: Any,
-        drag: Any,
+        dampings: Any,
+        drags: Any,
         gravitating: Any,
         names: Sequence[str] | None,
         lifetimes: Any,
@@ -153,39 +178,25 @@ class Composing:
     ) -> np.ndarray:
         """:meth:`spawn_particles` of ``n`` particles (the length of ``positions``): every
         value checked before an id is handed out, so a bad one leaves the world unchanged."""
-        position = POSITION_FIELD.coerce(positions, n, "positions")
-        velocity = VELOCITY_FIELD.coerce(0.0 if velocities is None else velocities, n, "velocities")
-        mass = _plain_column(Mass, "kg", masses, n)
+        position = Position.FIELD.column(positions, n, "positions")
+        velocity = Velocity.FIELD.column(0.0 if velocities is None else velocities, n, "velocities")
+        mass = Mass.FIELDS["kg"].column(masses, n, "masses")
         tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
-        if damping is not None:
-            tables[Damping] = (
-                None,
-                {"keep_per_second": _plain_column(Damping, "keep_per_second", damping, n)},
-            )
-        if lifetimes is not None:
-            tables[Lifetime] = (None, {"seconds": _plain_column(Lifetime, "seconds", lifetimes, n)})
-        if radii is not None:
-            tables[Radius] = (None, Radius.columns(n, {next(iter(Radius.FIELDS)): radii}))
-        if drag is not None:
-            if (
-                type(drag) in _PAIR
-                and len(drag) == 2
-                and type(drag[0]) in _PLAIN
-                and type(drag[1]) in _PLAIN
-            ):
-                # One plain (k1, k2) for all: checked as two numbers.
-                tables[Drag] = (None, {"k1": _plain_column(Drag, "k1", drag[0], n),
-                                       "k2": _plain_column(Drag, "k2", drag[1], n)})  # fmt: skip
-            else:
-                pairs = np.broadcast_to(np.asarray(drag, dtype=np.float64), (n, 2))
-                tables[Drag] = (None, Drag.columns(n, {"k1": pairs[:, 0], "k2": pairs[:, 1]}))
+        for kind, values, what in (
+            (Damping, dampings, "dampings"), (Lifetime, lifetimes, "lifetimes"),
+            (Radius, radii, "radii"),
+        ):  # fmt: skip
+            if values is not None:
+                ((name, field),) = kind.FIELDS.items()
+                tables[kind] = (None, {name: field.column(values, n, what)})
+        if drags is not None:
+            tables[Drag] = (None, _drag_columns(drags, n))
         for key, values in (components or {}).items():
             cls = _component_class(key)
             tables[cls] = (None, cls.columns(n, values))
         if gravitating is not False:  # (the default: nothing to check)
             flags = np.broadcast_to(np.asarray(gravitating, dtype=bool), (n,))
-            if np.any(flags & np.isinf(mass)):
-                raise ValueError("gravitating: an immovable (inf mass) particle cannot gravitate")
+            check_gravitating(mass, flags, "gravitating")
             if flags.any():
                 tables[Gravitating] = (None if flags.all() else np.flatnonzero(flags), {})
         texts = None
@@ -287,25 +298,30 @@ class Composing:
         return int(self._connect([a], [b], values, [])[0])
 
     def connect_many(
-        self, a_ids: Any, b_ids: Any, stiffness: Any, rest_length: Any = None, bungee: Any = False
+        self,
+        a_ids: Any,
+        b_ids: Any,
+        stiffnesses: Any,
+        rest_lengths: Any = None,
+        bungee: Any = False,
     ) -> np.ndarray:
         """Join ``a_ids[i]`` to ``b_ids[i]`` (int (S,)) by springs; return their ids (int64).
 
-        ``stiffness`` N/m, ``rest_length`` m (None: each pair's current distance) and
+        ``stiffnesses`` N/m, ``rest_lengths`` m (None: each pair's current distance) and
         ``bungee``, each a scalar or one per spring. Bit-identical to :meth:`connect` calls.
         """
-        values = {"stiffness": stiffness, "rest_length": rest_length, "bungee": bungee}
+        values = {"stiffness": stiffnesses, "rest_length": rest_lengths, "bungee": bungee}
         return self._connect(a_ids, b_ids, values, [])
 
     def connect_grid(
         self, ids: Sequence[int], columns: int, stiffness: float, rest_length: float | None = None
-    ) -> list[int]:
+    ) -> np.ndarray:
         """Join a grid of particles to their right and lower neighbours: a cloth's springs.
 
         ``ids`` lists the particles row by row, ``columns`` to a row. For each particle in turn
         the spring to its right comes before the one below it, so the springs (2 R C - R - C of
-        them, returned) have a fixed, documented order. Stiffness N/m, rest length m (default:
-        each spring's current length).
+        them, their ids returned as int64) have a fixed, documented order. Stiffness N/m, rest
+        length m (default: each spring's current length), one for every spring.
         """
         grid = np.asarray(ids, dtype=np.int64)
         rows = grid.shape[0] // columns
@@ -320,7 +336,7 @@ class Composing:
         a = np.stack([index, index], axis=-1).reshape(-1)
         b = np.stack([index + 1, index + columns], axis=-1).reshape(-1)
         keep = np.stack([right, down], axis=-1).reshape(-1)
-        return self.connect_many(grid[a[keep]], grid[b[keep]], stiffness, rest_length).tolist()
+        return self.connect_many(grid[a[keep]], grid[b[keep]], stiffness, rest_length)
 
     def _connect(
         self, a_ids: Any, b_ids: Any, values: dict[str, Any], bind: list[Any]
@@ -335,7 +351,7 @@ class Composing:
                 raise UnknownEntityError(int(end[np.flatnonzero(bad)[0]]), "a spring's end")
         same = np.flatnonzero(a == b)
         if same.size:
-            raise ValueError(f"a spring cannot join particle {int(a[same[0]])} to itself")
+            raise FieldError("Spring.b", joins_itself(f"particle {int(a[same[0]])}"))
         if values.get("rest_length") is None:
             self._flush()  # the current distance needs the ends' current positions
             position = self.positions_of(a), self.positions_of(b)  # type: ignore[attr-defined]
@@ -420,10 +436,9 @@ class Composing:
         known = store.ids.kinds(ends) == PARTICLE
         if known.all():
             immovable = store.inverse_mass[store.ids.index[ends]] == 0.0
-            if bond.b is not None and immovable.all():
-                raise ValueError(f"a {bond.kind} joins two immovable particles")
-            if bond.b is None and immovable.all():
-                raise ValueError(f"a {bond.kind} joins an immovable particle to a fixed point")
+            if immovable.all():
+                name = type(bond).__name__
+                raise FieldError(f"{name}.a", does_nothing(bond.kind, bond.b is None))
 
     # --- checks -------------------------------------------------------------------------------
 
@@ -470,25 +485,47 @@ def _particle(components: Sequence[Any]) -> SingleSpawn | None:
         else:
             others.append(component)
     if position is None or mass is None:
+        _refuse_part_particle(components)
         return None
+    if math.isinf(mass) and any(type(p) is Gravitating for p in parameters):
+        raise FieldError("Gravitating", IMMOVABLE_GRAVITATING)
     return SingleSpawn(0, position, velocity if velocity is not None else (0.0, 0.0, 0.0),
                   mass, parameters, name, others, bind)  # fmt: skip
 
 
-def _plain_column(kind: type[Parameters], name: str, value: Any, count: int) -> np.ndarray:
-    """Field ``name`` (a float64 scalar field) of ``kind`` as a checked column of ``count``,
-    from one plain number for all (checked once) or anything :meth:`Parameters.columns`
-    takes."""
-    if type(value) in _PLAIN:
-        field = kind.FIELDS[name]
-        low, high = field._bounds_cached
-        number = float(value)
-        if not low <= number <= high:  # (the message is made only then)
-            field.scalar(number, f"{kind.__name__.lower()} {name}")  # raises
-        column = np.empty(count)
-        column.fill(number)
-        return column
-    return kind.columns(count, {name: value})[name]
+def _refuse_part_particle(components: Sequence[Any]) -> None:
+    """``ValueError`` if ``components`` hold part of a particle (a Position, Velocity, Force or
+    Mass) but not both a Position and a Mass: such an entity would never be simulated."""
+    kinds = {type(c) for c in components}
+    have = [k.__name__ for k in PARTICLE_TYPES if k in kinds]
+    if not have:
+        return
+    fixes = {Position: "Position(x, y, z)", Mass: "Mass(kg) (math.inf: immovable)"}
+    lack = [k for k in (Position, Mass) if k not in kinds]
+    raise ValueError(
+        f"spawn: a {' and a '.join(have)} without a {' and a '.join(k.__name__ for k in lack)} "
+        f"is never simulated: add {' and '.join(fixes[k] for k in lack)}, or use spawn_particle"
+    )
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float | np.number) and not isinstance(value, bool)
+
+
+def _is_vector(value: Any) -> bool:
+    """Whether ``value`` is 3 numbers (a velocity) rather than a component."""
+    if isinstance(value, np.ndarray):
+        return value.shape == (3,)
+    return type(value) in _PAIR and len(value) == 3 and all(_is_number(v) for v in value)
+
+
+def _drag_columns(drags: Any, count: int) -> dict[str, np.ndarray]:
+    """``drags`` ((2,) for all or (count, 2), as (k1, k2)) as Drag's checked columns."""
+    if type(drags) in _PAIR and len(drags) == 2 and all(type(k) in _PLAIN for k in drags):
+        pairs: Any = drags  # one plain (k1, k2) for all: checked as two numbers
+    else:
+        pairs = np.broadcast_to(np.asarray(drags, dtype=np.float64), (count, 2)).T
+    return Drag.columns(count, {"k1": pairs[0], "k2": pairs[1]})
 
 
 def _component_class(kind: Any) -> type[Parameters]:
@@ -512,6 +549,3 @@ def _detached(component: Any) -> Any:
         object.__setattr__(copy, "_values", values)
         return copy
     return component
-
-
-_ = math  # (math.inf appears in docstrings only)

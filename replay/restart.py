@@ -61,7 +61,7 @@ def _spawn_sparks(
         state.velocity[chosen],
         spec.mass,
         lifetimes=spec.lifetime,
-        drag=drag if np.any(drag > 0.0) else None,
+        drags=drag if np.any(drag > 0.0) else None,
         components={Spark: {"emitter": origin, "generation": generation}},
         ids=state.ids[chosen],
     )

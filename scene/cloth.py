@@ -94,7 +94,7 @@ class Cloth:
         damping = None
         if self.damping != 1.0:  # on the movable particles (1: the pins keep their velocity)
             damping = np.where(np.isfinite(masses), self.damping, 1.0)
-        ids = world.spawn_particles(self.positions(), masses=masses, damping=damping)
+        ids = world.spawn_particles(self.positions(), masses=masses, dampings=damping)
         a, b, rest = self.springs()
         world.connect_many(ids[a], ids[b], self.stiffness, rest)
         return world

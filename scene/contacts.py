@@ -1,8 +1,8 @@
 """The scene file's contact tables: ``[contacts]``, ``[[planes]]``, ``[[rods]]`` and ``[[cables]]``.
 
-Checked with the schema's :class:`~motes.scene.schema._Checker`, so every error is one line
-naming the file, the entry and the field, e.g.
-``box.toml: planes[1] (wall): normal: must be non-zero, got [0.0, 0.0, 0.0]``.
+Checked with the schema's :class:`~motes.scene.schema._Checker` (types and structure) and the
+components' fields (values), so every error is one line naming the file, the entry and the
+field, e.g. ``box.toml: planes[1] (wall): normal: must be non-zero, got [0.0, 0.0, 0.0]``.
 """
 
 from __future__ import annotations
@@ -12,8 +12,19 @@ from dataclasses import dataclass
 from typing import Any
 
 from motes.components import ContactSettings
+from motes.components.contacts import (
+    FRACTION,
+    FRICTION,
+    ITERATIONS,
+    LENGTH,
+    OFFSET,
+    POINT,
+    THRESHOLD,
+    does_nothing,
+    joins_itself,
+)
+from motes.components.fields import DIRECTION, direction
 from motes.ecs.errors import SceneError
-from motes.systems.record.layout import FLOAT32_MAX
 
 # The schema's checker and particle entries are passed in (the schema imports this module, so
 # naming their types here would be an import cycle).
@@ -58,21 +69,13 @@ def contact_settings(checker: _Checker, data: dict[str, Any]) -> ContactSettings
         return None
     where = "[contacts]"
     checker.keys(table, CONTACT_KEYS, where)
-    restitution = fraction(checker, table, "restitution", where)
-    friction = checker.number(table, "friction", where, 0.0, minimum=0.0)
+    restitution = checker.number(table, "restitution", where, 0.0, FRACTION)
+    friction = checker.number(table, "friction", where, 0.0, FRICTION)
     threshold = None
     if "restitution_threshold" in table:
-        threshold = checker.number(table, "restitution_threshold", where, None, minimum=0.0)
-    iterations = checker.integer(table, "iterations", where, 1, minimum=1)
+        threshold = checker.number(table, "restitution_threshold", where, None, THRESHOLD)
+    iterations = checker.integer(table, "iterations", where, 1, ITERATIONS)
     return ContactSettings(restitution, friction, threshold, iterations)
-
-
-def fraction(checker: _Checker, table: dict[str, Any], key: str, where: str) -> float:
-    """A number in [0, 1] (default 0)."""
-    value = checker.number(table, key, where, 0.0)
-    if not 0.0 <= value <= 1.0:
-        raise checker.fail(where, key, f"must be in [0, 1], got {value}")
-    return value
 
 
 def planes(checker: _Checker, data: dict[str, Any]) -> tuple[PlaneSpec, ...]:
@@ -87,16 +90,15 @@ def planes(checker: _Checker, data: dict[str, Any]) -> tuple[PlaneSpec, ...]:
             raise checker.fail(where, "name", "must be a string")
         where = f"{where} ({name})" if name else where
         checker.keys(entry, PLANE_KEYS, where)
-        normal = checker.vector(entry, "normal", where, None)
-        if not any(normal):
-            raise checker.fail(where, "normal", f"must be non-zero, got {list(normal)}")
+        normal = checker.vector(entry, "normal", where, None, DIRECTION)
+        checker.check(where, "normal", direction, normal, "normal")
         out.append(
             PlaneSpec(
                 name,
                 normal,
-                checker.number(entry, "offset", where, 0.0, maximum=FLOAT32_MAX),
-                fraction(checker, entry, "restitution", where),
-                checker.number(entry, "friction", where, 0.0, minimum=0.0),
+                checker.number(entry, "offset", where, 0.0, OFFSET),
+                checker.number(entry, "restitution", where, 0.0, FRACTION),
+                checker.number(entry, "friction", where, 0.0, FRICTION),
                 checker.entry_id(entry, where),
             )
         )
@@ -123,22 +125,23 @@ def bonds(
         b = end(checker, entry, "b", where, by_name) if "b" in entry else None
         point = None
         if "point" in entry:
-            point = checker.vector(entry, "point", where, None, maximum=FLOAT32_MAX)
+            point = checker.vector(entry, "point", where, None, POINT)
         if b == a:
-            raise checker.fail(where, "b", f"joins {a!r} to itself")
+            raise checker.fail(where, "b", joins_itself(repr(a)))
         other = by_name[b].position if b is not None else point
         assert other is not None
         if "length" in entry:
-            length = checker.number(entry, "length", where, None, positive=True)
+            length = checker.number(entry, "length", where, None, LENGTH)
         else:
             length = math.dist(by_name[a].position, other)
             if not length > 0.0:
                 raise checker.fail(where, "length", f"missing, and the {kind}'s ends coincide")
         fixed = [math.isinf(by_name[a].mass), b is None or math.isinf(by_name[b].mass)]
         if all(fixed):
-            what = "two immovable particles" if b is not None else "an immovable particle"
-            raise checker.fail(where, "a", f"the {kind} joins {what}: it can do nothing")
-        restitution = fraction(checker, entry, "restitution", where) if key == "cables" else 0.0
+            raise checker.fail(where, "a", does_nothing(kind, b is None))
+        restitution = 0.0
+        if key == "cables":
+            restitution = checker.number(entry, "restitution", where, 0.0, FRACTION)
         out.append(BondSpec(a, b, point, length, restitution, checker.entry_id(entry, where)))
     return tuple(out)
 

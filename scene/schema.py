@@ -6,16 +6,15 @@ one-line message names the file, the entry and the field, e.g.
 ``scene.toml: particles[2] (bob): mass: must be > 0 or inf, got -1.0``. Names and values are
 quoted with control characters escaped and long values cut short, so a message stays one line.
 
-Beyond the types and ranges a field's meaning asks for, values must fit what a run can hold:
-positions, velocities, anchor points and liquid heights within float32 (what a recording holds,
-and where the blow-up guard stops a run), buoy volumes whose sphere float32 can draw, masses
-whose inverse is finite, frame counts within int64.
+This module checks the TOML's types and structure (tables, keys, names, ids); the values are
+checked by the components' fields (:mod:`motes.components.fields`), whose reason the message
+repeats after the file, entry and key: a value the scene refuses, the API refuses for the same
+reason. The ``[world]`` and ``[pairwise_gravity]`` settings, which no component holds, are
+checked by fields of their own here.
 """
 
 from __future__ import annotations
 
-import math
-import reprlib
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -23,18 +22,30 @@ from typing import Any
 
 import numpy as np
 
-from motes.components import ContactSettings
+from motes.components import (
+    Anchor,
+    Buoyancy,
+    ContactSettings,
+    Damping,
+    Drag,
+    Emitter,
+    Mass,
+    Payload,
+    Position,
+    Radius,
+    Spring,
+    Velocity,
+)
+from motes.components.base import Parameters
+from motes.components.contacts import joins_itself
+from motes.components.emit import SPEED
+from motes.components.fields import DIRECTION, Field, FieldError, direction, quote
+from motes.components.particle import check_gravitating
 from motes.ecs.errors import SceneError, printable
 from motes.ecs.registry import integrators
 from motes.ecs.world import DEFAULT_GRAVITY, DEFAULT_INTEGRATOR, GRAVITATIONAL_CONSTANT
 from motes.scene import contacts as contact_tables
 from motes.scene.contacts import BondSpec, PlaneSpec
-from motes.systems.record.layout import FLOAT32_MAX, MAX_FRAME
-
-MIN_MASS = 1.0 / float(np.finfo(np.float64).max)
-"""The smallest finite mass, kg (5.6e-309): below it 1 / m overflows float64."""
-MAX_VOLUME = 4.0 / 3.0 * math.pi * FLOAT32_MAX**3
-"""The largest buoy volume, m^3 (1.6e116), whose sphere a recording's float32 radius can draw."""
 
 WORLD_KEYS = {
     "dt", "frames", "integrator", "gravity", "record_every", "tolerance", "keyframe_every",
@@ -55,38 +66,22 @@ EMITTER_KEYS = {
 PAYLOAD_KEYS = {"count", "speed", "lifetime", "mass"}
 MAX_ID = 2**24
 """The largest entity id a scene may give (a world holds a table entry per id up to it)."""
+ID = Field(np.int64, minimum=1, maximum=MAX_ID)
+"""An entry's entity id (a world's id table is dense: 10 bytes per id ever made)."""
 TOP_KEYS = {
     "world", "pairwise_gravity", "particles", "springs", "emitters", "contacts", "planes", "rods",
     "cables",
 }  # fmt: skip
 
 
-@dataclass(frozen=True)
-class Field:
-    """How one field of an optional table is checked: its ``kind`` (``number``, ``vector`` or
-    ``boolean``), its ``default`` (None: required) and the allowed range."""
-
-    kind: str
-    default: Any = None
-    minimum: float | None = None
-    positive: bool = False
-    maximum: float | None = None
-    """The largest magnitude allowed (numbers and each vector component)."""
-
-
-ANCHOR_FIELDS = {
-    "point": Field("vector", maximum=FLOAT32_MAX),
-    "stiffness": Field("number", minimum=0.0),
-    "rest_length": Field("number", 0.0, minimum=0.0),
-    "bungee": Field("boolean", False),
-}
-BUOYANCY_FIELDS = {
-    "volume": Field("number", minimum=0.0, maximum=MAX_VOLUME),
-    "max_depth": Field("number", positive=True),
-    "liquid_height": Field("number", 0.0, maximum=FLOAT32_MAX),
-    "liquid_density": Field("number", 1000.0, minimum=0.0),
-}
-DRAG_FIELDS = {"k1": Field("number", 0.0, minimum=0.0), "k2": Field("number", 0.0, minimum=0.0)}
+# The settings no component holds: dt (s), frame counts, the adaptive tolerance (m), gravity
+# (m/s^2), G (m^3 kg^-1 s^-2) and the Plummer softening (m).
+DT = Field(np.float64, unit="s", positive=True)
+FRAMES = Field(np.int64, minimum=0)
+EVERY = Field(np.int64, minimum=1)
+TOLERANCE = Field(np.float64, unit="m", positive=True, allow_inf=True)
+GRAVITY = Field(np.float64, shape=(3,), unit="m/s^2")
+NONNEGATIVE = Field(np.float64, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -231,27 +226,10 @@ def parse_scene(text: str, source: str = "<scene>", name: str = "scene") -> Scen
     return _Checker(source).scene(data, text, name)
 
 
-_SHORT = reprlib.Repr()
-_SHORT.maxlevel, _SHORT.maxlist, _SHORT.maxdict = 3, 6, 4
-_SHORT.maxstring, _SHORT.maxlong, _SHORT.maxother = 60, 40, 60
-
-
 def show(value: Any) -> str:
-    """A scene value quoted for a one-line message: ``repr``, cut short; huge integers by size."""
-    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
-        return f"an integer of about {int(value.bit_length() * math.log10(2)) + 1} digits"
-    try:
-        return printable(_SHORT.repr(value))
-    except (RecursionError, ValueError):  # nested deeply, or an integer too long to print
-        return f"a {type(value).__name__}"
-
-
-def as_float(value: int | float) -> float:
-    """``float(value)``; inf for an integer beyond float64 (Python's raises OverflowError)."""
-    try:
-        return float(value)
-    except OverflowError:
-        return math.inf if value > 0 else -math.inf
+    """A scene value quoted for a one-line message: ``repr``, cut short; huge integers by size
+    (:func:`~motes.components.fields.quote`), control characters escaped."""
+    return printable(quote(value))
 
 
 class _Checker:
@@ -268,8 +246,8 @@ class _Checker:
         settings = self.settings(self.table(data, "world", "top level"), "[world]")
         pairwise = self.table(data, "pairwise_gravity", "top level")
         self.keys(pairwise, PAIRWISE_KEYS, "[pairwise_gravity]")
-        G = self.number(pairwise, "G", "[pairwise_gravity]", GRAVITATIONAL_CONSTANT, minimum=0.0)  # noqa: N806
-        eps = self.number(pairwise, "softening", "[pairwise_gravity]", 0.0, minimum=0.0)
+        G = self.number(pairwise, "G", "[pairwise_gravity]", GRAVITATIONAL_CONSTANT, NONNEGATIVE)  # noqa: N806
+        eps = self.number(pairwise, "softening", "[pairwise_gravity]", 0.0, NONNEGATIVE)
         particles = tuple(
             self.particle(entry, f"particles[{i}]")
             for i, entry in enumerate(self.entries(data, "particles"))
@@ -326,26 +304,23 @@ class _Checker:
     def entry_id(self, entry: dict[str, Any], where: str) -> int | None:
         if "id" not in entry:
             return None
-        entity = self.integer(entry, "id", where, 1, minimum=1)
-        if entity > MAX_ID:  # a world's id table is dense: 10 bytes per id ever made
-            raise self.fail(where, "id", f"must be <= {MAX_ID}, got {entity}")
-        return entity
+        return self.integer(entry, "id", where, 1, ID)
 
     def settings(self, table: dict[str, Any], entry: str) -> Settings:
         self.keys(table, WORLD_KEYS, entry)
         defaults = Settings()
-        dt = self.number(table, "dt", entry, defaults.dt, positive=True)
-        frames = self.integer(table, "frames", entry, defaults.frames, minimum=0)
-        every = self.integer(table, "record_every", entry, defaults.record_every, minimum=1)
+        dt = self.number(table, "dt", entry, defaults.dt, DT)
+        frames = self.integer(table, "frames", entry, defaults.frames, FRAMES)
+        every = self.integer(table, "record_every", entry, defaults.record_every, EVERY)
         integrator = table.get("integrator", defaults.integrator)
         if not isinstance(integrator, str) or integrator not in integrators():
             known = ", ".join(sorted(integrators()))
             raise self.fail(
                 entry, "integrator", f"unknown integrator {show(integrator)} (known: {known})"
             )
-        gravity = self.vector(table, "gravity", entry, defaults.gravity)
+        gravity = self.vector(table, "gravity", entry, defaults.gravity, GRAVITY)
         keyframe_every = self.integer(
-            table, "keyframe_every", entry, defaults.keyframe_every, minimum=1
+            table, "keyframe_every", entry, defaults.keyframe_every, EVERY
         )
         return Settings(
             dt, frames, integrator, gravity, every, self.tolerance(table, entry),
@@ -371,7 +346,7 @@ class _Checker:
         """``tolerance``: > 0 (inf allowed: one fixed step), only with an adaptive integrator."""
         if table.get("tolerance") is None:
             return None
-        value = self.number(table, "tolerance", entry, None, positive=True, allow_inf=True)
+        value = self.number(table, "tolerance", entry, None, TOLERANCE)
         integrator = table.get("integrator", Settings().integrator)
         if not integrators()[integrator].adaptive:
             raise self.fail(
@@ -390,51 +365,42 @@ class _Checker:
         self.keys(entry, PARTICLE_KEYS, where)
         if "mass" not in entry:
             raise self.fail(where, "mass", "missing (kg, > 0 or inf)")
-        mass = self.number(entry, "mass", where, None, positive=True, allow_inf=True)
-        if mass < MIN_MASS:
-            raise self.fail(where, "mass", f"must be >= {MIN_MASS:.3g} (1/m finite), got {mass}")
+        mass = self.number(entry, "mass", where, None, Mass.FIELDS["kg"])
         gravitating = self.boolean(entry, "gravitating", where, False)
-        if gravitating and math.isinf(mass):
-            raise self.fail(
-                where, "gravitating", "an immovable (inf mass) particle cannot gravitate"
-            )
-        damping = self.number(entry, "damping", where, 1.0, positive=True)
-        if damping > 1.0:
-            raise self.fail(where, "damping", f"must be in (0, 1], got {damping}")
+        flags = np.array([mass]), np.array([gravitating])
+        self.check(where, "gravitating", check_gravitating, *flags, "gravitating")
         return ParticleSpec(
             name=name,
-            position=self.vector(entry, "position", where, None, maximum=FLOAT32_MAX),
+            position=self.vector(entry, "position", where, None, Position.FIELD),
             mass=mass,
-            velocity=self.vector(entry, "velocity", where, (0.0, 0.0, 0.0), maximum=FLOAT32_MAX),
-            damping=damping,
+            velocity=self.vector(entry, "velocity", where, (0.0, 0.0, 0.0), Velocity.FIELD),
+            damping=self.number(entry, "damping", where, 1.0, Damping.FIELDS["keep_per_second"]),
             gravitating=gravitating,
-            anchor=self.fields(entry, "anchor", where, ANCHOR_FIELDS),
-            buoyancy=self.fields(entry, "buoyancy", where, BUOYANCY_FIELDS),
-            drag=self.fields(entry, "drag", where, DRAG_FIELDS),
-            radius=self.number(entry, "radius", where, 0.0, minimum=0.0, maximum=FLOAT32_MAX),
+            anchor=self.fields(entry, "anchor", where, Anchor),
+            buoyancy=self.fields(entry, "buoyancy", where, Buoyancy),
+            drag=self.fields(entry, "drag", where, Drag),
+            radius=self.number(entry, "radius", where, 0.0, Radius.FIELDS["metres"]),
             id=self.entry_id(entry, where),
         )
 
     def fields(
-        self, entry: dict[str, Any], key: str, where: str, spec: dict[str, Field]
+        self, entry: dict[str, Any], key: str, where: str, kind: type[Parameters]
     ) -> dict[str, Any] | None:
-        """Table ``key`` of ``entry`` with its fields checked by ``spec``; None if absent."""
+        """Table ``key`` of ``entry``, the fields of component ``kind`` (the table's keys are
+        its field names); None if absent."""
         table = self.optional_table(entry, key, where)
         if table is None:
             return None
         where = f"{where} {key}"
-        self.keys(table, set(spec), where)
+        self.keys(table, set(kind.FIELDS), where)
         values: dict[str, Any] = {}
-        for name, field_ in spec.items():
-            if field_.kind == "vector":
-                values[name] = self.vector(table, name, where, field_.default, field_.maximum)
-            elif field_.kind == "boolean":
-                values[name] = self.boolean(table, name, where, field_.default)
+        for name, rule in kind.FIELDS.items():
+            if rule.dtype is np.bool_:
+                values[name] = self.boolean(table, name, where, rule.default)
+            elif rule.shape:
+                values[name] = self.vector(table, name, where, rule.default, rule)
             else:
-                values[name] = self.number(
-                    table, name, where, field_.default, positive=field_.positive,
-                    minimum=field_.minimum, maximum=field_.maximum,
-                )  # fmt: skip
+                values[name] = self.number(table, name, where, rule.default, rule)
         return values
 
     def spring(self, entry: Any, where: str, names: dict[str, int]) -> SpringSpec:
@@ -450,12 +416,14 @@ class _Checker:
                 raise self.fail(where, key, f"unknown particle {show(value)}")
             ends.append(value)
         if ends[0] == ends[1]:
-            raise self.fail(where, "b", f"joins {show(ends[0])} to itself")
+            raise self.fail(where, "b", joins_itself(show(ends[0])))
         return SpringSpec(
             a=ends[0],
             b=ends[1],
-            stiffness=self.number(entry, "stiffness", where, None, minimum=0.0),
-            rest_length=self.number(entry, "rest_length", where, None, minimum=0.0),
+            stiffness=self.number(entry, "stiffness", where, None, Spring.FIELDS["stiffness"]),
+            rest_length=self.number(
+                entry, "rest_length", where, None, Spring.FIELDS["rest_length"]
+            ),
             bungee=self.boolean(entry, "bungee", where, False),
             id=self.entry_id(entry, where),
         )
@@ -468,43 +436,35 @@ class _Checker:
             raise self.fail(where, "name", "missing or not a non-empty string")
         where = f"{where} ({name})"
         self.keys(entry, EMITTER_KEYS, where)
-        direction = self.vector(entry, "direction", where, (0.0, 0.0, 1.0))
-        if not any(direction):
-            raise self.fail(where, "direction", "must not be the zero vector")
-        spread = self.number(entry, "spread", where, None, minimum=0.0)
-        if spread > math.pi:
-            raise self.fail(where, "spread", f"must be in [0, pi], got {spread}")
+        aim = self.vector(entry, "direction", where, (0.0, 0.0, 1.0), DIRECTION)
+        self.check(where, "direction", direction, aim, "direction")
+        rule = Emitter.FIELDS
         payload = self.optional_table(entry, "payload", where)
         return EmitterSpec(
             name=name,
-            position=self.vector(entry, "position", where, None),
-            rate=self.number(entry, "rate", where, None, minimum=0.0),
+            position=self.vector(entry, "position", where, None, rule["position"]),
+            rate=self.number(entry, "rate", where, None, rule["rate"]),
             speed=self.speed_range(entry, where),
-            spread=spread,
-            lifetime=self.number(entry, "lifetime", where, None, positive=True),
-            mass=self.number(entry, "mass", where, None, positive=True),
-            direction=direction,
-            drag=self.fields(entry, "drag", where, DRAG_FIELDS),
-            seed=self.seed(entry, where),
+            spread=self.number(entry, "spread", where, None, rule["spread"]),
+            lifetime=self.number(entry, "lifetime", where, None, rule["lifetime"]),
+            mass=self.number(entry, "mass", where, None, rule["mass"]),
+            direction=aim,
+            drag=self.fields(entry, "drag", where, Drag),
+            seed=self.integer(entry, "seed", where, 0, rule["seed"]),
             payload=None if payload is None else self.payload(payload, f"{where} payload"),
             id=self.entry_id(entry, where),
         )
-
-    def seed(self, entry: dict[str, Any], where: str) -> int:
-        seed = self.integer(entry, "seed", where, 0, minimum=0)
-        if seed >= 2**63:
-            raise self.fail(where, "seed", f"must be below 2^63, got {seed}")
-        return seed
 
     def payload(self, table: dict[str, Any], where: str) -> PayloadSpec:
         self.keys(table, PAYLOAD_KEYS, where)
         if "count" not in table:
             raise self.fail(where, "count", "missing (an integer >= 1)")
+        rule = Payload.FIELDS
         return PayloadSpec(
-            count=self.integer(table, "count", where, 1, minimum=1),
+            count=self.integer(table, "count", where, 1, rule["count"]),
             speed=self.speed_range(table, where),
-            lifetime=self.number(table, "lifetime", where, None, positive=True),
-            mass=self.number(table, "mass", where, None, positive=True),
+            lifetime=self.number(table, "lifetime", where, None, rule["lifetime"]),
+            mass=self.number(table, "mass", where, None, rule["mass"]),
         )
 
     def speed_range(self, table: dict[str, Any], where: str) -> tuple[float, float]:
@@ -517,10 +477,8 @@ class _Checker:
             isinstance(x, int | float) and not isinstance(x, bool) for x in pair
         )
         if not ok:
-            raise self.fail(where, "speed", f"must be [min, max] in m/s, got {value!r}")
-        low, high = float(pair[0]), float(pair[-1])
-        if not (math.isfinite(low) and math.isfinite(high) and 0.0 <= low <= high):
-            raise self.fail(where, "speed", f"must be finite with 0 <= min <= max, got {value!r}")
+            raise self.fail(where, "speed", f"must be [min, max] in m/s, got {show(value)}")
+        low, high = self.check(where, "speed", SPEED.one, [pair[0], pair[-1]], "speed").tolist()
         return low, high
 
     # --- field checks ---------------------------------------------------------------------------
@@ -553,18 +511,17 @@ class _Checker:
             raise self.fail("top level", key, "must be an array of tables ([[" + key + "]])")
         return value
 
+    def check(self, where: str, key: str, rule: Any, *args: Any) -> Any:
+        """``rule(*args)`` (a component's check), its ``FieldError`` told as ``where``'s ``key``."""
+        try:
+            return rule(*args)
+        except FieldError as error:
+            raise self.fail(where, key, error.reason) from None
+
     def number(
-        self,
-        table: dict[str, Any],
-        key: str,
-        where: str,
-        default: float | None,
-        *,
-        positive: bool = False,
-        minimum: float | None = None,
-        maximum: float | None = None,
-        allow_inf: bool = False,
+        self, table: dict[str, Any], key: str, where: str, default: float | None, rule: Field
     ) -> float:
+        """A number (a TOML integer or float), checked by ``rule``; ``default`` if absent."""
         if key not in table:
             if default is None:
                 raise self.fail(where, key, "missing")
@@ -572,30 +529,16 @@ class _Checker:
         raw = table[key]
         if isinstance(raw, bool) or not isinstance(raw, int | float):
             raise self.fail(where, key, f"must be a number, got {show(raw)}")
-        value = as_float(raw)
-        overflow = isinstance(raw, int) and math.isinf(value)  # an integer is never inf
-        if overflow or math.isnan(value) or (math.isinf(value) and not (allow_inf and value > 0)):
-            raise self.fail(
-                where, key, f"must be finite{' or inf' if allow_inf else ''}, got {show(raw)}"
-            )
-        if maximum is not None and not abs(value) <= maximum:
-            raise self.fail(where, key, f"must be within +-{maximum:.3g}, got {value:g}")
-        if positive and not value > 0:
-            raise self.fail(where, key, f"must be > 0{' or inf' if allow_inf else ''}, got {value}")
-        if minimum is not None and value < minimum:
-            raise self.fail(where, key, f"must be >= {minimum:g}, got {value}")
-        return value
+        return float(self.check(where, key, rule.one, raw, key))
 
     def integer(
-        self, table: dict[str, Any], key: str, where: str, default: int, *, minimum: int
+        self, table: dict[str, Any], key: str, where: str, default: int, rule: Field
     ) -> int:
+        """A TOML integer, checked by ``rule``; ``default`` if absent."""
         value = table.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.fail(where, key, f"must be an integer, got {show(value)}")
-        if value < minimum:
-            raise self.fail(where, key, f"must be >= {minimum}, got {show(value)}")
-        if value > MAX_FRAME:
-            raise self.fail(where, key, f"must be <= {MAX_FRAME} (int64), got {show(value)}")
+        self.check(where, key, rule.one, value, key)
         return value
 
     def boolean(self, table: dict[str, Any], key: str, where: str, default: bool) -> bool:
@@ -610,8 +553,9 @@ class _Checker:
         key: str,
         where: str,
         default: tuple[float, ...] | None,
-        maximum: float | None = None,
+        rule: Field,
     ) -> tuple[float, float, float]:
+        """3 numbers, checked by ``rule``; ``default`` if absent."""
         if key not in table:
             if default is None:
                 raise self.fail(where, key, "missing (3 numbers)")
@@ -621,9 +565,5 @@ class _Checker:
         ok = ok and all(isinstance(x, int | float) and not isinstance(x, bool) for x in value)
         if not ok:
             raise self.fail(where, key, f"must be 3 numbers, got {show(value)}")
-        floats = tuple(as_float(x) for x in value)
-        if not all(math.isfinite(x) for x in floats):
-            raise self.fail(where, key, f"must be finite, got {show(value)}")
-        if maximum is not None and not all(abs(x) <= maximum for x in floats):
-            raise self.fail(where, key, f"must be within +-{maximum:.3g} each, got {show(value)}")
-        return floats  # type: ignore[return-value]
+        x, y, z = self.check(where, key, rule.one, list(value), key).tolist()
+        return (x, y, z)

@@ -122,7 +122,7 @@ class Emit(PostStep):
             velocity,
             mass,
             lifetimes=lifetime,
-            drag=drag if np.any(drag > 0.0) else None,
+            drags=drag if np.any(drag > 0.0) else None,
             components={Spark: {"emitter": entity, "generation": generation}},
         )
 

@@ -139,7 +139,7 @@ BAD_EMITTERS = {
     "zero direction": (
         "{extra}",
         "direction = [0.0, 0.0, 0.0]",
-        "direction: must not be the zero vector",
+        "direction: must be non-zero, got [0.0, 0.0, 0.0]",
     ),
     "unknown key": ("{extra}", "colour = 3", "emitters[0] (jet): colour: unknown key"),
     "float seed": ("{extra}", "seed = 1.5", "seed: must be an integer, got 1.5"),

@@ -228,8 +228,13 @@ def test_pairwise_gravity_acts_only_among_marked_particles():
 
 
 def test_immovable_gravitating_body_is_rejected():
+    """When spawned (the component's rule, as a scene's) and when made immovable later (the
+    pairwise model's check at the next step)."""
     world = World(gravity=NO_GRAVITY)
-    world.spawn(Position(0, 0, 0), Mass(math.inf), Gravitating())
+    with pytest.raises(ValueError, match="an immovable .* particle cannot gravitate"):
+        world.spawn(Position(0, 0, 0), Mass(math.inf), Gravitating())
+    body = world.spawn(Position(0, 0, 0), Mass(1.0), Gravitating())
+    world.component(body, Mass).kg = math.inf
     with pytest.raises(ValueError, match="cannot be gravitating"):
         world.step(0.01)
 

@@ -186,7 +186,7 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
     world.despawn_many(ids[::7])
     world.connect_many(ids[1:300:7], ids[2:301:7], 5.0)  # new springs, ids above the others
     fresh = world.spawn_particles(np.zeros((50, 3)))  # into the holes, out of id order
-    world.connect_many(fresh, np.setdiff1d(ids[3:80], ids[::7])[:50], 7.0, rest_length=0.1)
+    world.connect_many(fresh, np.setdiff1d(ids[3:80], ids[::7])[:50], 7.0, rest_lengths=0.1)
     links = world.springs
     columns = world.columns
     p = columns.state.position + np.random.default_rng(4).normal(

@@ -34,14 +34,14 @@ def churned(seed: int = 5) -> tuple[World, dict[int, dict]]:
     rng = np.random.default_rng(seed)
     world = World(gravitational_constant=1.0, softening=0.1)
     ids = world.spawn_particles(rng.normal(0.0, 1.0, (60, 3)), rng.normal(0.0, 0.1, (60, 3)),
-                                rng.uniform(0.5, 2.0, 60), damping=0.9,
-                                drag=(0.01, 0.001), gravitating=rng.random(60) < 0.2)  # fmt: skip
+                                rng.uniform(0.5, 2.0, 60), dampings=0.9,
+                                drags=(0.01, 0.001), gravitating=rng.random(60) < 0.2)  # fmt: skip
     world.add_many(ids[::3], Anchor, {"point": rng.normal(0, 1, (20, 3)), "stiffness": 5.0})
     world.add_many(ids[1::4], Buoyancy, {"volume": 1e-3, "max_depth": 0.1})
     world.connect_many(ids[:-1], ids[1:], 20.0)
     world.step(0.01)
     world.despawn_many(ids[5:25:2])  # holes, and springs gone with their particles
-    fresh = world.spawn_particles(rng.normal(0.0, 1.0, (7, 3)), masses=1.5, drag=(0.02, 0.0))
+    fresh = world.spawn_particles(rng.normal(0.0, 1.0, (7, 3)), masses=1.5, drags=(0.02, 0.0))
     world.connect_many(fresh[:-1], fresh[1:], 30.0)  # new springs, ids above the others
     world.connect(int(fresh[0]), int(ids[0]), 15.0)
     world.add_component(int(ids[2]), Gravitating())
@@ -104,7 +104,7 @@ def test_a_world_churned_frame_after_frame_steps_like_one_built_from_scratch(bul
     rng = np.random.default_rng(8)
     world = World()
     ids = world.spawn_particles(rng.normal(0, 1, (80, 3)), rng.normal(0, 1, (80, 3)), 0.5,
-                                drag=(0.01, 0.002), damping=0.95)  # fmt: skip
+                                drags=(0.01, 0.002), dampings=0.95)  # fmt: skip
     queue = [ids[i : i + 10] for i in range(0, 80, 10)]
     for frame in range(30):
         gone = queue.pop(int(rng.integers(0, len(queue))))
@@ -112,7 +112,7 @@ def test_a_world_churned_frame_after_frame_steps_like_one_built_from_scratch(bul
         x, v, m = rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3)), 0.5 + 0.01 * frame
         if bulk:
             world.despawn_many(gone)
-            made = world.spawn_particles(x, v, m, drag=(0.01, 0.002), damping=0.95)
+            made = world.spawn_particles(x, v, m, drags=(0.01, 0.002), dampings=0.95)
         else:
             for entity in gone.tolist():
                 world.despawn(entity)
@@ -147,7 +147,7 @@ def test_bulk_and_one_at_a_time_spawns_give_the_same_bits():
     positions, velocities = RNG.normal(0, 1, (40, 3)), RNG.normal(0, 1, (40, 3))
     masses = RNG.uniform(0.5, 2.0, 40)
     bulk, single = World(), World()
-    ids = bulk.spawn_particles(positions, velocities, masses, drag=(0.1, 0.01), damping=0.8)
+    ids = bulk.spawn_particles(positions, velocities, masses, drags=(0.1, 0.01), dampings=0.8)
     bulk.connect_many(ids[:-1], ids[1:], 50.0)
     made = [single.spawn(Position(p), Velocity(v), Mass(m), Drag(0.1, 0.01), Damping(0.8))
             for p, v, m in zip(positions, velocities, masses.tolist(), strict=True)]  # fmt: skip
@@ -194,7 +194,7 @@ def test_ids_only_grow_and_are_never_reused():
 )
 def test_a_despawned_id_fails_clearly_and_changes_nothing(use):
     world = World()
-    _, gone = world.spawn_particles(np.zeros((2, 3)), drag=(1.0, 0.0)).tolist()
+    _, gone = world.spawn_particles(np.zeros((2, 3)), drags=(1.0, 0.0)).tolist()
     world.despawn(gone)
     before = world.entity_ids.copy()
     with pytest.raises(UnknownEntityError, match=rf"entity {gone}\b") as caught:

@@ -162,8 +162,10 @@ def test_record_systems_see_every_frame():
 
 
 def test_invalid_mass_is_rejected_when_made_and_when_edited():
-    with pytest.raises(ValueError, match=r"mass kg must be finite or inf and > 0, got -1\.0"):
+    with pytest.raises(ValueError, match=r"^Mass\.kg: must be > 0 or inf, got -1\.0$"):
         Mass(-1.0)
+    with pytest.raises(ValueError, match=r"^Mass\.kg: must be >= 5\.56e-309 \(1/m finite\)"):
+        Mass(1e-310)  # its inverse would be inf
     world = World()
     mass = world.component(world.spawn(Position(0, 0, 0), Mass(2.0)), Mass)
     with pytest.raises(ValueError, match=r"got 0\.0"):
