@@ -121,9 +121,11 @@ class Composing:
             if rest and _is_number(rest[0]):
                 mass = rest.pop(0)
         kinds = {type(c) for c in rest}  # a Velocity or Mass among them is the one to use
-        given = [Position(position)] + [
-            kind(value) for kind, value in ((Velocity, velocity), (Mass, mass)) if kind not in kinds
-        ]
+        given: list[Any] = [Position(position)]
+        if Velocity not in kinds:
+            given.append(Velocity(velocity))
+        if Mass not in kinds:
+            given.append(Mass(mass))
         return self.spawn(*given, *rest)
 
     def spawn_particles(
