@@ -231,7 +231,7 @@ def test_immovable_gravitating_body_is_rejected():
     """When spawned (the component's rule, as a scene's) and when made immovable later (the
     pairwise model's check at the next step)."""
     world = World(gravity=NO_GRAVITY)
-    with pytest.raises(ValueError, match="an immovable .* particle cannot gravitate"):
+    with pytest.raises(ValueError, match=r"an immovable \(inf mass\) particle cannot gravitate"):
         world.spawn(Position(0, 0, 0), Mass(math.inf), Gravitating())
     body = world.spawn(Position(0, 0, 0), Mass(1.0), Gravitating())
     world.component(body, Mass).kg = math.inf
