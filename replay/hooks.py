@@ -25,8 +25,7 @@ def from_scene(source: str | Path) -> World:
     if isinstance(source, str) and "\n" in source:  # no path: say which call reads text
         first = source.splitlines()[0][:40]
         raise SceneError(
-            f"{first!r}...: no such scene file (for a scene's TOML text use "
-            "World.from_scene_text)"
+            f"{first!r}...: no such scene file (for a scene's TOML text use World.from_scene_text)"
         )
     return build_world(load_scene(builtin.resolve(str(source))))[0]
 
