@@ -566,8 +566,11 @@ def test_moving_immovable_particle_keeps_its_velocity_in_every_force_model(integ
 
 
 def test_immovable_gravitating_particle_is_rejected_naming_it():
+    """Made immovable after it was spawned (a spawn of one is refused at once): the step says
+    which."""
     world = World(gravity=NO_GRAVITY)
     world.spawn(Position(0, 0, 0), Mass(1.0), Gravitating())
-    fixed = world.spawn(Position(1, 0, 0), Mass(math.inf), Gravitating())
+    fixed = world.spawn(Position(1, 0, 0), Mass(1.0), Gravitating())
+    world.component(fixed, Mass).kg = math.inf
     with pytest.raises(ValueError, match=rf"entity {fixed}\b.*infinite"):
         world.step(0.01)
