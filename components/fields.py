@@ -163,7 +163,7 @@ class Field:
                 raise FieldError(what, f"must be an integer, got {quote(values)}")
         elif array.dtype.kind not in "iuf":
             raise FieldError(what, f"must be a number, got {quote(values)}")
-        return array.astype(self.dtype)
+        return array.astype(self.dtype, copy=False)
 
     # --- many values --------------------------------------------------------------------------
 

@@ -9,7 +9,7 @@ import random
 import numpy as np
 import pytest
 
-from motes.components import Anchor, Gravitating, Mass, Position, Spring
+from motes.components import Anchor, Drag, Gravitating, Mass, Position, Radius, Spring, Velocity
 from motes.ecs import Stage, World, registry
 from motes.ecs.schedule import Schedule
 
@@ -257,3 +257,32 @@ def test_the_constraint_version_moves_only_when_a_plane_rod_or_cable_comes_or_go
     assert moved()
     world.despawn(a)  # nothing joined to it any more
     assert not moved()
+
+
+def test_spawn_of_part_of_a_particle_is_refused_naming_the_fix():
+    """A Position and Velocity without a Mass would be an entity never simulated."""
+    world = World()
+    with pytest.raises(ValueError, match=r"without a Mass is never simulated: add Mass\(kg\)"):
+        world.spawn(Position(0, 0, 0), Velocity(1, 0, 0))
+    with pytest.raises(ValueError, match=r"a Mass without a Position .* add Position\(x, y, z\)"):
+        world.spawn(Mass(1.0))
+    assert world.particle_count() == 0 and world.next_id == 1  # nothing made, no id spent
+
+
+def test_spawn_particle_takes_components_after_the_position():
+    world = World()
+    ball = world.spawn_particle((0, 0, 1), Radius(0.1), mass=2.0)
+    legacy = world.spawn_particle((1, 0, 0), (0.5, 0, 0), 3.0, Drag(k1=0.1))
+    moving = world.spawn_particle((2, 0, 0), Velocity(0, 1, 0), Radius(0.2))
+    assert world.component(ball, Radius).metres == 0.1 and world.component(ball, Mass).kg == 2.0
+    assert world.component(legacy, Mass).kg == 3.0 and world.component(legacy, Drag).k1 == 0.1
+    assert world.velocities.tolist() == [[0, 0, 0], [0.5, 0, 0], [0, 1, 0]]
+    assert world.component(moving, Mass).kg == 1.0
+
+
+def test_bulk_calls_return_int64_ids():
+    world = World()
+    ids = world.spawn_particles(np.zeros((4, 3)))
+    springs = world.connect_many(ids[:2], ids[2:], 1.0)
+    grid = world.connect_grid(ids, 2, 1.0)
+    assert all(a.dtype == np.int64 for a in (ids, springs, grid))
