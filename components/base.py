@@ -68,7 +68,10 @@ class Parameters:
 
     def _init(self, **values: Any) -> None:
         self._binding = None
-        self._values = {name: field.one(values[name], what) for name, field, what in self._checks}
+        own = {}
+        for name, field, what in self._checks:  # (a loop: cheaper than a comprehension's frame)
+            own[name] = field.one(values[name], what)
+        self._values = own
 
     @classmethod
     def columns(cls, count: int, values: dict[str, Any]) -> dict[str, np.ndarray]:

@@ -97,12 +97,13 @@ class Field:
         float64 (3,) array of a vector field (returned as a copy), against
         :attr:`bounds` without numpy (the common case: components made one at a time, or one
         number for a whole column), anything else coerced and checked by :meth:`problem`."""
-        if type(value) in _PLAIN and self.dtype is np.float64 and not self.shape:
-            number = float(value) if type(value) is float else as_float(value)
+        kind = type(value)
+        if (kind is float or kind is int) and self.scalar_float:
+            number = value if kind is float else as_float(value)
             low, high = self.bounds
-            if low <= number <= high and (type(value) is float or number != math.inf):
+            if low <= number <= high and (kind is float or number != math.inf):
                 return number
-            if type(value) is int and math.isinf(number):  # an integer is never inf
+            if kind is int and math.isinf(number):  # an integer is never inf
                 raise FieldError(what, self._finite(quote(value)))
             raise FieldError(what, self.reason([number], number))
         if type(value) is np.ndarray and value.shape == (3,) == self.shape and value.dtype == F64:
@@ -116,7 +117,7 @@ class Field:
     def column(self, values: Any, count: int, what: str, *, indexed: bool = True) -> np.ndarray:
         """``values`` (one value for all, or one per entity) as a fresh checked array of shape
         (count, *shape); a bad entity is named ``what[i]`` (``indexed``) or ``what``."""
-        if type(values) in _PLAIN and self.dtype is np.float64 and not self.shape:
+        if type(values) in _PLAIN and self.scalar_float:
             number = self.one(values, what)  # one plain number for all: checked once
             column = np.empty(count)
             column.fill(number)
@@ -219,6 +220,11 @@ class Field:
         if self.minimum is not None:
             return f"in [{self.minimum:g}, {top}]"
         return f"<= {top}"
+
+    @functools.cached_property
+    def scalar_float(self) -> bool:
+        """Whether the field holds one float64 number per entity."""
+        return self.dtype is np.float64 and not self.shape
 
     @functools.cached_property
     def bounds(self) -> tuple[float, float]:
