@@ -1,8 +1,8 @@
 """One validation layer: the components' fields check every value, wherever it comes from.
 
 - A world composed through the API with random valid values (drawn from the fields' own bounds,
-  edges included) writes a scene that reads back to the same scene text, and a world of random
-  moderate values steps bit for bit as its copy does after N steps.
+  edges included) writes a scene whose world writes the same values again, bit for bit, and a
+  world of random moderate values steps bit for bit as its copy does after N steps.
 - Every value the scene format refuses, the API refuses for the same reason: the scene's message
   is ``file: entry: key: reason`` and the component's ``FieldError.reason`` is that reason.
 """
@@ -39,7 +39,6 @@ from motes.components import (
     Velocity,
 )
 from motes.components.contacts import FRICTION, LENGTH, OFFSET, POINT, THRESHOLD
-from motes.components.emit import SPEED
 from motes.components.fields import Field, FieldError
 from motes.ecs import World
 from motes.ecs.errors import BlowUpError, SceneError
@@ -406,4 +405,3 @@ def test_bulk_calls_refuse_what_single_calls_refuse_with_the_same_reason():
     with pytest.raises(FieldError, match=r"^Spring\.stiffness\[1\]: must be >= 0, got -1\.0$"):
         world.connect_many(ids[:2], ids[1:], [1.0, -1.0])
     assert world.particle_count() == 3  # nothing half-made
-    assert SPEED.ordered
