@@ -3,7 +3,10 @@
 The cluster is ``dask scheduler --port 0`` and two ``dask worker`` processes (no nanny: a
 worker killed is gone, and its tasks must be run again by the other). Every process started
 here is shut down, and checked gone; the scheduler and workers also stop by themselves when
-idle or orphaned (``--idle-timeout``, ``--death-timeout``), should a test crash.
+idle or orphaned (``--idle-timeout``, ``--death-timeout``), should a test crash. The idle
+timeout is long: between two tests that use the cluster, the in-process half of a comparison
+runs with no client connected, and on a loaded machine it took more than the two minutes the
+timeout once was (the scheduler shut down and the next test could not connect).
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ class Cluster:
         self.processes: list[subprocess.Popen[bytes]] = []
         self.scheduler = self.start(
             [DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-             "--scheduler-file", str(info), "--idle-timeout", "120s"]
+             "--scheduler-file", str(info), "--idle-timeout", "1800s"]
         )  # fmt: skip
         deadline = time.monotonic() + 60
         while not info.exists() or not info.read_text().strip():
