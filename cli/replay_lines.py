@@ -15,7 +15,4 @@ def result_line(path: str, result: ReplayResult) -> str:
         return f"{path}: identical: {summary}"
     m = result.mismatch
     assert m is not None
-    return (
-        f"{path}: differs: first at frame {m.frame}, particle {m.name!r} (row {m.row}): "
-        f"{m.quantity} off by {m.deviation:.3g}; {summary}"
-    )
+    return f"{path}: {m.describe()}; {summary}"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -24,16 +25,53 @@ from motes.replay.restart import restart
 from motes.scene.build import build_world
 from motes.scene.schema import Scene, parse_scene
 
+AXES = "xyz"
+UNITS = {"position": "m", "velocity": "m/s"}
+
 
 @dataclass(frozen=True)
 class Mismatch:
-    """The first difference: recorded ``frame``, particle ``row`` and ``name``, which quantity."""
+    """The first difference: recorded ``frame``, particle ``row`` and ``name``, which
+    ``quantity`` ("position", "velocity" or "live particles") and, for the points, ``points``
+    (the float32 picture, not the exact state); its ``axis`` (0 x, 1 y, 2 z; -1 none), the
+    ``recorded`` and ``replayed`` values and ``deviation`` = |replayed - recorded| (m or m/s).
+    For "live particles", ``missing`` and ``extra`` ids (int64) say which differ."""
 
     frame: int
     row: int
     name: str
     quantity: str
     deviation: float
+    axis: int = -1
+    recorded: float = float("nan")
+    replayed: float = float("nan")
+    points: bool = False
+    missing: tuple[int, ...] = ()
+    extra: tuple[int, ...] = ()
+
+    def describe(self) -> str:
+        """``differs from frame 120: particle 'p-7' position z: recorded 1.25, replayed 1.2499
+        (1.0e-4 m)``: where first, which value and both."""
+        where = f"differs from frame {self.frame}"
+        if self.quantity == "live particles":
+            said = [f"missing from the replay: {_ids(self.missing)}"] if self.missing else []
+            said += [f"not in the recording: {_ids(self.extra)}"] if self.extra else []
+            return f"{where}: live particles: {'; '.join(said) or 'a different order'}"
+        if self.axis < 0:  # a row count that differs
+            return f"{where}: {self.quantity}"
+        what = f"{self.quantity} {AXES[self.axis]}" + (" (float32 points)" if self.points else "")
+        cast = np.float32 if self.points else float
+        recorded, replayed = str(cast(self.recorded)), str(cast(self.replayed))
+        unit = UNITS.get(self.quantity, "")
+        return (
+            f"{where}: particle {self.name!r} {what}: recorded {recorded}, replayed {replayed} "
+            f"({self.deviation:.1e} {unit})"
+        )
+
+
+def _ids(ids: tuple[int, ...], shown: int = 3) -> str:
+    text = ", ".join(str(i) for i in ids[:shown])
+    return f"{text} and {len(ids) - shown} more" if len(ids) > shown else text
 
 
 @dataclass(frozen=True)
@@ -151,28 +189,23 @@ def compare_frame(
     frame = int(recording.frames[index])
     ids = world.entity_ids
     if recording.ids is not None and not np.array_equal(ids, recording.ids[index]):
-        extra = np.setxor1d(ids, recording.ids[index])
-        first = int(extra[0]) if extra.size else -1
-        return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
+        return np.inf, _live_differ(frame, recording.ids[index], ids)
     label = (lambda row: names[row]) if recording.dynamic is None else (
         lambda row: world.label(int(ids[row]))
     )  # fmt: skip
     deviation = 0.0
     if len(recording.points):
         drawn = world.positions.astype(np.float32)
-        deviation, mismatch = _differs(drawn, recording.points[index], "position (float32)")
-        if mismatch is not None:
-            row, amount, quantity = mismatch
-            return deviation, Mismatch(frame, row, label(row), quantity, amount)
+        deviation, found = _differs(drawn, recording.points[index])
+        if found is not None:
+            return deviation, _mismatch(frame, found, label, "position", points=True)
     if not recording.is_keyframe(index):
         return deviation, None
     k = recording.keyframe(index)
     if recording.dynamic is not None:
         state = recording.dynamic[k]
         if not np.array_equal(ids, state.ids):
-            extra = np.setxor1d(ids, state.ids)
-            first = int(extra[0]) if extra.size else -1
-            return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
+            return np.inf, _live_differ(frame, state.ids, ids)
         position, velocity = state.position, state.velocity
     else:
         position, velocity = recording.exact_state(index)
@@ -180,26 +213,46 @@ def compare_frame(
         ("position", world.positions, position),
         ("velocity", world.velocities, velocity),
     ):
-        largest, mismatch = _differs(live, recorded, quantity)
+        largest, found = _differs(live, recorded)
         deviation = max(deviation, largest)
-        if mismatch is not None:
-            row, amount, what = mismatch
-            return deviation, Mismatch(frame, row, label(row), what, amount)
+        if found is not None:
+            return deviation, _mismatch(frame, found, label, quantity)
     return deviation, None
 
 
+def _live_differ(frame: int, recorded: np.ndarray, replayed: np.ndarray) -> Mismatch:
+    missing = tuple(np.setdiff1d(recorded, replayed).tolist())
+    extra = tuple(np.setdiff1d(replayed, recorded).tolist())
+    first = (missing or extra or (-1,))[0]
+    return Mismatch(frame, -1, f"entity {first}", "live particles", np.inf,
+                    missing=missing, extra=extra)  # fmt: skip
+
+
+def _mismatch(
+    frame: int, found: tuple[int, int, float, float], label: Any, quantity: str,
+    points: bool = False,
+) -> Mismatch:  # fmt: skip
+    row, axis, recorded, replayed = found
+    if row < 0:  # the particle counts differ (axis holds the replayed count)
+        text = f"{quantity}: {axis} particles, recorded {int(recorded)}"
+        return Mismatch(frame, -1, "", text, np.inf)
+    deviation = abs(float(replayed) - float(recorded))
+    return Mismatch(frame, row, label(row), quantity, deviation, axis, recorded, replayed,
+                    points)  # fmt: skip
+
+
 def _differs(
-    live: np.ndarray, recorded: np.ndarray, quantity: str
-) -> tuple[float, tuple[int, float, str] | None]:
+    live: np.ndarray, recorded: np.ndarray
+) -> tuple[float, tuple[int, int, float, float] | None]:
     """The largest |live - recorded| and, if any value differs (NaN equal to NaN), the first
-    row that does, its largest difference and ``quantity``."""
+    (row, axis, recorded value, replayed value) that does; (-1, live rows, recorded rows, nan)
+    when the shapes differ."""
     if live.shape != recorded.shape:
-        return np.inf, (-1, np.inf, f"{quantity}: {live.shape[0]} particles, recorded "
-                                    f"{recorded.shape[0]}")  # fmt: skip
+        return np.inf, (-1, live.shape[0], float(recorded.shape[0]), np.nan)
     difference = np.abs(live.astype(np.float64) - recorded.astype(np.float64))
     largest = float(np.nanmax(difference)) if difference.size else 0.0
     differs = ~((live == recorded) | (np.isnan(live) & np.isnan(recorded)))
     if not differs.any():
         return largest, None
-    row = int(np.flatnonzero(differs.any(axis=1))[0])
-    return largest, (row, float(np.nanmax(difference[row])), quantity)
+    row, axis = (int(i) for i in np.argwhere(differs)[0])
+    return largest, (row, axis, float(recorded[row, axis]), float(live[row, axis]))

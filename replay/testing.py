@@ -148,8 +148,7 @@ def assert_reproduces(recording: str | Path, from_frame: int | None = None) -> R
     m = result.mismatch
     if m is not None:
         raise AssertionError(
-            f"{recording}: the engine no longer reproduces it: first diverging frame {m.frame}, "
-            f"particle {m.name!r}, {m.quantity} off by {m.deviation:.3g} "
+            f"{recording}: the engine no longer reproduces it: {m.describe()} "
             f"(after {result.frames_compared - 1} identical frames)"
         )
     return result

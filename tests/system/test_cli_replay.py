@@ -48,7 +48,7 @@ def nudge_plank_3(monkeypatch, newtons: float) -> None:
 
 @pytest.mark.parametrize(
     ("keyframe_every", "frame", "particle"),
-    [(1, 1, "'plank-3' (row 3)"), (10, 5, "'plank-1' (row 1)")],
+    [(1, 1, "'plank-3'"), (10, 5, "'plank-1'")],
 )
 def test_replay_names_the_first_differing_frame_and_particle(
     tmp_path, capsys, monkeypatch, keyframe_every, frame, particle
@@ -63,7 +63,7 @@ def test_replay_names_the_first_differing_frame_and_particle(
     capsys.readouterr()
     assert main(["replay", str(recording)]) == 1
     out = capsys.readouterr().out
-    assert f"differs: first at frame {frame}, particle {particle}: position off" in out
+    assert f"differs from frame {frame}: particle {particle} position z: recorded " in out
 
 
 def test_replay_catches_a_visible_change_between_keyframes(tmp_path, capsys, monkeypatch):
@@ -76,7 +76,8 @@ def test_replay_catches_a_visible_change_between_keyframes(tmp_path, capsys, mon
     capsys.readouterr()
     assert main(["replay", str(recording)]) == 1
     out = capsys.readouterr().out
-    assert "differs: first at frame 1, particle 'plank-3' (row 3): position (float32) off" in out
+    said = "differs from frame 1: particle 'plank-3' position z (float32 points): recorded "
+    assert said in out
 
 
 def test_replay_from_a_frame_restarts_from_the_keyframe_at_or_before_it(recording, capsys):

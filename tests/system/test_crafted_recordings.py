@@ -155,14 +155,50 @@ def test_missing_frames_replay_the_frames_present(original, rewrite_recording, t
 
 
 def test_an_edited_state_differs(original, rewrite_recording, tmp_path, capsys):
+    """1e-6 m added to plank-3's recorded z at frame 80: the line names the frame, the particle,
+    the quantity and its component, both values (the replayed one is what the recording held)
+    and their difference, which float64 of a ~1 m value carries to about 1e-16 m."""
+    recorded = float(original.position[4, 3, 2])
     original.position[4, 3, 2] += 1e-6  # frame 80, plank-3, z
+    edited = float(original.position[4, 3, 2])
     try:
         path = rewrite_recording(original, tmp_path / "nudged.rrd")
     finally:
         original.position[4, 3, 2] -= 1e-6
     status, out, err = replay([str(path)], capsys)
     assert status == 1 and err == []
-    assert "differs: first at frame 80, particle 'plank-3' (row 3): position" in out[0]
+    assert out[0].startswith(
+        f"{path}: differs from frame 80: particle 'plank-3' position z: recorded {edited!r}, "
+        f"replayed {recorded!r} (1.0e-06 m); compared 5 frames"
+    ), out[0]
+
+
+def test_a_batch_replay_prints_one_differs_line_per_file(
+    original, rewrite_recording, tmp_path, capsys
+):
+    """Two edited files and an unedited one: a line each, the edited ones naming their own
+    frame, particle and component."""
+    paths = [rewrite_recording(original, tmp_path / "same.rrd")]
+    for name, (k, row, axis) in {"a": (2, 1, 0), "b": (6, 7, 1)}.items():
+        original.velocity[k, row, axis] += 1e-3
+        try:
+            paths.append(rewrite_recording(original, tmp_path / f"{name}.rrd"))
+        finally:
+            original.velocity[k, row, axis] -= 1e-3
+    status, out, err = replay([str(p) for p in paths], capsys)
+    assert status == 1 and err == [] and len(out) == 4, out
+    assert out[0].startswith(f"{paths[0]}: identical")
+    recorded = repr(float(original.velocity[2, 1, 0]) + 1e-3)
+    replayed = repr(float(original.velocity[2, 1, 0]))
+    assert out[1].startswith(
+        f"{paths[1]}: differs from frame 40: particle 'plank-1' velocity x: recorded {recorded}, "
+        f"replayed {replayed} (1.0e-03 m/s); compared 3 frames (frames 0..40;"
+    ), out[1]
+    assert out[2].startswith(
+        f"{paths[2]}: differs from frame 120: particle 'plank-7' velocity y: recorded 0.001, "
+        "replayed 0.0 (1.0e-03 m/s); compared 7 frames (frames 0..120;"
+    ), out[2]
+    assert out[3] == "1 of 3 reproduce"
 
 
 @pytest.mark.parametrize("cut", [1, 20, 33, 5000])

@@ -69,7 +69,9 @@ def test_replay_compares_float32_points_between_keyframes(tmp_path):
     recording.points[1, 4, 0] = np.nextafter(recording.points[1, 4, 0], np.float32(np.inf))
     result = replay(recording)
     assert result.mismatch is not None and result.mismatch.frame == 10
-    assert result.mismatch.quantity == "position (float32)" and result.mismatch.row == 4
+    m = result.mismatch
+    assert m.quantity == "position" and m.points and m.row == 4 and m.axis == 0
+    assert m.replayed == np.nextafter(m.recorded, np.float32(-np.inf), dtype=np.float32)
 
 
 def test_overwriting_the_state_right_after_logging_leaves_the_file_as_logged(tmp_path):
