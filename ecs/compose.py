@@ -45,6 +45,7 @@ from motes.components.particle import IMMOVABLE_GRAVITATING, check_gravitating
 from motes.ecs.bookkeeping import mark_despawns
 from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, SpringSpawn
 from motes.ecs.errors import UnknownEntityError
+from motes.ecs.journal import snapshot
 from motes.ecs.pages import small_pages
 from motes.ecs.particle_store import GONE, OTHER, PARTICLE, PENDING, PENDING_PARTICLE, QUEUED
 
@@ -91,6 +92,8 @@ class Composing:
         if single is not None:  # a particle: its values kept as they are until applied
             single.entity = self._entities.store.ids.allocate_one(PENDING_PARTICLE)
             self._changes.spawns.append(single)
+            if self._entities.store.journal is not None:
+                self._note_spawn(single.entity, components)
             return single.entity
         kinds = [type(c) for c in components]
         if Spring in kinds:
@@ -102,7 +105,13 @@ class Composing:
         entity = int(self._entities.store.ids.allocate(1, PENDING)[0])
         self._changes.spawns.append((entity, list(components)))
         self._changes.others = True
+        if self._entities.store.journal is not None:
+            self._note_spawn(entity, components)
         return entity
+
+    def _note_spawn(self, entity: int, components: Sequence[Any]) -> None:
+        journal = self._entities.store.journal
+        journal.note("spawn", entity, [snapshot(journal, c) for c in components])
 
     def spawn_particle(
         self,
@@ -213,6 +222,7 @@ class Composing:
             made = np.asarray(ids, dtype=np.int64).reshape(n)
             table.claim(made, PENDING_PARTICLE)
         self._changes.spawns.append(ParticleSpawn(made, position, velocity, mass, tables, texts))
+        self._note("spawn_particles", made, position, velocity, mass, tables, texts)
         return made
 
     def skip_ids(self, next_id: int) -> None:
@@ -228,6 +238,7 @@ class Composing:
         self._changes.marked += 1
         self._changes.cancels |= kind in QUEUED
         self._changes.despawns.append(int(entity))
+        self._note("despawn", int(entity))
 
     def despawn_many(self, ids: Any) -> None:
         """Despawn every entity of ``ids`` (int (K,), unique); as many :meth:`despawn` calls."""
@@ -239,11 +250,13 @@ class Composing:
         self._changes.marked += ids.shape[0]
         self._changes.cancels |= queued > 0
         self._changes.despawn_arrays.append(ids)
+        self._note("despawn_many", ids.copy())
 
     def compact(self) -> None:
         """Move the live particles to the first rows, in id order (the world also does this by
         itself once fewer than half its rows hold particles)."""
         self._flush()
+        self._note("compact")
         self._compact_now()
 
     def _compact_now(self) -> None:
@@ -257,6 +270,9 @@ class Composing:
         if kind != OTHER and type(component) is Spring:
             raise ValueError("a Spring is an entity of its own: use connect()")
         self._changes.edits.append(("add", int(entity), component))
+        journal = self._entities.store.journal
+        if journal is not None:
+            journal.note("add", int(entity), snapshot(journal, component))
 
     def add_many(self, ids: Any, component_type: type[Parameters], columns: dict[str, Any]) -> None:
         """Give each particle of ``ids`` (int (K,), unique) a ``component_type`` parameter
@@ -269,6 +285,7 @@ class Composing:
             raise UnknownEntityError(int(ids[np.flatnonzero(bad)[0]]), "add_many")
         values = _component_class(component_type).columns(ids.shape[0], columns)
         self._changes.edits.append(("add_many", -1, (ids, component_type, values)))
+        self._note("add_many", ids.copy(), component_type, values)
 
     def remove_component(self, entity: int, component_type: type[C]) -> C:
         """Take the ``component_type`` component off ``entity`` and return it (a copy of its
@@ -280,6 +297,7 @@ class Composing:
         found = self.component(entity, component_type)  # type: ignore[attr-defined]
         copy = _detached(found)
         self._changes.edits.append(("remove", int(entity), component_type))
+        self._note("remove", int(entity), component_type)
         return copy
 
     # --- springs ------------------------------------------------------------------------------
@@ -365,6 +383,7 @@ class Composing:
         )
         links.bind = [(int(ids[0]), obj) for obj in bind]
         self._changes.springs.append(links)
+        self._note("connect", ids, a.copy(), b.copy(), links.values)
         return ids
 
     # --- planes, rods and cables ---------------------------------------------------------------
@@ -441,6 +460,14 @@ class Composing:
             if immovable.all():
                 name = type(bond).__name__
                 raise FieldError(f"{name}.a", does_nothing(bond.kind, bond.b is None))
+
+    # --- the journal (motes.ecs.journal) -------------------------------------------------------
+
+    def _note(self, *op: Any) -> None:
+        """Keep ``op`` in the world's journal, when one is attached."""
+        journal = self._entities.store.journal
+        if journal is not None:
+            journal.note(*op)
 
     # --- checks -------------------------------------------------------------------------------
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from motes.components import Mass, Spring
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.particle_store import PARTICLE, SPRING, ParticleStore
 from motes.ecs.tables import RowTable, SpringTable
@@ -62,6 +63,8 @@ class MassBinding:
         row = particle_row(self.store, self.entity)
         self.store.set_mass(np.array([row]), np.array([value]))
         self.changed(row)
+        if self.store.journal is not None:
+            self.store.journal.note("set", self.entity, Mass, field, value)
 
 
 class TableBinding:
@@ -84,6 +87,8 @@ class TableBinding:
 
     def set(self, field: str, value: Any) -> None:
         self.table.set(self._row(), field, value)
+        if self.store.journal is not None:
+            self.store.journal.note("set", self.entity, self.table.component, field, value)
 
 
 class SpringBinding:
@@ -105,3 +110,5 @@ class SpringBinding:
         if field in ("a", "b"):
             raise ValueError("a spring's ends cannot change: despawn it and connect another")
         self.table.set(slot, field, value)
+        if self.store.journal is not None:
+            self.store.journal.note("set", self.entity, Spring, field, value)

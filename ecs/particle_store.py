@@ -15,6 +15,7 @@ row, a spring and its slot, another entity, or gone).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -138,6 +139,9 @@ class ParticleStore:
         """Counts mass writes: models that keep masses gather them again when it moved."""
         self.ordered = True
         """Whether the rows in use, holes aside, ascend by entity id."""
+        self.journal: Any = None
+        """The :class:`~motes.ecs.journal.Journal` noting changes made from outside the steps
+        (a recording's), or None."""
         self._free = np.zeros(0, dtype=np.int64)  # a stack of holes, most recently freed last
         self._free_count = 0
         self._born = np.zeros(1)

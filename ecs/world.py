@@ -128,6 +128,7 @@ class World(Composing):
         vector.flags.writeable = False  # an in-place edit would go unnoticed by the model
         self._gravity = vector
         self._model_dirty = True
+        self._note("setting", "gravity", vector)
 
     @property
     def integrator(self) -> str:
@@ -139,6 +140,7 @@ class World(Composing):
         integrator_class(name)  # unknown names fail here, not at the next step
         self._integrator_name = name
         self._model_dirty = True
+        self._note("setting", "integrator", name)
 
     @property
     def gravitational_constant(self) -> float:
@@ -150,6 +152,7 @@ class World(Composing):
     def gravitational_constant(self, value: float) -> None:
         self._gravitational_constant = float(value)
         self._model_dirty = True
+        self._note("setting", "gravitational_constant", self._gravitational_constant)
 
     @property
     def softening(self) -> float:
@@ -160,6 +163,7 @@ class World(Composing):
     def softening(self, value: float) -> None:
         self._softening = float(value)
         self._model_dirty = True
+        self._note("setting", "softening", self._softening)
 
     @property
     def contacts(self) -> ContactSettings:
@@ -172,6 +176,7 @@ class World(Composing):
             raise TypeError(f"contacts: expected ContactSettings, got {type(value).__name__}")
         self._contacts = value
         self._model_dirty = True
+        self._note("setting", "contacts", value)
 
     # --- systems -------------------------------------------------------------------------------
 
@@ -448,6 +453,15 @@ class World(Composing):
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds: clear, force, integrate, then apply the structural changes
         the step made (lifetimes, emitters, systems), then record."""
+        journal = self._entities.store.journal
+        if journal is None:
+            self._step(dt)
+            return
+        self._flush()  # the changes made before the step: the journal's, so noted as applied
+        with journal.paused():  # what the systems change, a replay's systems change again
+            self._step(dt)
+
+    def _step(self, dt: float) -> None:
         self._ensure_built()
         columns, forces, integrator = self._entities.store.columns, self._forces, self._integrator
         assert forces is not None and integrator is not None
@@ -653,6 +667,7 @@ class World(Composing):
         edits = self._entities.mass_changed
         if self._stepping or not (self._changes or edits):
             return
+        self._note("flush")  # (outside a step: a replay applies its queue here too)
         touched = BatchEffects()
         if edits:
             touched.mass_rows.append(np.array(edits, dtype=np.int64))

@@ -28,6 +28,8 @@ from motes.systems.record.layout import (
     FRAME,
     IDS,
     IDS_FIELD,
+    JOURNAL,
+    JOURNAL_FIELD,
     PARTICLES,
     SCENE,
     SETTINGS,
@@ -63,7 +65,8 @@ class Recording:
     version (1 or 2, see :data:`~motes.systems.record.layout.FORMAT_VERSION`).
     ``static_text``: every static text document, by entity path.
     ``spring_count``: the segments of the first recorded ``/world/springs`` frame (0 when there
-    is none).
+    is none). ``journal``: frame -> the text of the changes made at that frame's boundary from
+    outside the steps (format 3; see :mod:`motes.replay.journal`), empty when there were none.
     """
 
     path: str
@@ -80,6 +83,7 @@ class Recording:
     keyframes: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     ids: list[np.ndarray] | None = None
     spring_count: int = 0
+    journal: dict[int, str] = field(default_factory=dict)
 
     @property
     def format(self) -> int:
@@ -223,6 +227,7 @@ def _recording(path: Path, chunks: list[Any]) -> Recording:
         str(path), frames, sim_time, points, position, velocity, static_text.get(SCENE), settings,
         static_text, state_time, dynamic, keyframes, ids,
         _first_count(per_frame.get(SPRINGS), "LineStrips3D:strips"),
+        _journal(path, per_frame.get(JOURNAL)),
     )  # fmt: skip
 
 
@@ -348,6 +353,29 @@ def _ids(batches: list[pa.RecordBatch], frames: np.ndarray) -> list[np.ndarray]:
     found = dict(zip(logged.tolist(), rows, strict=True))
     empty = np.zeros(0, dtype=np.int64)
     return [found.get(frame, empty) for frame in frames.tolist()]
+
+
+def _journal(path: Path, batches: list[pa.RecordBatch] | None) -> dict[int, str]:
+    """Frame -> journal text; RecordingError when a frame has two or the texts are no texts."""
+    if not batches:
+        return {}
+    frames: list[int] = []
+    texts: list[Any] = []
+    try:  # batch by batch: chunks logged with other timelines have other schemas
+        for batch in batches:
+            frames += batch.column(FRAME).to_numpy().astype(np.int64).tolist()
+            texts += [_innermost(row) for row in batch.column(JOURNAL_FIELD).to_pylist()]
+    except (KeyError, ValueError, pa.ArrowException) as error:
+        raise RecordingError(
+            f"{path}: {JOURNAL} is not laid out as motes writes it ({error})"
+        ) from None
+    found: dict[int, str] = {}
+    for frame, text in zip(frames, texts, strict=True):
+        text = text[0] if isinstance(text, list) and len(text) == 1 else text
+        if not isinstance(text, str) or frame in found:
+            raise RecordingError(f"{path}: {JOURNAL} at frame {frame} is not one text")
+        found[frame] = text
+    return found
 
 
 def _dynamic(batches: list[pa.RecordBatch]) -> tuple[np.ndarray, list[DynamicState]]:

@@ -1,5 +1,8 @@
 """Replays: re-simulate a recording's scene and compare every recorded frame with its exact state.
 
+The changes a played world had from outside its steps (its journal) are applied again at the
+same step boundaries (:mod:`motes.replay.journal`).
+
 A recording made by ``motes run`` carries the scene text, the effective settings and the float64
 state of every recorded frame, so nothing else is needed. A replay from frame 0 checks that the
 engine still produces the run; a replay ``from_frame=F`` restarts from the state recorded at F and
@@ -20,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from motes.ecs.world import World
+from motes.replay.journal import apply_later, entries, restore, run_to
 from motes.replay.reader import Recording, RecordingError, read_recording
 from motes.replay.restart import restart
 from motes.scene.build import build_world
@@ -149,16 +153,19 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
         recording = read_recording(recording)
     scene = recorded_scene(recording)
     world, _ = build_world(scene)
+    journal = entries(recording)
     index = 0 if from_frame is None else recording.keyframe_at_or_before(from_frame)
     if index or int(recording.frames[0]) != 0:
+        later = restore(world, journal, int(recording.frames[index]))
         restart_at(world, recording, index)
+        apply_later(world, later)
     elif recording.dynamic is not None and recording.dynamic[0].next_id > world.next_id:
         world.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
     names = scene.particle_names()
     dt, largest, compared, keyframes = scene.settings.dt, 0.0, 0, 0
-    start = int(recording.frames[index])
+    start, changed = int(recording.frames[index]), sorted(journal)
     for i in range(index, len(recording.frames)):
-        world.run(int(recording.frames[i]) - world.frame, dt)
+        run_to(world, journal, changed, int(recording.frames[i]), dt)
         deviation, mismatch = compare_frame(world, recording, i, names)
         largest, compared = max(largest, deviation), compared + 1
         keyframes += recording.is_keyframe(i)

@@ -24,8 +24,12 @@ from typing import Any
 
 import rerun as rr
 
+from motes.ecs import journal
+from motes.ecs.journal import Journal
 from motes.ecs.world import World
+from motes.replay.journal_codec import encode
 from motes.scene.write import InexpressibleError, scene_text
+from motes.systems.record import layout
 from motes.systems.record.recorder import DEFAULT_KEYFRAME_EVERY, LAYERS, RerunRecorder
 
 
@@ -34,17 +38,43 @@ class CodeRecorder(RerunRecorder):
     replay needs one) and the last frame."""
 
     def __init__(self, stream: rr.RecordingStream, settings: dict[str, Any], **options: Any):
-        super().__init__(stream, **options)
+        super().__init__(stream, changing=True, **options)  # spawns and despawns may come
         self.settings = settings
         self.dts: set[float] = set()
+        self.journal: Journal | None = None
+
+    def begin(self, world: World, scene_text: str | None, settings: dict[str, Any]) -> None:
+        """Begin as a :class:`RerunRecorder`, then journal the world's changes."""
+        self.settings["integrator"] = world.integrator  # the start's: the journal has the rest
+        super().begin(world, scene_text, settings)
+        self.journal = journal.start(world)
 
     def observe(self, world: World) -> None:
         self.dts.add(world.last_dt)
+        self.log_journal(world.frame)  # the changes before this step are complete
         super().observe(world)
+
+    def log_journal(self, before: int | None = None) -> None:
+        """Log the journal's entries of the frames below ``before`` (None: all), each at its
+        frame, encoded on the worker thread."""
+        taken = self.journal.take(before) if self.journal is not None else []
+        for frame, ops in taken:
+            self._submit(lambda frame=frame, ops=ops: self._log_entry(frame, ops))
+
+    def _log_entry(self, frame: int, ops: list[Any]) -> None:
+        self.stream.set_time(layout.FRAME, sequence=frame)
+        self.stream.log(layout.JOURNAL, rr.AnyValues(**{layout.JOURNAL_FIELD: [encode(ops)]}))
+
+    def close(self) -> None:
+        self.log_journal()
+        super().close()
 
     def finished(self, world: World) -> dict[str, Any]:
         """The settings to log at the end: the dt and frames, and why a replay is impossible."""
-        settings = {**self.settings, "frames": world.frame, "integrator": world.integrator}
+        settings = {**self.settings, "frames": world.frame}
+        refused = self.journal.refused if self.journal is not None else None
+        if refused and "not_replayable" not in settings:
+            settings["not_replayable"] = f"the journal could not keep a change ({refused})"
         if len(self.dts) == 1:
             settings["dt"] = next(iter(self.dts))
         elif len(self.dts) > 1 and "not_replayable" not in settings:
@@ -89,6 +119,7 @@ def record(
             recorder.close()
             recorder.log_settings(recorder.finished(world))
         finally:
+            journal.stop(world)
             world.remove_system(recorder.name)
             stream.flush()
             stream.disconnect()

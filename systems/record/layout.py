@@ -23,10 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FORMAT_VERSION = 2
-"""The recording format this release writes, in the settings' ``format``: 2 carries the exact
-state on keyframes only (frame 0, every ``keyframe_every``-th recorded frame, the last); 1 (no
-``format`` key) carried it on every recorded frame. The reader reads both."""
+FORMAT_VERSION = 3
+"""The recording format this release writes, in the settings' ``format``: 3 adds the journal
+(:data:`JOURNAL`, the changes made from outside the steps); 2 carries the exact state on
+keyframes only (frame 0, every ``keyframe_every``-th recorded frame, the last); 1 (no
+``format`` key) carried it on every recorded frame. The reader reads all three."""
 
 FRAME = "frame"
 SIM_TIME = "sim_time"
@@ -70,6 +71,11 @@ MAX_PENETRATION = "/contacts/max_penetration"
 STATE = "/world/state"
 STATE_FIELD = "state"
 DYNAMIC_FIELD = "dynamic_state"
+JOURNAL = "/journal"
+"""``AnyValues`` ``journal``: one text per frame at whose boundary the world was changed from
+outside its steps, the JSON of that frame's ops (:mod:`motes.replay.journal_codec`), logged
+at that frame; nothing for frames without changes."""
+JOURNAL_FIELD = "journal"
 ENERGY = "/energy"
 KINETIC = "/energy/kinetic"
 POTENTIAL = "/energy/potential"

@@ -1,0 +1,187 @@
+"""Issue 21: a played session replays. Every change made to a recorded world from outside its
+steps goes into the recording's journal, and ``motes replay`` re-applies it at the same step
+boundary: the replay is identical, and ``--from`` a keyframe after the change equals the
+unbroken run.
+
+Each test plays a world (the built-in bridge, composed as a game would, or small worlds of
+rods and cables), changes it mid-run from outside the steps, and replays the file through the
+command line. A wrong journal (a change left out, applied one step early or late, a value
+rounded) makes the re-simulation differ from the recorded frames, which ``motes replay``
+compares bit for bit: exit 1, or exit 2 when the re-simulation cannot even be built.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from motes.cli.main import main
+from motes.components import Anchor, Drag, Mass, Name, Radius, Rod, Spring
+from motes.ecs import World
+from motes.replay.reader import read_recording
+from motes.replay.replay import replay
+
+DT = 1 / 600
+EVERY, KEYFRAMES = 10, 3  # a recorded frame every 10 steps, the exact state on every 3rd
+
+
+def bridge() -> World:
+    world = World.from_scene("bridge")
+    world.integrator = "velocity-verlet"
+    return world
+
+
+def chain() -> World:
+    """Four particles hanging from a fixed point by rods, a cable to the last one."""
+    world = World()
+    ids = [world.spawn_particle((0.3 * i, 0.0, 2.0), mass=1.0) for i in range(4)]
+    world.rod(ids[0], point=(0.0, 0.0, 2.0), length=0.1)
+    for a, b in itertools.pairwise(ids):
+        world.rod(a, b)
+    world.cable(ids[3], point=(1.0, 0.0, 2.5), length=1.2, restitution=0.2)
+    return world
+
+
+def play(tmp_path, world: World, changes, frames: int = 120, name: str = "played"):
+    """Record ``world`` for ``frames`` steps; ``changes`` maps a frame to a function of the
+    world called from outside the steps at that frame's boundary."""
+    out = tmp_path / f"{name}.rrd"
+    with world.record(out, every=EVERY, keyframe_every=KEYFRAMES):
+        for frame in range(frames):
+            if frame in changes:
+                changes[frame](world)
+            world.step(DT)
+    return out
+
+
+def replays(path, capsys, *more: str) -> str:
+    """``motes replay PATH MORE...`` must say identical (exit 0); its line."""
+    capsys.readouterr()
+    status = main(["replay", str(path), *more])
+    captured = capsys.readouterr()
+    assert status == 0 and captured.err == "", captured.out + captured.err
+    return captured.out
+
+
+def replays_everywhere(path, capsys, after: int) -> None:
+    """Identical from frame 0 and from every keyframe from the one before ``after`` on."""
+    recording = read_recording(path)
+    replays(path, capsys)
+    starts = [int(recording.frames[k]) for k in recording.keyframes]
+    before = [f for f in starts if f <= after][-1]
+    for start in [before, *[f for f in starts if f > after]][:3]:
+        out = replays(path, capsys, "--from", str(start))
+        assert f"frames {start}..{int(recording.frames[-1])}" in out, out
+
+
+def entity(world: World, name: str) -> int:
+    return next(e for e, n in world.query(Name) if n.text == name)
+
+
+# --- the issue's failing cases ------------------------------------------------------------------
+
+
+def test_a_mass_edit_while_recording_replays(tmp_path, capsys):
+    def heavier(world: World) -> None:
+        world.component(entity(world, "plank-2"), Mass).kg = 7.25
+
+    path = play(tmp_path, bridge(), {37: heavier})
+    replays_everywhere(path, capsys, after=37)
+    recording = read_recording(path)
+    assert list(recording.journal) == [37]
+    recording.journal.clear()  # the re-simulation without the edit: the issue's failure
+    result = replay(recording)
+    assert result.mismatch is not None and result.mismatch.frame == 40
+
+
+def test_a_despawned_rod_replays(tmp_path, capsys):
+    world = chain()
+    rods = [e for e, _ in world.query(Rod)]
+
+    def cut(world: World) -> None:
+        world.despawn(rods[2])
+
+    path = play(tmp_path, world, {45: cut})
+    replays_everywhere(path, capsys, after=45)
+
+
+def test_a_spawn_and_a_despawn_in_a_world_without_emitters_replay(tmp_path, capsys):
+    made: list[int] = []
+
+    def throw(world: World) -> None:
+        made.append(world.spawn_particle((0.5, 0.0, 3.0), (1.0, 0.0, 2.0), 0.4, Radius(0.05)))
+
+    def debris(world: World) -> None:
+        rng = np.random.default_rng(5)
+        made.extend(world.spawn_particles(rng.normal(size=(5, 3)), rng.normal(size=(5, 3)), 0.1))
+
+    def gone(world: World) -> None:
+        world.despawn(made[0])
+        world.despawn_many([made[2], entity(world, "plank-4")])
+
+    path = play(tmp_path, bridge(), {21: throw, 22: debris, 64: gone})
+    recording = read_recording(path)
+    assert recording.ids is not None and len(recording.ids[-1]) == 10 + 6 - 3
+    replays_everywhere(path, capsys, after=64)
+
+
+# --- each kind of change -----------------------------------------------------------------------
+
+
+def test_springs_edited_connected_and_components_added_and_removed_replay(tmp_path, capsys):
+    def edits(world: World) -> None:
+        spring = world.query(Spring)[3][0]
+        world.component(spring, Spring).stiffness = 123.5
+        a, b = entity(world, "plank-1"), entity(world, "plank-8")
+        world.connect(a, b, stiffness=40.0)  # rests at their distance now, not at the start
+        world.connect_many([a, b], [entity(world, "plank-5")] * 2, [10.0, 20.0], 0.7)
+        world.add_component(entity(world, "plank-3"), Drag(k1=0.3, k2=0.05))
+
+    def more(world: World) -> None:
+        world.remove_component(entity(world, "plank-3"), Drag)
+        world.add_many([entity(world, "plank-6")], Anchor, {"point": (0.0, 0.0, 3.0),
+                                                            "stiffness": 5.0})  # fmt: skip
+
+    def anchor(world: World) -> None:
+        world.component(entity(world, "plank-6"), Anchor).point = (0.5, 0.25, 2.5)
+
+    path = play(tmp_path, bridge(), {13: edits, 50: more, 77: anchor})
+    replays_everywhere(path, capsys, after=77)
+
+
+def test_world_settings_changed_mid_run_replay(tmp_path, capsys):
+    """Gravity and the integrator as they were at each frame (the settings' integrator is the
+    one at the start, not the end's)."""
+
+    def tilt(world: World) -> None:
+        world.gravity = (1.5, 0.0, -9.0)
+
+    def switch(world: World) -> None:
+        world.integrator = "rk4"
+
+    path = play(tmp_path, bridge(), {30: tilt, 61: switch})
+    assert read_recording(path).settings["integrator"] == "velocity-verlet"
+    replays_everywhere(path, capsys, after=61)
+
+
+def test_changes_between_recorded_frames_and_before_the_first_step(tmp_path, capsys):
+    """Frame 0's boundary (after the recording began, before the first step) and frames that
+    are no recorded frame: the journal holds an entry for each, and nothing else."""
+
+    def first(world: World) -> None:
+        world.component(entity(world, "plank-7"), Mass).kg = math.inf
+
+    def later(world: World) -> None:
+        world.component(entity(world, "plank-7"), Mass).kg = 2.0
+
+    path = play(tmp_path, bridge(), {0: first, 33: later})
+    assert sorted(read_recording(path).journal) == [0, 33]
+    replays_everywhere(path, capsys, after=33)
+
+
+def test_a_recording_without_changes_has_an_empty_journal(tmp_path, capsys):
+    path = play(tmp_path, bridge(), {})
+    assert read_recording(path).journal == {}
+    replays(path, capsys)
