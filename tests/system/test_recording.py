@@ -122,7 +122,7 @@ def test_exact_state_and_settings_are_recorded(recorded):
     assert recording.position.dtype == np.float64 and recording.position.shape == (2, 3, 3)
     assert recording.state_time[-1] == pytest.approx(0.02, rel=1e-12)
     assert recording.settings["dt"] == 0.001 and recording.settings["record_every"] == 10
-    assert recording.settings["format"] == 2 and recording.settings["keyframe_every"] == 10
+    assert recording.settings["format"] == 3 and recording.settings["keyframe_every"] == 10
 
 
 def test_a_default_blueprint_is_saved(recorded):
