@@ -137,6 +137,8 @@ class StateHandle(Protocol):
 
     def view(self) -> np.ndarray: ...
 
+    def write(self, vector: np.ndarray) -> None: ...
+
 
 class StateVector:
     """A 3-vector of changing state: position (m), velocity (m/s) or force (N); float64 (3,),
@@ -167,7 +169,7 @@ class StateVector:
         if self._handle is None:
             self._value = vector
         else:
-            self._handle.view()[:] = vector
+            self._handle.write(vector)
 
     def _bind(self, handle: StateHandle | None) -> None:
         """Make ``value`` a view of ``handle``'s row from now on."""

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from motes.components import Mass, Spring
+from motes.components import Force, Mass, Position, Spring, Velocity
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.particle_store import PARTICLE, SPRING, ParticleStore
 from motes.ecs.tables import RowTable, SpringTable
@@ -35,6 +35,9 @@ def spring_slot_of(store: ParticleStore, entity: int) -> int:
     return int(ids.index[entity])
 
 
+STATE_TYPES = {"position": Position, "velocity": Velocity, "force": Force}
+
+
 class ColumnHandle:
     """A particle's row of one state column (``position``, ``velocity`` or ``force``)."""
 
@@ -46,6 +49,14 @@ class ColumnHandle:
     def view(self) -> np.ndarray:
         store = self.store
         return getattr(store, self.column)[particle_row(store, self.entity)]
+
+    def write(self, vector: np.ndarray) -> None:
+        """Assign the row (``component.value = ...``: the journal notes it, a view's in-place
+        writes it cannot see)."""
+        self.view()[:] = vector
+        if self.store.journal is not None:
+            kind = STATE_TYPES[self.column]
+            self.store.journal.note("set", self.entity, kind, "value", vector)
 
 
 class MassBinding:

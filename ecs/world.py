@@ -190,6 +190,9 @@ class World(Composing):
         """
         Schedule([*self._user_systems, system])  # a taken name fails here
         self._user_systems.append(system)
+        journal = self._entities.store.journal
+        if journal is not None:  # a scene names no user system: a replay would lack it
+            journal.refuse(f"the user system {system.name!r} was added while recording")
         self._model_dirty = True
 
     def remove_system(self, name: str) -> Any:
