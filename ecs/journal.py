@@ -35,7 +35,6 @@ when no journal is attached.
 
 from __future__ import annotations
 
-import dataclasses
 import weakref
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -130,7 +129,8 @@ def snapshot(journal: Journal, component: Any) -> Any:
         return Snapshot(type(component), np.array(component.value))
     if isinstance(component, Name):
         return component
-    if dataclasses.is_dataclass(component) and type(component).__dataclass_params__.frozen:  # type: ignore[attr-defined]
+    params = getattr(type(component), "__dataclass_params__", None)
+    if params is not None and params.frozen:  # a frozen dataclass: kept as it is
         return component
     journal.refuse(f"a {type(component).__name__} component (the journal keeps motes' own only)")
     return None

@@ -19,6 +19,7 @@ import sys
 import uuid
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -59,11 +60,12 @@ class CodeRecorder(RerunRecorder):
         frame, encoded on the worker thread."""
         taken = self.journal.take(before) if self.journal is not None else []
         for frame, ops in taken:
-            self._submit(lambda frame=frame, ops=ops: self._log_entry(frame, ops))
+            self._submit(partial(self._log_entry, frame, ops))
 
     def _log_entry(self, frame: int, ops: list[Any]) -> None:
         self.stream.set_time(layout.FRAME, sequence=frame)
-        self.stream.log(layout.JOURNAL, rr.AnyValues(**{layout.JOURNAL_FIELD: [encode(ops)]}))
+        entry: dict[str, Any] = {layout.JOURNAL_FIELD: [encode(ops)]}
+        self.stream.log(layout.JOURNAL, rr.AnyValues(**entry))
 
     def close(self) -> None:
         self.log_journal()
