@@ -57,6 +57,25 @@ def test_changing_world_example_runs_and_does_what_it_says(capsys):
     assert f"{ids.shape[0]} live particles" in capsys.readouterr().out
 
 
+def test_played_session_example_replays_as_it_says(capsys, tmp_path, monkeypatch):
+    """The journal's example: its recording holds the three boundaries' changes and replays
+    identical, from frame 0 and from 300 (the commands under it)."""
+    from motes.cli.main import main
+    from motes.replay.reader import read_recording
+
+    text = README.read_text(encoding="utf-8")
+    found = re.search(r"## Replaying a played session\n\n.*?```python\n(.*?)```\n\n```sh\n(.*?)```",
+                      text, re.S)  # fmt: skip
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(found.group(1), str(README), "exec"), namespace)
+    assert sorted(read_recording("replays/played.rrd").journal) == [120, 240]
+    for line in found.group(2).splitlines():
+        arguments = line.split("#")[0].split()[1:]
+        assert main(arguments) == 0, line
+        assert "identical" in capsys.readouterr().out
+
+
 def test_readme_lists_every_integrator():
     import motes.systems  # noqa: F401  (registers the built-in integrators)
     from motes.ecs.registry import integrators
