@@ -221,8 +221,9 @@ class Entities:
         self._add_esper(entity, components)
         touched.kinds = True
 
-    def connect(self, batch: SpringSpawn) -> None:
+    def connect(self, batch: SpringSpawn, touched: BatchEffects) -> None:
         """Make ``batch``'s springs (ids above every spring's, so id order is kept)."""
+        touched.kinds |= self.springs.live == 0  # the first springs: the springs model joins
         index = self.store.ids.index
         slots = self.springs.append(batch.ids, index[batch.a], index[batch.b], batch.values)
         self.store.ids.kind[batch.ids] = SPRING

@@ -136,6 +136,19 @@ def snapshot(journal: Journal, component: Any) -> Any:
     return None
 
 
+@contextmanager
+def given_ids(world: Any, ids: Any) -> Iterator[None]:
+    """Inside, the world's next ids are ``ids`` (int64, passed over by ``skip_ids``), in order,
+    whatever the call that allocates them: a restart gives a change its recorded ids when the
+    world has passed them (``ValueError`` if one is not free)."""
+    table = world._entities.store.ids
+    table.given = np.asarray(ids, dtype=np.int64).reshape(-1).copy()
+    try:
+        yield
+    finally:
+        table.given = None
+
+
 def edit(world: Any, entity: int, kind: type, field: str, value: Any) -> None:
     """Write ``field`` of ``entity``'s ``kind`` component as a handle would, without applying the
     queued changes first (a replay applies them where the played world did: at its flushes)."""

@@ -46,9 +46,14 @@ class Ids:
         self.marked = np.zeros(capacity, dtype=np.uint8)
         """1 for an id whose despawn is queued (a second despawn fails at once)."""
         self.next_id = 1  # esper's convention: entity ids start at 1
+        self.given: np.ndarray | None = None
+        """Ids passed over by :meth:`skip_to` that the next allocations take, in order, instead
+        of new ones (a restart's: :func:`motes.ecs.journal.given_ids`), or None."""
 
     def allocate_one(self, kind: int) -> int:
         """One new id, recorded as ``kind`` (the one-at-a-time calls' path: no arrays)."""
+        if self.given is not None:
+            return int(self._take_given(1, kind)[0])
         entity = self.next_id
         self.next_id += 1
         if self.next_id > self.kind.shape[0]:
@@ -58,11 +63,23 @@ class Ids:
 
     def allocate(self, count: int, kind: int) -> np.ndarray:
         """``count`` new ids (int64, ascending), recorded as ``kind``."""
+        if self.given is not None:
+            return self._take_given(count, kind)
         first = self.next_id
         self.next_id += count
         self._reserve(self.next_id)
         ids = np.arange(first, first + count, dtype=np.int64)
         self.kind[first : first + count] = kind
+        return ids
+
+    def _take_given(self, count: int, kind: int) -> np.ndarray:
+        given = self.given
+        assert given is not None
+        if given.shape[0] < count:
+            raise ValueError(f"{count} ids asked for, {given.shape[0]} given")
+        ids, rest = given[:count], given[count:]
+        self.claim(ids, kind)
+        self.given = rest if rest.size else None
         return ids
 
     def pending(self, ids: np.ndarray) -> np.ndarray:

@@ -718,7 +718,7 @@ class World(Composing):
                 entities.remove_component(entity, component, touched)
         springs = merged_springs(changes.springs)
         if springs is not None:
-            entities.connect(springs)
+            entities.connect(springs, touched)
         self._applied(touched)
 
     def _applied(self, touched: BatchEffects) -> None:

@@ -7,23 +7,23 @@ played world got, with the values it used: the same ids come out (checked), the 
 at the same flushes, and the re-simulation goes on bit for bit.
 
 A restart from keyframe K (``motes replay --from``) first *restores* the structure: the scene's
-world gets every op of the frames before K (no step taken), each spawn given its recorded ids
-(ids the world's emitters took in between are passed over and claimed later by the restart),
-then the keyframe's state. Ops on entities a restored world does not have (an emitter's spark,
-made again by the restart) are skipped when they despawn it, and applied after the restart
-otherwise.
+world gets the sparks live at K (with their ids), then every op of the frames before K (no step
+taken), each change given its recorded ids (claimed: the world has passed them), so that springs
+and tables hold their entries in the order the played world did; ops on entities gone by K are
+skipped. Then the keyframe's state: who is live, positions, velocities, birth times.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import nullcontext
 from typing import Any
 
 import numpy as np
 
 from motes.components import Gravitating
 from motes.ecs.errors import MotesError, UnknownEntityError
-from motes.ecs.journal import edit
+from motes.ecs.journal import edit, given_ids
 from motes.ecs.world import World
 from motes.replay.journal_codec import decode
 from motes.replay.reader import Recording, RecordingError
@@ -55,32 +55,19 @@ def run_to(world: World, journal: Entries, frames: list[int], target: int, dt: f
     world.run(target - world.frame, dt)
 
 
-def restore(world: World, journal: Entries, before: int) -> list[tuple[int, list[Any]]]:
-    """Apply the ops of frames below ``before`` to ``world`` (just built, no step taken); the
-    ops it had to leave for after the restart (entities it does not have), with their frames."""
-    later: list[tuple[int, list[Any]]] = []
+def restore(world: World, journal: Entries, before: int) -> None:
+    """Apply the ops of frames below ``before`` to ``world`` (built, its keyframe's sparks
+    spawned, no step taken), skipping those on entities it does not have (gone by the
+    keyframe: the restart's state says who is live)."""
     for frame in sorted(journal):
         if frame >= before:
             break
-        apply(world, frame, journal[frame], later)
-    return later
+        apply(world, frame, journal[frame], skip_missing=True)
 
 
-def apply_later(world: World, later: list[tuple[int, list[Any]]]) -> None:
-    """After a restart: the ops :func:`restore` left, on the entities the world now has."""
-    for frame, op in later:
-        apply(world, frame, [op], None, skip_missing=True)
-
-
-def apply(
-    world: World,
-    frame: int,
-    ops: list[list[Any]],
-    later: list[tuple[int, list[Any]]] | None = None,
-    skip_missing: bool = False,
-) -> None:
+def apply(world: World, frame: int, ops: list[list[Any]], skip_missing: bool = False) -> None:
     """Apply ``ops`` (one frame's) to ``world``; RecordingError naming the frame and the op when
-    one cannot be. ``later``: restoring; ops on entities the world lacks go there."""
+    one cannot be. ``skip_missing``: restoring; ops on entities the world lacks are skipped."""
     for number, op in enumerate(ops):
         name, arguments = op[0], op[1:]
         action = _ACTIONS.get(name) if isinstance(name, str) else None
@@ -89,21 +76,22 @@ def apply(
         try:
             action(world, *arguments)
         except UnknownEntityError as error:
-            if later is not None:
-                if name not in ("despawn", "despawn_many"):
-                    later.append((frame, op))
-                continue
-            if skip_missing:
-                continue
-            raise RecordingError(f"journal at frame {frame}: {name}: {error}") from None
+            if not skip_missing:
+                raise RecordingError(f"journal at frame {frame}: {name}: {error}") from None
         except (MotesError, ValueError, TypeError, KeyError, IndexError) as error:
             raise RecordingError(f"journal at frame {frame}: {name}: {error}") from None
 
 
-def _align(world: World, first: int) -> None:
-    """Make ``first`` the next id (a restoring world passes over the ids its emitters took)."""
-    if world.next_id < first:
-        world.skip_ids(first)
+def _align(world: World, ids: Any) -> Any:
+    """Where a change's recorded ``ids`` come from: the next ids (a restoring world first passes
+    over those its emitters took), or, below the world's next id (a change applied after a
+    restart), those ids claimed."""
+    first = int(np.asarray(ids).reshape(-1)[0]) if np.size(ids) else world.next_id
+    if first >= world.next_id:
+        if first > world.next_id:
+            world.skip_ids(first)
+        return nullcontext()
+    return given_ids(world, ids)
 
 
 def _made(what: str, got: Any, recorded: Any) -> None:
@@ -114,8 +102,9 @@ def _made(what: str, got: Any, recorded: Any) -> None:
 
 
 def _spawn(world: World, entity: int, components: list[Any]) -> None:
-    _align(world, entity)
-    _made("spawn", world.spawn(*components), entity)
+    with _align(world, entity):
+        made = world.spawn(*components)
+    _made("spawn", made, entity)
 
 
 def _spawn_particles(
@@ -134,19 +123,19 @@ def _spawn_particles(
             columns[kind] = values
         else:
             raise ValueError(f"{kind.__name__} for part of a batch: spawn_particles makes none")
-    if n:
-        _align(world, int(ids[0]))
-    made = world.spawn_particles(position, velocity, mass, gravitating=flags, names=names,
-                                 components=columns)  # fmt: skip
+    with _align(world, ids):
+        made = world.spawn_particles(position, velocity, mass, gravitating=flags, names=names,
+                                     components=columns)  # fmt: skip
     _made("spawn_particles", made, ids)
 
 
 def _connect(
     world: World, ids: np.ndarray, a: np.ndarray, b: np.ndarray, values: dict[str, np.ndarray]
 ) -> None:
-    if ids.size:
-        _align(world, int(ids[0]))
-    made = world.connect_many(a, b, values["stiffness"], values["rest_length"], values["bungee"])
+    with _align(world, ids):
+        made = world.connect_many(
+            a, b, *(values[k] for k in ("stiffness", "rest_length", "bungee"))
+        )
     _made("connect", made, ids)
 
 

@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 
 from motes.ecs.world import World
-from motes.replay.journal import apply_later, entries, restore, run_to
+from motes.replay.journal import Entries, entries, restore, run_to
 from motes.replay.reader import Recording, RecordingError, read_recording
-from motes.replay.restart import restart
+from motes.replay.restart import respawn_sparks, restart
 from motes.scene.build import build_world
 from motes.scene.schema import Scene, parse_scene
 
@@ -156,9 +156,8 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     journal = entries(recording)
     index = 0 if from_frame is None else recording.keyframe_at_or_before(from_frame)
     if index or int(recording.frames[0]) != 0:
-        later = restore(world, journal, int(recording.frames[index]))
+        restore_journal(world, recording, journal, index)
         restart_at(world, recording, index)
-        apply_later(world, later)
     elif recording.dynamic is not None and recording.dynamic[0].next_id > world.next_id:
         world.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
     names = scene.particle_names()
@@ -173,6 +172,18 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
             frame = int(recording.frames[i])
             return ReplayResult(compared, start, frame, largest, mismatch, keyframes)
     return ReplayResult(compared, start, int(recording.frames[-1]), largest, None, keyframes)
+
+
+def restore_journal(world: World, recording: Recording, journal: Entries, index: int) -> None:
+    """Before a restart at recorded frame ``index``: its sparks, then the journal's changes of
+    the frames before it (:func:`motes.replay.journal.restore`)."""
+    frame = int(recording.frames[index])
+    if not any(f < frame for f in journal):
+        return
+    if recording.dynamic is None:
+        raise RecordingError(f"{recording.path}: a journal without the dynamic exact state")
+    respawn_sparks(world, recording.dynamic[recording.keyframe(index)], emitted_only=True)
+    restore(world, journal, frame)
 
 
 def restart_at(world: World, recording: Recording, index: int) -> None:

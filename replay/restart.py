@@ -25,19 +25,30 @@ def restart(world: World, state: DynamicState, frame: int) -> None:
     gone = made[~np.isin(made, state.ids)]
     if gone.size:
         world.despawn_many(gone)
-    world.skip_ids(state.next_id)
-    emitters = dict(world.query(Emitter))
-    sparks = ~np.isin(state.ids, made)
-    kinds = zip(state.emitter[sparks].tolist(), state.generation[sparks].tolist(), strict=True)
-    for origin, generation in sorted(set(kinds)):
-        chosen = sparks & (state.emitter == origin) & (state.generation == generation)
-        _spawn_sparks(world, emitters, origin, generation, state, np.flatnonzero(chosen))
+    respawn_sparks(world, state)
     rows = world.rows(state.ids)
     columns = world.columns
     columns.state.position[rows] = state.position
     columns.state.velocity[rows] = state.velocity
     world.born[rows] = state.born
     world.frame, world.time = frame, state.time
+
+
+def respawn_sparks(world: World, state: DynamicState, emitted_only: bool = False) -> None:
+    """Spawn the particles live in ``state`` that ``world`` lacks (its emitters' sparks), with
+    their recorded ids, ids below ``state.next_id`` passed over first. ``emitted_only``: only
+    those an emitter made (a restart restoring a journal, which makes the others)."""
+    if world.next_id < state.next_id:
+        world.skip_ids(state.next_id)
+    made = world.entity_ids
+    emitters = dict(world.query(Emitter))
+    sparks = ~np.isin(state.ids, made)
+    if emitted_only:
+        sparks &= state.emitter > 0
+    kinds = zip(state.emitter[sparks].tolist(), state.generation[sparks].tolist(), strict=True)
+    for origin, generation in sorted(set(kinds)):
+        chosen = sparks & (state.emitter == origin) & (state.generation == generation)
+        _spawn_sparks(world, emitters, origin, generation, state, np.flatnonzero(chosen))
 
 
 def _spawn_sparks(

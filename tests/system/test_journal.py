@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from motes.cli.main import main
-from motes.components import Anchor, Drag, Mass, Name, Radius, Rod, Spring
+from motes.components import Anchor, Drag, Emitter, Mass, Name, Radius, Rod, Spring, Velocity
 from motes.ecs import World
 from motes.replay.reader import read_recording
 from motes.replay.replay import replay
@@ -185,3 +185,49 @@ def test_a_recording_without_changes_has_an_empty_journal(tmp_path, capsys):
     path = play(tmp_path, bridge(), {})
     assert read_recording(path).journal == {}
     replays(path, capsys)
+
+
+def test_changes_among_an_emitters_sparks_replay(tmp_path, capsys):
+    """Ids interleave: the game's spawns take ids between the emitter's sparks, so a restart
+    must give them their recorded ids; a spark the game edited (kicked) or despawned is made
+    again by the restart, then edited (or left out)."""
+    world = World()
+    world.spawn(Emitter((0.0, 0.0, 1.0), rate=300.0, speed=(1.0, 2.0), spread=0.3,
+                        lifetime=0.3, mass=0.01, seed=3), Name("jet"))  # fmt: skip
+    world.spawn_particle((0.0, 0.0, 0.0), mass=math.inf)
+    noted: dict[str, int] = {}
+
+    def play_with_sparks(world: World) -> None:
+        sparks = world.entity_ids[world.entity_ids > 2]
+        world.component(int(sparks[-1]), Velocity).value = (0.0, 1.0, 4.0)  # kicked
+        world.add_component(int(sparks[-3]), Drag(k1=0.05, k2=0.0))  # made again, then slowed
+        world.component(int(sparks[-4]), Mass).kg = 0.5
+        world.despawn(int(sparks[-2]))
+        noted["ball"] = world.spawn_particle((0.2, 0.0, 1.0), (0.0, 0.0, 3.0), 0.2)
+
+    def more(world: World) -> None:
+        world.spawn_particles(np.array([[0.1, 0.1, 1.0], [0.2, 0.2, 1.0]]), None, 0.1)
+
+    path = play(tmp_path, world, {30: play_with_sparks, 44: more}, frames=70, name="jet")
+    recording = read_recording(path)
+    assert recording.settings.get("not_replayable") is None
+    ball = noted["ball"]
+    assert any(ball in ids for ids in recording.ids) and ball > 10  # after sparks' ids
+    capsys.readouterr()
+    assert main(["replay", str(path)]) == 0, capsys.readouterr().out
+    for start in ("30", "60", "70"):  # keyframes 30 (the changes after it), 60 and 70
+        assert main(["replay", str(path), "--from", start]) == 0, capsys.readouterr().out
+
+
+def test_a_component_of_the_games_own_makes_the_recording_not_replayable(tmp_path, capsys):
+    class Loot:
+        pass
+
+    def drop(world: World) -> None:
+        world.spawn_particle((0.0, 0.0, 1.0), Loot(), mass=1.0)
+
+    path = play(tmp_path, bridge(), {5: drop}, frames=20)
+    capsys.readouterr()
+    assert main(["replay", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be re-simulated" in err and "frame 5: a Loot component" in err, err

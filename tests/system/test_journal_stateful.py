@@ -1,7 +1,8 @@
 """Issue 21: random played sessions replay. A hypothesis state machine plays a recorded world:
 steps, spawns (one and many), despawns (particles and springs), mass, stiffness, position and
 gravity edits, springs and rods connected, components added and removed, the integrator
-switched, in any order and at any boundary. At the end the recording must replay identical
+switched, in any order and at any boundary, among an emitter's short-lived sparks (which the
+rules pick too). At the end the recording must replay identical
 from frame 0 and from a random keyframe (``--from``): a change the journal missed, misplaced
 or rounded, or a restart that rebuilt the structure wrongly, makes the bits differ."""
 
@@ -16,7 +17,8 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
-from motes.components import Drag, Mass, Position, Radius, Spring, Velocity
+from motes.components import Drag, Emitter, Mass, Position, Radius, Spring, Velocity
+from motes.components.base import FieldError
 from motes.ecs import World
 from motes.replay.reader import read_recording
 from motes.replay.replay import replay
@@ -35,6 +37,17 @@ class PlayedWorld(RuleBasedStateMachine):
         ids = world.spawn_particles(np.array([[0.0, 0, 1], [0.5, 0, 1], [1.0, 0, 1]]), None, 1.0)
         world.connect_many(ids[:-1], ids[1:], 30.0)
         world.spawn_particle((0.0, 0.0, 2.0), mass=float("inf"))
+        world.spawn(
+            Emitter(
+                (0.0, 0.0, 1.0),
+                rate=150.0,
+                speed=(0.5, 1.0),
+                spread=0.5,
+                lifetime=0.05,
+                mass=0.05,
+                seed=7,
+            )
+        )  # sparks among the game's ids
         self.world = world
         self.path = self.folder / "played.rrd"
         self.recording = world.record(self.path, every=3, keyframe_every=2)
@@ -98,10 +111,13 @@ class PlayedWorld(RuleBasedStateMachine):
         a = live[first % len(live)]
         b = live[(first + 1 + second % (len(live) - 1)) % len(live)]
         movable = [self.world.component(e, Mass).kg < float("inf") for e in (a, b)]
-        if rod and any(movable):
-            self.world.rod(a, b)
-        else:
-            self.world.connect(a, b, stiffness=20.0)
+        try:
+            if rod and any(movable):
+                self.world.rod(a, b)
+            else:
+                self.world.connect(a, b, stiffness=20.0)
+        except FieldError:  # the ends at one point: no length to keep (the world is unchanged)
+            pass
 
     @rule(which=pick, add=st.booleans())
     def drag_component(self, which: int, add: bool) -> None:

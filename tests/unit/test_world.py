@@ -286,3 +286,18 @@ def test_bulk_calls_return_int64_ids():
     springs = world.connect_many(ids[:2], ids[2:], 1.0)
     grid = world.connect_grid(ids, 2, 1.0)
     assert all(a.dtype == np.int64 for a in (ids, springs, grid))
+
+
+def test_the_first_springs_of_a_stepped_world_pull():
+    """A world built and stepped without springs, then given one: the next step feels it
+    (the springs model joins the schedule). Semi-implicit Euler from rest, no gravity: the free
+    particle's velocity after one step is the spring's force over its mass times dt."""
+    world = World(gravity=(0.0, 0.0, 0.0))
+    post = world.spawn_particle((0.0, 0.0, 0.0), mass=math.inf)
+    bob = world.spawn_particle((1.5, 0.0, 0.0), mass=2.0)
+    world.step(0.01)
+    world.connect(post, bob, stiffness=10.0, rest_length=1.0)
+    world.step(0.01)
+    assert "force: springs" in world.schedule.describe()
+    velocity = world.component(bob, Velocity).value
+    assert velocity.tolist() == [-10.0 * 0.5 / 2.0 * 0.01, 0.0, 0.0]
