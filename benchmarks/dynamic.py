@@ -176,7 +176,7 @@ def parameter_edit(grid: int = 100, repeats: int = 200) -> float:
     """Seconds to edit one spring's stiffness and apply it before the next step (median)."""
     world = Cloth(grid).world()
     world.step(1 / 600)
-    spring = world.component(int(world.springs.entities[grid]), Spring)
+    spring = world.component(int(world.view.springs.entities[grid]), Spring)
     times = []
     for k in range(repeats):
         started = time.perf_counter()

@@ -35,14 +35,14 @@ class MotesRunner:
             )
         world.schedule  # noqa: B018  (builds the columns and the model now, not in a timed step)
         # Rows are in entity-id order, and the ids were handed out in scene order.
-        if not np.array_equal(world.particles, np.asarray(ids)):
+        if not np.array_equal(world.entity_ids, np.asarray(ids)):
             raise RuntimeError("motes rows are not in spawn order; the comparison would be wrong")
         self.world = world
 
     def reset(self) -> None:
-        """Write the scene's initial positions (m) and velocities (m/s) into the live columns."""
-        self.world.positions[:] = self.scene.position
-        self.world.velocities[:] = self.scene.velocity
+        """Write the scene's initial positions (m) and velocities (m/s) into the world."""
+        self.world.positions = self.scene.position
+        self.world.velocities = self.scene.velocity
 
     def run(self, steps: int, dt: float) -> None:
         """``world.run(steps, dt)``: ``steps`` steps of ``dt`` seconds."""

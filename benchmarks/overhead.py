@@ -29,10 +29,10 @@ DT = 1.0 / 600.0
 
 def bare_kernels(world: World) -> Callable[[], None]:
     """One step of the world's kernels on copies of its arrays, without the ECS around them."""
-    forces = world._forces  # the built force evaluator, reached into on purpose
+    forces = world.view.evaluator  # the built force evaluator
     if forces.governor is not None:  # both sides on the same way, no tries between
         forces.governor.pin(forces.governor.threads)
-    columns = world.columns
+    columns = world.view.columns
     position, velocity = columns.state.position.copy(), columns.state.velocity.copy()
     force, w = columns.force.copy(), columns.inverse_mass_xyz
 

@@ -49,7 +49,7 @@ def timed(world, steps: int, every: int | None, path: Path):
         stream.save(path)
         recorder = RerunRecorder(stream, every)
         world.add_system(recorder)
-        recorder.begin(world, "# benchmark cloth", {})
+        recorder.begin(world.view, "# benchmark cloth", {})
         log_frame = recorder.log_frame
 
         def timed_log(w) -> None:

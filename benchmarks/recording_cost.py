@@ -40,7 +40,7 @@ import rerun as rr
 import scenes
 from motes_runner import MotesRunner
 
-from motes.ecs import World
+from motes.ecs import World, WorldView
 from motes.scene.build import build_world
 from motes.scene.builtin import scene_path
 from motes.scene.schema import load_scene
@@ -75,10 +75,10 @@ def timed(world: World, steps: int, every: int | None, keyframes: int, path: Pat
         stream.save(path)
         recorder = RerunRecorder(stream, every, keyframes)
         world.add_system(recorder)
-        recorder.begin(world, None, {})
+        recorder.begin(world.view, None, {})
         log_frame = recorder.log_frame
 
-        def timed_log(w: World) -> None:
+        def timed_log(w: WorldView) -> None:
             started = time.perf_counter()
             log_frame(w)
             spent.append(time.perf_counter() - started)

@@ -45,8 +45,8 @@ def writer_setup(grid: int):
 
     world = MotesRunner(scenes.cloth(grid)).world
     world.step(DT)
-    snapshot = Ring(1).take(world)
-    snapshot.figure = Figure.of(world)
+    snapshot = Ring(1).take(world.view)
+    snapshot.figure = Figure.of(world.view)
     stream = rr.RecordingStream("motes-bench")
     stream.save(Path(SCRATCH.name) / "worker.rrd")
     return world, snapshot, FrameWriter(stream, frozenset(LAYERS), Strain(0.05))

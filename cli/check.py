@@ -24,8 +24,8 @@ def check_command(args: argparse.Namespace) -> int:
     args.frames = args.record_every = None
     scene, _ = scene_with_overrides(args)
     world, _ = build_world(scene)
-    prediction = estimate(world, scene.settings.dt)
-    risk = tunnelling(world, scene.settings.dt)
+    prediction = estimate(world.view, scene.settings.dt)
+    risk = tunnelling(world.view, scene.settings.dt)
     if args.json:
         extra = {} if risk is None else {"tunnelling_ratio": json_number(risk.ratio)}
         document = {"scene": scene.name, **prediction.as_dict(), **extra}

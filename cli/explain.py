@@ -12,8 +12,8 @@ from motes.ecs.world import World
 
 def report(name: str, world: World, dt: float, frames: int = 200) -> str:
     """The table ``--explain`` prints, measured over ``frames`` steps of ``world``."""
-    integrator = world.active_integrator()  # profile steps this instance (then rebuilds)
-    costs, total = world.profile(frames, dt)
+    integrator = world.view.active_integrator()  # profile steps this instance (then rebuilds)
+    costs, total = world.view.profile(frames, dt)
     lines = [f"{name}: {world.particle_count()} particles; active systems, cost per frame:"]
     for cost in costs:
         lines.append(

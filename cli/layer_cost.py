@@ -13,7 +13,7 @@ def layer_report(world: World, scene: Scene) -> str:
     the total."""
     s = scene.settings
     recorded = s.frames // s.record_every + 1
-    costs = layer_costs(world, s.keyframe_every, changing=scene.changes)
+    costs = layer_costs(world.view, s.keyframe_every, changing=scene.changes)
     chosen = set(s.record_layers) | {"state"}
     lines = [
         f"recording: cost per recorded frame ({recorded} recorded frames; measured on "

@@ -70,7 +70,7 @@ def _run(args: argparse.Namespace) -> int:
     out = None if args.no_record else output_path(args.out, scene)
     watch = live.watch_from(args)
     world, _ = build_world(scene)
-    check_initial_state(world, scene.source)
+    check_initial_state(world.view, scene.source)
     if out is not None or watch is not None:
         check_recordable(world, scene)
     settings = effective_settings(scene, overrides)
@@ -125,7 +125,7 @@ def record_and_simulate(
         )  # fmt: skip
         world.add_system(recorder)
         with signals.blocked():  # the recorder's worker inherits the blocked mask
-            recorder.begin(world, scene.text, settings)
+            recorder.begin(world.view, scene.text, settings)
         if warning:
             recorder.warn(warning)
     except BaseException:
@@ -161,7 +161,7 @@ def check_recordable(world: World, scene: Scene) -> None:
             f"{MAX_SIM_TIME_S:.3g} s a recording's sim_time holds (int64 ns); "
             "use a smaller dt, fewer frames or --no-record"
         )
-    problem = static_geometry_problem(world)
+    problem = static_geometry_problem(world.view)
     if problem is not None:
         raise SceneError(f"{scene.source}: {problem}")
 
@@ -171,7 +171,7 @@ def check_size(world: World, scene: Scene, limit: int, explain: bool) -> None:
     with ``--explain`` print the expected size."""
     s = scene.settings
     recorded = s.frames // s.record_every + 1
-    per_frame = estimated_frame_bytes(world, s.record_layers, s.keyframe_every)
+    per_frame = estimated_frame_bytes(world.view, s.record_layers, s.keyframe_every)
     total = STATIC_BYTES + len(scene.text.encode()) + per_frame * recorded
     expected = f"about {describe_bytes(total)} ({describe_bytes(per_frame)} a frame x {recorded} "
     expected += "recorded frames)"
@@ -186,7 +186,7 @@ def check_size(world: World, scene: Scene, limit: int, explain: bool) -> None:
 
 def stability_warning(world: World, scene: Scene) -> str | None:
     """Warn on stderr (and return the text) when dt is above the predicted stable limit."""
-    prediction = estimate(world, scene.settings.dt)
+    prediction = estimate(world.view, scene.settings.dt)
     if prediction.stable:
         return None
     text = f"warning: {scene.source}: {prediction.warning()}"

@@ -8,7 +8,6 @@ world applies the queue before its next read, or at the end of the step that mad
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -126,7 +125,7 @@ class Composing:
         components, by class, as columns: ``components={Anchor: {"point": points,
         "stiffness": 10.0}}``. No Python object is made per particle; the result is
         bit-identical to spawning them one at a time. ``ids`` is for restarts only: ids passed
-        over by :meth:`skip_ids` to give these particles.
+        over by ``world.view.skip_ids`` to give these particles.
         """
         count = positions.shape[0] if type(positions) is np.ndarray else np.shape(positions)[0]
         args = (positions, velocities, masses, damping, drag, gravitating, names, lifetimes,
@@ -202,12 +201,6 @@ class Composing:
         self._changes.spawns.append(ParticleSpawn(made, position, velocity, mass, tables, texts))
         return made
 
-    def skip_ids(self, next_id: int) -> None:
-        """Make ``next_id`` the next id handed out (for a restart, which must give its entities
-        the ids of the run it restarts); the ids passed over can be given once, by
-        ``spawn_particles(..., ids=...)``."""
-        self._entities.store.ids.skip_to(int(next_id))
-
     def despawn(self, entity: int) -> None:
         """Despawn ``entity``; a particle takes the springs attached to it along."""
         kind = self._check_alive(entity, "despawn")
@@ -226,15 +219,6 @@ class Composing:
         self._changes.marked += ids.shape[0]
         self._changes.cancels |= queued > 0
         self._changes.despawn_arrays.append(ids)
-
-    def compact(self) -> None:
-        """Move the live particles to the first rows, in id order (the world also does this by
-        itself once fewer than half its rows hold particles)."""
-        self._flush()
-        self._compact_now()
-
-    def _compact_now(self) -> None:
-        raise NotImplementedError
 
     # --- components ---------------------------------------------------------------------------
 
@@ -338,7 +322,7 @@ class Composing:
             raise ValueError(f"a spring cannot join particle {int(a[same[0]])} to itself")
         if values.get("rest_length") is None:
             self._flush()  # the current distance needs the ends' current positions
-            position = self.positions_of(a), self.positions_of(b)  # type: ignore[attr-defined]
+            position = self._positions_of(a), self._positions_of(b)  # type: ignore[attr-defined]
             values = {**values, "rest_length": _distances(*position)}
         columns = Spring.columns(a.shape[0], {**values, "a": a, "b": b})
         ids = self._entities.store.ids.allocate(a.shape[0], PENDING)
@@ -405,7 +389,7 @@ class Composing:
             if bad.any():
                 raise UnknownEntityError(int(ends[int(np.flatnonzero(bad)[0])]), kind.kind)
             self._flush()  # the current distance needs the ends' current positions
-            where = self.positions_of(ends)  # type: ignore[attr-defined]
+            where = self._positions_of(ends)  # type: ignore[attr-defined]
             other = np.array(fixed, dtype=np.float64) if b is None else where[1]
             length = float(np.sqrt(np.sum((where[0] - other) ** 2)))
         return self.spawn(kind(a, b, fixed, length, **extra))  # type: ignore[arg-type]
@@ -512,6 +496,3 @@ def _detached(component: Any) -> Any:
         object.__setattr__(copy, "_values", values)
         return copy
     return component
-
-
-_ = math  # (math.inf appears in docstrings only)

@@ -14,20 +14,26 @@ from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 
+from motes.components import ContactSettings
 from motes.components.base import Parameters
 from motes.ecs.columns import Columns, State
-from motes.ecs.schedule import Stage
+from motes.ecs.schedule import Schedule, Stage
 from motes.ecs.tables import RowTable, SpringTable
 
 C = TypeVar("C")
 
 
 class WorldView(Protocol):
-    """What force models, post-step systems and the stability estimate read of a world."""
+    """What every system is given of a world: in ``wanted(view)``, ``__init__(view)``,
+    ``sync(view)``, ``rebuild(view)`` and ``observe(view)`` (the world's ``view``, a
+    :class:`motes.ecs.view.View`). Systems read the world through it and ask for changes only
+    by its two calls, which the world applies at the end of the step."""
+
+    # --- settings and the clock
 
     @property
     def gravity(self) -> np.ndarray:
-        """Uniform gravity, m/s^2, float64 (3,)."""
+        """Uniform gravity, m/s^2, float64 (3,), read-only."""
         ...
 
     @property
@@ -41,13 +47,42 @@ class WorldView(Protocol):
         ...
 
     @property
+    def contacts(self) -> ContactSettings:
+        """The particle-particle contact settings."""
+        ...
+
+    @property
+    def frame(self) -> int:
+        """Steps taken since the world was made."""
+        ...
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s: the sum of the dt of every step."""
+        ...
+
+    @property
+    def last_dt(self) -> float:
+        """The dt of the latest step, s."""
+        ...
+
+    # --- particles
+
+    @property
     def columns(self) -> Columns:
-        """The particle columns (rows in entity-id order)."""
+        """Views of the rows in use (holes included), after the pending changes are applied
+        (between steps; inside a step the changes wait for its end)."""
         ...
 
     @property
     def built_columns(self) -> Columns:
-        """The columns as the step under way began with them (no pending change applied)."""
+        """The columns as the step under way began with them (no pending change applied): for
+        systems that run inside a step."""
+        ...
+
+    @property
+    def born(self) -> np.ndarray:
+        """Per row in use, the simulated time (s) at which its particle was spawned."""
         ...
 
     @property
@@ -55,21 +90,33 @@ class WorldView(Protocol):
         """A count that moves whenever any particle's mass is written."""
         ...
 
-    @property
-    def springs(self) -> SpringTable:
-        """The springs' table."""
-        ...
-
-    def table(self, component_type: type[Parameters]) -> RowTable:
-        """The table of a per-particle parameter component type."""
-        ...
-
     def rows(self, ids: Any) -> np.ndarray:
-        """The rows of particles ``ids`` in :attr:`columns`."""
+        """The rows of particles ``ids`` (int64, same shape) in :attr:`columns`;
+        :class:`~motes.ecs.errors.UnknownEntityError` names an id that is no particle."""
         ...
 
     def live_rows(self) -> np.ndarray:
         """The rows of the live particles in entity-id order, int64 (N,)."""
+        ...
+
+    def particle_count(self) -> int:
+        """Number of live particles N."""
+        ...
+
+    @property
+    def next_id(self) -> int:
+        """The id the next entity will get (ids only grow)."""
+        ...
+
+    # --- tables and other entities
+
+    def table(self, component_type: type[Parameters]) -> RowTable:
+        """The table of a per-particle parameter component type (made empty on first use)."""
+        ...
+
+    @property
+    def springs(self) -> SpringTable:
+        """The springs' table."""
         ...
 
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
@@ -77,16 +124,29 @@ class WorldView(Protocol):
         ...
 
     def label(self, entity: int) -> str:
-        """How messages name ``entity``."""
+        """How messages name ``entity``: its :class:`~motes.components.Name` quoted, else
+        ``entity N``."""
+        ...
+
+    # --- the model
+
+    @property
+    def schedule(self) -> Schedule:
+        """The systems a step runs, in order."""
         ...
 
     def force_models(self) -> list[ForceModel]:
         """The active force models, in run order."""
         ...
 
+    def active_integrator(self) -> Integrator:
+        """The integrator the next step uses."""
+        ...
+
     @property
-    def contacts(self) -> Any:
-        """The world's :class:`~motes.components.ContactSettings`."""
+    def state_check(self) -> tuple[int, int] | None:
+        """What the last step's integrator saw of the state it wrote (see
+        :meth:`Integrator.step`), when no later system could have changed it; else None."""
         ...
 
     @property
@@ -101,8 +161,14 @@ class WorldView(Protocol):
         edited in place): for systems that cache what they gather of them."""
         ...
 
-    def active_integrator(self) -> Integrator:
-        """The integrator the next step uses."""
+    # --- the changes a system may ask for (queued: applied at the end of the step)
+
+    def spawn_particles(self, *args: Any, **options: Any) -> np.ndarray:
+        """As :meth:`motes.ecs.World.spawn_particles`."""
+        ...
+
+    def despawn_many(self, ids: Any) -> None:
+        """As :meth:`motes.ecs.World.despawn_many`."""
         ...
 
 

@@ -1,7 +1,7 @@
 """What each system of a world costs per step, measured on the world itself.
 
-:meth:`motes.ecs.World.profile` runs a few steps with every system replaced, in the world's own
-lists, by a stand-in that times the method the step calls (``accumulate``, ``step``,
+:meth:`motes.ecs.view.View.profile` runs a few steps with every system replaced, in the
+world's own lists, by a stand-in that times the method the step calls (``accumulate``, ``step``,
 ``advance``, ``observe``) and passes everything else through; the clear stage is timed by a
 stand-in for the force evaluator. The world is stepped for real: profile a copy when the run
 that follows must not see those steps.

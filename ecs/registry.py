@@ -20,8 +20,9 @@ FRONT_END_GROUP = "motes.front_ends"
 (``record``, ``to_scene``, ``from_scene``): the core names them, a front-end provides them."""
 
 AutoSystem = Any
-"""A class with ``name``, ``stage``, ``order``, a ``wanted(world)`` classmethod and an
-``__init__(world)``: a force model, a post-step system, a clear or record stage system."""
+"""A class with ``name``, ``stage``, ``order``, a ``wanted(view)`` classmethod and an
+``__init__(view)`` (``view``: the world's :class:`~motes.ecs.contracts.WorldView`): a force
+model, a post-step system, a clear or record stage system."""
 
 _SYSTEMS: dict[str, AutoSystem] = {}
 _INTEGRATORS: dict[str, type[Integrator]] = {}
@@ -34,7 +35,7 @@ I = TypeVar("I", bound=type[Integrator])  # noqa: E741
 
 
 def register_system(cls: S) -> S:
-    """Class decorator: every world schedules ``cls`` when ``cls.wanted(world)`` is true."""
+    """Class decorator: every world schedules ``cls`` when ``cls.wanted(view)`` is true."""
     _SYSTEMS[cls.name] = cls  # type: ignore[attr-defined]
     return cls
 

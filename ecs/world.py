@@ -30,22 +30,21 @@ from motes.components import (
     Spring,
     Velocity,
 )
-from motes.components.base import Parameters, vector3
+from motes.components.base import vector3
 from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, gather_singles, merged_springs
 from motes.ecs.columns import Columns, State
 from motes.ecs.compose import Composing
-from motes.ecs.contracts import ForceModel, Integrator
+from motes.ecs.contracts import Integrator
 from motes.ecs.entities import STATE_COLUMNS, BatchEffects, Entities
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.handles import particle_row, spring_slot_of
 from motes.ecs.pages import small_pages
-from motes.ecs.particle_store import GONE, OTHER, PARTICLE, QUEUED, SPRING
+from motes.ecs.particle_store import GONE, PARTICLE, QUEUED, SPRING
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
-from motes.ecs.tables import RowTable, SpringTable
+from motes.ecs.view import View
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.807)
 """m/s^2, z up."""
@@ -65,7 +64,9 @@ class World(Composing):
 
     Compose with :meth:`spawn`, :meth:`spawn_particles`, :meth:`connect` and their kin (see
     :mod:`motes.ecs.compose`), advance with :meth:`step`, :meth:`run` or :meth:`advance`, read
-    state through :attr:`positions` / :attr:`velocities` or the components' views.
+    the live particles through :attr:`entity_ids`, :attr:`positions` and :attr:`velocities`
+    (snapshots) or the components' views (:meth:`component`). What systems and tools read
+    (columns, tables, the model in use) is :attr:`view`.
     """
 
     def __init__(
@@ -97,8 +98,7 @@ class World(Composing):
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # for interpolation
         self._constrain: list[Any] = []  # the constrain stage's systems
         self._start = (np.zeros((0, 3)), np.zeros((0, 3)))  # the step's start state, for them
-        self.version = 0
-        """Counts applied structural changes (see :class:`~motes.ecs.contracts.WorldView`)."""
+        self._version = 0  # counts applied structural changes (WorldView.version)
         self._accumulated = 0.0  # s of real time not yet simulated (advance)
         self.gravity = gravity
         self.integrator = integrator
@@ -111,8 +111,8 @@ class World(Composing):
         """Simulated time in s: the sum of the dt of every step."""
         self.last_dt = 0.0
         """The dt of the latest step, s."""
-        self.state_check: tuple[int, int] | None = None
-        """(row, 0 position / 1 velocity) of the first bad value the integrator saw, (-1, -1)."""
+        self._state_check: tuple[int, int] | None = None  # (WorldView.state_check)
+        self._view = View(self)
         weakref.finalize(self, _forget_esper_world, self._entities.esper_name)
 
     # --- settings that change the model --------------------------------------------------------
@@ -180,8 +180,9 @@ class World(Composing):
 
         Stage methods: clear ``clear(force)``, force ``accumulate(position, velocity, force)``,
         integrate ``advance(columns, dt, forces)``, constrain ``constrain(columns, start, dt)``
-        (``start``: the state the step began from), record ``observe(world)``. A system with a
-        ``rebuild(world)`` method gets it called after each rebuild of the model.
+        (``start``: the state the step began from), record ``observe(view)``. A system with a
+        ``rebuild(view)`` method gets it called after each rebuild of the model. ``view`` is
+        the world's :attr:`view` (a :class:`~motes.ecs.contracts.WorldView`).
         """
         Schedule([*self._user_systems, system])  # a taken name fails here
         self._user_systems.append(system)
@@ -196,79 +197,71 @@ class World(Composing):
                 return system
         raise KeyError(name)
 
-    @property
-    def user_systems(self) -> tuple[Any, ...]:
-        """The systems given to :meth:`add_system`, in the order given."""
-        return tuple(self._user_systems)
-
     # --- reading -------------------------------------------------------------------------------
 
     @property
-    def columns(self) -> Columns:
-        """Views of the rows in use (holes included) after the pending changes are applied."""
-        self._ensure_built()
-        return self._entities.store.columns
-
-    @property
-    def state(self) -> State:
-        """Positions and velocities of the rows in use: the store's columns, not a copy."""
-        return self.columns.state
+    def view(self) -> View:
+        """What systems and tools read of this world (:mod:`motes.ecs.view`): its columns and
+        tables, the model in use, counters that move with changes."""
+        return self._view
 
     @property
     def entity_ids(self) -> np.ndarray:
-        """The live particles' ids, int64 (N,), ascending (a copy)."""
-        self._flush()
-        store = self._entities.store
-        return store.row_entity[store.live_rows()].copy()
-
-    particles = entity_ids
+        """The live particles' ids, int64 (N,), ascending: a snapshot, as :attr:`positions`."""
+        return self._snapshot("row_entity")
 
     @property
     def positions(self) -> np.ndarray:
-        """The live particles' positions, float64 (N, 3), m, rows in :attr:`entity_ids` order:
-        a writable view of the store when its rows are exactly those particles in that order
-        (a world that never despawned), else a read-only compacted copy."""
-        return self._in_id_order("position")
+        """The live particles' positions, float64 (N, 3), m, rows in :attr:`entity_ids` order.
+
+        A snapshot: a read-only copy made at each read, which does not follow later steps (a
+        write to it raises). Assign to move the particles: ``world.positions = new`` ((N, 3),
+        or (3,) for all). The columns the systems step are ``world.view.columns``."""
+        return self._snapshot("position")
+
+    @positions.setter
+    def positions(self, values: Any) -> None:
+        self._assign("position", values)
 
     @property
     def velocities(self) -> np.ndarray:
-        """The live particles' velocities, float64 (N, 3), m/s, as :attr:`positions`."""
-        return self._in_id_order("velocity")
+        """The live particles' velocities, float64 (N, 3), m/s, as :attr:`positions` (assign
+        to set them)."""
+        return self._snapshot("velocity")
 
-    def _in_id_order(self, column: str) -> np.ndarray:
+    @velocities.setter
+    def velocities(self, values: Any) -> None:
+        self._assign("velocity", values)
+
+    def _snapshot(self, column: str) -> np.ndarray:
         self._flush()
         store = self._entities.store
         array = getattr(store, column)
-        if store.in_id_order():
-            return array[: store.rows]
-        copy = array[store.live_rows()]
+        ordered = store.in_id_order()
+        copy = array[: store.rows].copy() if ordered else array[store.live_rows()]
         copy.flags.writeable = False
         return copy
 
-    def live_rows(self) -> np.ndarray:
-        """The rows of the live particles in :attr:`entity_ids` order, int64 (N,)."""
+    def _assign(self, column: str, values: Any) -> None:
         self._flush()
-        return self._entities.store.live_rows()
-
-    @property
-    def next_id(self) -> int:
-        """The id the next entity will get (ids only grow)."""
-        return self._entities.store.ids.next_id
-
-    def rows(self, ids: Any) -> np.ndarray:
-        """The store rows of particles ``ids`` (int64, same shape), for indexing
-        :attr:`columns`; :class:`UnknownEntityError` names an id that is no particle."""
-        self._flush()
-        ids = np.asarray(ids, dtype=np.int64)
         store = self._entities.store
-        bad = store.ids.kinds(ids.reshape(-1)) != PARTICLE
-        if bad.any():
-            raise UnknownEntityError(int(ids.reshape(-1)[np.flatnonzero(bad)[0]]), "not a particle")
-        return store.ids.index[ids]
+        shape = (store.live, 3)
+        try:
+            new = np.broadcast_to(np.asarray(values, dtype=np.float64), shape)
+        except ValueError:
+            given = np.shape(values)
+            raise ValueError(
+                f"{column}s: expected {shape[0]} rows of 3 (or one for all), got shape {given}"
+            ) from None
+        array = getattr(store, column)
+        if store.in_id_order():
+            array[: store.rows] = new
+        else:
+            array[store.live_rows()] = new
 
-    def positions_of(self, ids: Any) -> np.ndarray:
+    def _positions_of(self, ids: Any) -> np.ndarray:
         """Positions (m) of particles ``ids``, float64 (K, 3), a copy."""
-        return self._entities.store.position[self.rows(ids)]
+        return self._entities.store.position[self._view.rows(ids)]
 
     def particle_count(self) -> int:
         """Number of live particles N."""
@@ -326,21 +319,6 @@ class World(Composing):
         with entities.in_esper():
             return esper.has_component(esper_id, component_type)
 
-    def name(self, entity: int) -> str | None:
-        """The text of ``entity``'s :class:`Name`, or None when it has none."""
-        name = self._entities.names.get(int(entity))
-        if name is None and self._entities.kind(int(entity)) == OTHER:
-            esper_id = self._entities.esper_id(int(entity))
-            with self._entities.in_esper():
-                found = esper.try_component(esper_id, Name) if esper_id is not None else None
-            name = found.text if found is not None else None
-        return name
-
-    def label(self, entity: int) -> str:
-        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
-        name = self.name(entity)
-        return repr(name) if name is not None else f"entity {entity}"
-
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
         """(entity, component) pairs for ``component_type``, sorted by entity id."""
         self._flush()
@@ -361,93 +339,18 @@ class World(Composing):
             return sorted(pairs, key=lambda pair: pair[0])
         return [(entity, self.component(entity, component_type)) for entity in ids]
 
-    def parameter_types(self) -> list[type]:
-        """The per-particle parameter component types some live particle has (their tables)."""
-        self._flush()
-        return [kind for kind, table in self._entities.tables.items() if table.count]
-
-    def esper_components(self) -> list[tuple[int, tuple[Any, ...]]]:
-        """(entity, components) of every entity whose components live in esper (entities that
-        are neither particles nor springs, and particles' user components), by id."""
-        self._flush()
-        entities = self._entities
-        with entities.in_esper():
-            found: list[tuple[int, tuple[Any, ...]]] = [
-                (entities.motes_id(e), tuple(esper.components_for_entity(e)))
-                for e in entities.esper_entities()
-            ]
-        return sorted(found, key=lambda pair: pair[0])
-
-    def table(self, component_type: type[Parameters]) -> RowTable:
-        """The table of a per-particle parameter component type (for systems)."""
-        return self._entities.table(component_type)
-
-    @property
-    def springs(self) -> SpringTable:
-        """The springs' table (for systems)."""
-        return self._entities.springs
-
-    @property
-    def mass_version(self) -> int:
-        """A count that moves whenever any particle's mass is written (for models)."""
-        return self._entities.store.mass_version
-
-    @property
-    def constraint_version(self) -> int:
-        """A count that moves whenever a plane, rod or cable is added or removed (for systems
-        that cache what they gather of them)."""
-        self._flush()
-        return self._entities.constraint_version
-
-    @property
-    def born(self) -> np.ndarray:
-        """Per row in use, the simulated time (s) at which its particle was spawned."""
-        store = self._entities.store
-        return store.born[: store.rows]
-
     @property
     def schedule(self) -> Schedule:
         """The systems that a step runs, in order."""
         self._ensure_built()
         return self._schedule
 
-    def force_models(self) -> list[ForceModel]:
-        """The active force models, in run order."""
-        return [s for s in self.schedule.stage(Stage.FORCE) if isinstance(s, ForceModel)]
-
-    def active_integrator(self) -> Integrator:
-        """The integrator instance the next step uses."""
-        self._ensure_built()
-        assert self._integrator is not None
-        return self._integrator
-
-    @property
-    def evaluator(self) -> Evaluator:
-        """The force evaluator of the current model: the clear and force stages on any state."""
-        self._ensure_built()
-        assert isinstance(self._forces, Evaluator)
-        return self._forces
-
-    @property
-    def built_columns(self) -> Columns:
-        """The columns of the structure the step under way began with: for systems that run
-        inside a step; elsewhere use :attr:`columns`."""
-        return self._entities.store.columns
-
     # --- stepping ------------------------------------------------------------------------------
 
-    def evaluate_forces(self, state: State, out: np.ndarray) -> None:
-        """Run the clear and force stages on ``state``, writing the total force (N) into ``out``."""
-        self.evaluator(state, out)
-
-    @property
-    def force_evaluations(self) -> int:
-        """Force-stage evaluations since the model was last built (all stages and integrators)."""
-        return self.evaluator.evaluations
-
     def step(self, dt: float) -> None:
-        """Advance by ``dt`` seconds: clear, force, integrate, then apply the structural changes
-        the step made (lifetimes, emitters, systems), then record."""
+        """Advance by ``dt`` seconds: the clear, force, integrate and constrain stages, then
+        apply the structural changes the step asked for (lifetimes, emitters, systems), then
+        the record stage (see :mod:`motes.ecs.schedule`)."""
         self._ensure_built()
         columns, forces, integrator = self._entities.store.columns, self._forces, self._integrator
         assert forces is not None and integrator is not None
@@ -469,19 +372,19 @@ class World(Composing):
                 check = check if self._constrain_keeps_finite else None
             # What the integrator found scanning the new state (see Integrator.step), trusted
             # only if no later system could have changed it; None makes the guard scan itself.
-            self.state_check = check if self._post_step_keeps_finite else None
+            self._state_check = check if self._post_step_keeps_finite else None
             self.frame += 1
             self.time += dt
             self.last_dt = dt
         finally:
             self._stepping = False
         if self._changes:
-            self.state_check = None  # rows may have moved: the guard scans the new state
+            self._state_check = None  # rows may have moved: the guard scans the new state
             self._ensure_built()
         self._stepping = True
         try:
             for system in self._record_systems:
-                system.observe(self)
+                system.observe(self._view)
         finally:
             self._stepping = False
         self._flush()
@@ -546,13 +449,8 @@ class World(Composing):
         now[same] = (1.0 - alpha) * before[rows[same]] + alpha * now[same]
         return now
 
-    def profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
-        """Step ``frames`` times (after one untimed step) timing every system: the cost per step
-        (s) of each, in schedule order with the clear stage first, and of the whole step.
-
-        The world really steps, and a model rebuild during the run ends the timing of the
-        systems it replaces: profile a copy (a world built the same way) before a real run.
-        """
+    def _profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
+        """(``view.profile``: see :meth:`motes.ecs.view.View.profile`.)"""
         self.step(dt)  # build, load the kernels, warm the caches
         clear = SystemCost(
             "clear", "clear-forces", "zero the accumulators, then add the constant forces"
@@ -572,7 +470,7 @@ class World(Composing):
             if system.stage == Stage.INTEGRATE and system is not self._integrator:
                 method = "advance"
             stand_ins[id(system)] = Timed(system, method, cost)
-        evaluator = self.evaluator
+        evaluator = self._view.evaluator
         models = [stand_ins[id(m)] for m in evaluator.models]
         self._forces = TimedEvaluator(evaluator, models, clear)
         self._integrator = stand_ins[id(self._integrator)]
@@ -624,21 +522,6 @@ class World(Composing):
         """The world of a scene file's path, a built-in scene's name, or a scene's TOML text."""
         world: World = front_end("from_scene")(source)
         return world
-
-    # --- energy --------------------------------------------------------------------------------
-
-    def kinetic_energy(self, state: State | None = None) -> float:
-        """Sum of m |v|^2 / 2 over movable particles, J."""
-        columns = self.columns
-        velocity = (state or columns.state).velocity
-        finite = columns.inverse_mass > 0
-        speed2 = np.einsum("ij,ij->i", velocity, velocity)
-        return float(0.5 * np.dot(columns.mass[finite], speed2[finite]))
-
-    def potential_energy(self, state: State | None = None) -> float:
-        """Sum of the potential energies of the active force models, J."""
-        position = (state or self.columns.state).position
-        return float(sum(model.potential_energy(position) for model in self.force_models()))
 
     # --- applying changes ----------------------------------------------------------------------
 
@@ -701,7 +584,7 @@ class World(Composing):
         """The end of a batch: empty the queue, compact if holes abound, update the model."""
         entities = self._entities
         self._changes.clear()
-        self.version += 1
+        self._version += 1
         if entities.store.wants_compaction():
             entities.compact(touched)
         if entities.springs.wants_compaction():
@@ -761,7 +644,7 @@ class World(Composing):
         spawns[:] = kept
 
     def _compact_now(self) -> None:
-        self.version += 1
+        self._version += 1
         touched = BatchEffects()
         self._entities.compact(touched)
         self._touched(touched)
@@ -795,26 +678,26 @@ class World(Composing):
 
     def _wire_now(self) -> None:
         self._layout_dirty = False
-        store = self._entities.store
+        store, view = self._entities.store, self._view
         columns = store.columns
         if self._integrator is None or self._integrator_rows != columns.count:
             self._integrator = integrator_class(self.integrator)(columns.count)
             self._integrator_rows = columns.count
         wanted: dict[str, Any] = {}
         for name, cls in systems().items():
-            if cls.wanted(self):
-                wanted[name] = self._models.get(name) or cls(self)
+            if cls.wanted(view):
+                wanted[name] = self._models.get(name) or cls(view)
         self._models = wanted
         for model in wanted.values():
             if hasattr(model, "sync"):
-                model.sync(self)
+                model.sync(view)
         schedule = Schedule([*wanted.values(), self._integrator])
         for system in self._user_systems:
             schedule.add(system)
         self._schedule = schedule
         for system in self._user_systems:
             if hasattr(system, "rebuild"):
-                system.rebuild(self)
+                system.rebuild(view)
         models = schedule.stage(Stage.FORCE)
         self._constant = [m for m in models if getattr(m, "constant", False)]
         if self._base.shape[0] < store.capacity:
@@ -852,22 +735,6 @@ class World(Composing):
             self._base[rows] = constant[0].constant_force(rows)
         for model in constant[1:]:
             self._base[rows] += model.constant_force(rows)
-
-    # --- esper, for tests and tools ------------------------------------------------------------
-
-    def _esper(self) -> Any:
-        """A context in which esper's current world is this world's (for its other entities)."""
-        return self._entities.in_esper()
-
-    def spring_slot(self, entity: int) -> int:
-        """The slot of spring ``entity`` in :attr:`springs`."""
-        self._flush()
-        return spring_slot_of(self._entities.store, int(entity))
-
-    def particle_row(self, entity: int) -> int:
-        """The row of particle ``entity`` in :attr:`columns`."""
-        self._flush()
-        return particle_row(self._entities.store, int(entity))
 
 
 _NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)

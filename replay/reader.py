@@ -106,13 +106,6 @@ class Recording:
         k = self.keyframe(index)
         return self.position[k], self.velocity[k]
 
-    def frame_index(self, frame: int) -> int:
-        """Index into the arrays of recorded frame number ``frame``; ``KeyError`` if absent."""
-        hits = np.flatnonzero(self.frames == frame)
-        if not hits.size:
-            raise KeyError(f"frame {frame} is not in {self.path}")
-        return int(hits[0])
-
     def keyframe_at_or_before(self, frame: int) -> int:
         """Index into ``frames`` of the latest keyframe at or before frame number ``frame``;
         :class:`RecordingError` when there is none or ``frame`` is past the last frame."""

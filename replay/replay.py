@@ -114,8 +114,8 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     index = 0 if from_frame is None else recording.keyframe_at_or_before(from_frame)
     if index or int(recording.frames[0]) != 0:
         restart_at(world, recording, index)
-    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.next_id:
-        world.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
+    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.view.next_id:
+        world.view.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
     names = scene.particle_names()
     dt, largest, compared, keyframes = scene.settings.dt, 0.0, 0, 0
     start = int(recording.frames[index])
@@ -137,7 +137,7 @@ def restart_at(world: World, recording: Recording, index: int) -> None:
     if recording.dynamic is not None:
         restart(world, recording.dynamic[k], frame)
         return
-    world.positions[:], world.velocities[:] = recording.exact_state(index)
+    world.positions, world.velocities = recording.exact_state(index)
     world.frame = frame
     if recording.state_time is not None:
         world.time = float(recording.state_time[k])
@@ -155,7 +155,7 @@ def compare_frame(
         first = int(extra[0]) if extra.size else -1
         return np.inf, Mismatch(frame, -1, f"entity {first}", "live particles", np.inf)
     label = (lambda row: names[row]) if recording.dynamic is None else (
-        lambda row: world.label(int(ids[row]))
+        lambda row: world.view.label(int(ids[row]))
     )  # fmt: skip
     deviation = 0.0
     if len(recording.points):

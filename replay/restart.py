@@ -25,18 +25,18 @@ def restart(world: World, state: DynamicState, frame: int) -> None:
     gone = made[~np.isin(made, state.ids)]
     if gone.size:
         world.despawn_many(gone)
-    world.skip_ids(state.next_id)
+    world.view.skip_ids(state.next_id)
     emitters = dict(world.query(Emitter))
     sparks = ~np.isin(state.ids, made)
     kinds = zip(state.emitter[sparks].tolist(), state.generation[sparks].tolist(), strict=True)
     for origin, generation in sorted(set(kinds)):
         chosen = sparks & (state.emitter == origin) & (state.generation == generation)
         _spawn_sparks(world, emitters, origin, generation, state, np.flatnonzero(chosen))
-    rows = world.rows(state.ids)
-    columns = world.columns
+    rows = world.view.rows(state.ids)
+    columns = world.view.columns
     columns.state.position[rows] = state.position
     columns.state.velocity[rows] = state.velocity
-    world.born[rows] = state.born
+    world.view.born[rows] = state.born
     world.frame, world.time = frame, state.time
 
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import rerun as rr
 
+from motes.ecs.contracts import WorldView
 from motes.ecs.world import World
 from motes.scene.write import InexpressibleError, scene_text
 from motes.systems.record.recorder import DEFAULT_KEYFRAME_EVERY, LAYERS, RerunRecorder
@@ -38,9 +39,9 @@ class CodeRecorder(RerunRecorder):
         self.settings = settings
         self.dts: set[float] = set()
 
-    def observe(self, world: World) -> None:
-        self.dts.add(world.last_dt)
-        super().observe(world)
+    def observe(self, view: WorldView) -> None:
+        self.dts.add(view.last_dt)
+        super().observe(view)
 
     def finished(self, world: World) -> dict[str, Any]:
         """The settings to log at the end: the dt and frames, and why a replay is impossible."""
@@ -82,7 +83,7 @@ def record(
                             layers=layers, live=bool(live))  # fmt: skip
     world.add_system(recorder)
     try:
-        recorder.begin(world, text, {**settings, "dt": world.last_dt or None})
+        recorder.begin(world.view, text, {**settings, "dt": world.last_dt or None})
         yield recorder
     finally:
         try:

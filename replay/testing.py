@@ -136,7 +136,7 @@ def trace_recording(recording: Recording | str | Path) -> Trace:
             world, _ = build_world(scene)
             restart(world, recording.dynamic[at], frame)
         else:
-            world.positions[:], world.velocities[:] = recording.exact_state(i)
+            world.positions, world.velocities = recording.exact_state(i)
             world.frame, world.time = frame, float(recording.sim_time[i])
         snapshots.append(_snapshot(world, names))
     return _trace_of(snapshots, names)
@@ -229,14 +229,14 @@ def _snapshot(world: World, names: dict[int, str]) -> _Snapshot:
     ids = world.entity_ids
     known = np.fromiter(names, dtype=np.int64, count=len(names))
     for entity in ids[~np.isin(ids, known)].tolist():
-        name = world.name(entity)
+        name = world.view.name(entity)
         names[entity] = name if name is not None else f"entity {entity}"
-    rows = world.live_rows()
-    columns = world.columns
+    rows = world.view.live_rows()
+    columns = world.view.columns
     return _Snapshot(
         world.frame, world.time, ids, world.positions.copy(),
-        world.velocities.copy(), columns.mass[rows], world.kinetic_energy(),
-        world.potential_energy(),
+        world.velocities.copy(), columns.mass[rows], world.view.kinetic_energy(),
+        world.view.potential_energy(),
     )  # fmt: skip
 
 

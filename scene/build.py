@@ -46,7 +46,7 @@ def build_world(scene: Scene) -> tuple[World, np.ndarray]:
             add_constraints(world, scene, _by_name(scene, ids))
             for emitter in scene.emitters:
                 world.spawn(_emitter(emitter), Name(emitter.name))
-        world.columns  # noqa: B018  (build now, so that model errors surface before anything runs)
+        world.view.columns  # noqa: B018  (build now, so that model errors surface before anything runs)
     except ValueError as error:
         raise SceneError(f"{scene.source}: {error}") from None
     return world, ids
@@ -87,8 +87,8 @@ def build_with_ids(world: World, scene: Scene) -> np.ndarray:
         ):
             end += 1
         run = [i for _, _, i in entries[start:end]]
-        if first > world.next_id:
-            world.skip_ids(first)
+        if first > world.view.next_id:
+            world.view.skip_ids(first)
         if kind == 0:
             ids[run] = _spawn(world, [scene.particles[i] for i in run])
         elif kind == 1:

@@ -52,17 +52,17 @@ class InexpressibleError(MotesError):
 def inexpressible(world: World) -> list[str]:
     """What in ``world`` a scene cannot express, one phrase each (empty: everything can)."""
     found = [
-        f"{kind.__name__} components on {world.table(kind).count} particles"
-        for kind in world.parameter_types()
+        f"{kind.__name__} components on {world.view.table(kind).count} particles"
+        for kind in world.view.parameter_types()
         if kind not in EXPRESSED
     ]
     particles = set(world.entity_ids.tolist())
-    for entity, components in world.esper_components():
+    for entity, components in world.view.esper_components():
         kinds = {type(c) for c in components} - {Name}
         if entity in particles or kinds not in ({Emitter}, {Plane}, {Rod}, {Cable}):
             names = ", ".join(sorted(k.__name__ for k in kinds)) or "no component"
-            found.append(f"{world.label(entity)} with {names}")
-    for system in world.user_systems:
+            found.append(f"{world.view.label(entity)} with {names}")
+    for system in world.view.user_systems:
         if not isinstance(system, AdaptiveTolerance) and system.name not in RECORDERS:
             found.append(f"the user system {system.name!r} ({type(system).__name__})")
     return found
@@ -124,7 +124,7 @@ def _settings(world: World, dt: float | None, frames: int | None) -> dict[str, A
         "integrator": world.integrator,
         "gravity": world.gravity.tolist(),
     }
-    for system in world.user_systems:
+    for system in world.view.user_systems:
         if isinstance(system, AdaptiveTolerance):
             table["tolerance"] = system.tolerance
     return table
@@ -149,8 +149,8 @@ def _names(world: World) -> dict[int, str]:
 
 def _particles(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
     ids = world.entity_ids
-    rows = world.rows(ids)
-    columns = world.columns
+    rows = world.view.rows(ids)
+    columns = world.view.columns
     position, velocity = columns.state.position[rows], columns.state.velocity[rows]
     entries: list[dict[str, Any]] = []
     for i, entity in enumerate(ids.tolist()):
@@ -161,19 +161,19 @@ def _particles(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
         entry["mass"] = float(columns.mass[rows[i]])
         entries.append(entry)
     at = {row: i for i, row in enumerate(rows.tolist())}
-    damping = world.table(Damping)
+    damping = world.view.table(Damping)
     for row, keep in zip(
         damping.rows.tolist(), damping.field("keep_per_second").tolist(), strict=True
     ):
         entries[at[row]]["damping"] = keep
-    for row in world.table(Gravitating).rows.tolist():
+    for row in world.view.table(Gravitating).rows.tolist():
         entries[at[row]]["gravitating"] = True
-    spheres = world.table(Radius)
+    spheres = world.view.table(Radius)
     for row, metres in zip(spheres.rows.tolist(), spheres.field("metres").tolist(), strict=True):
         if metres > 0.0:
             entries[at[row]]["radius"] = metres
     for kind, key in ((Anchor, "anchor"), (Buoyancy, "buoyancy"), (Drag, "drag")):
-        table = world.table(kind)
+        table = world.view.table(kind)
         fields = {name: table.field(name).tolist() for name in kind.FIELDS}
         for slot, row in enumerate(table.rows.tolist()):
             entries[at[row]][key] = {name: values[slot] for name, values in fields.items()}
@@ -181,9 +181,9 @@ def _particles(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
 
 
 def _springs(world: World, names: dict[int, str]) -> list[dict[str, Any]]:
-    links = world.springs
+    links = world.view.springs
     alive = np.flatnonzero(links.alive)
-    owner = world.columns.entity_ids
+    owner = world.view.columns.entity_ids
     stiffness = links.field("stiffness")[alive].tolist()
     rest = links.field("rest_length")[alive].tolist()
     bungee = links.field("bungee")[alive].tolist()
@@ -250,4 +250,4 @@ def _default_ids(world: World, entries: list[dict[str, Any]]) -> bool:
     particles, then the springs, planes, rods, cables and emitters, and nothing else ever
     made."""
     ids = [entry["_id"] for entry in entries]
-    return ids == list(range(1, len(ids) + 1)) and world.next_id == len(ids) + 1
+    return ids == list(range(1, len(ids) + 1)) and world.view.next_id == len(ids) + 1

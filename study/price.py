@@ -49,7 +49,7 @@ def energy_drift(integrator: str, omega_dt: float, periods: int) -> EnergyDrift:
     energies = np.empty(periods * per_period)
     for step in range(energies.size):
         world.step(omega_dt)
-        energies[step] = world.kinetic_energy() + world.potential_energy()
+        energies[step] = world.view.kinetic_energy() + world.view.potential_energy()
     first, last = energies[:per_period].mean(), energies[-per_period:].mean()
     change = (last / first) ** (1.0 / (periods - 1)) - 1.0 if first > 0 else math.nan
     return EnergyDrift(integrator, omega_dt, float(change))

@@ -41,7 +41,7 @@ class Problem:
 
 def movable_positions(world: World) -> np.ndarray:
     """Positions (m, (R, 3)) of the particles with finite mass, a copy."""
-    return world.positions[world.columns.inverse_mass > 0].copy()
+    return world.positions[world.view.columns.inverse_mass > 0].copy()
 
 
 # --- oscillator ----------------------------------------------------------------------------------

@@ -98,7 +98,7 @@ def configured(scene: Scene, method: Method, dt: float) -> Scene:
 
 def energy(world: World) -> float:
     """Kinetic plus potential energy, J."""
-    return world.kinetic_energy() + world.potential_energy()
+    return world.view.kinetic_energy() + world.view.potential_energy()
 
 
 def drift(start: float, end: float) -> float:
@@ -123,8 +123,8 @@ def simulate(scene: Scene, method: Method, plan: Plan) -> tuple[np.ndarray, RunS
 def run_once(setup: Scene, plan: Plan, worker: bool) -> tuple[np.ndarray, RunStats]:
     """One timed run of the configured scene ``setup``."""
     world, _ = build_world(setup)
-    integrator = world.active_integrator()
-    governor = world.evaluator.governor
+    integrator = world.view.active_integrator()
+    governor = world.view.evaluator.governor
     if worker and governor is not None:
         governor.pin(False)  # one thread a run on a worker: the cores belong to the workers
     positions = np.full((plan.frames, world.particle_count(), 3), np.nan)
@@ -140,7 +140,11 @@ def run_once(setup: Scene, plan: Plan, worker: bool) -> tuple[np.ndarray, RunSta
     end_energy = math.nan if blew_up else energy(world)
     substeps = float(getattr(integrator, "mean_substeps", 1.0)) if integrator.adaptive else 1.0
     stats = RunStats(
-        seconds, world.force_evaluations, drift(start_energy, end_energy), blew_up, substeps
+        seconds,
+        world.view.evaluator.evaluations,
+        drift(start_energy, end_energy),
+        blew_up,
+        substeps,
     )
     return positions, stats
 

@@ -195,7 +195,7 @@ def predicted_limits(scene: Scene, methods: tuple[Method, ...]) -> dict[str, flo
     limits = {}
     for method in methods:
         world, _ = build_world(configured(scene, method, scene.settings.dt))
-        limits[method.integrator] = estimate(world, scene.settings.dt).dt_max
+        limits[method.integrator] = estimate(world.view, scene.settings.dt).dt_max
     return limits
 
 

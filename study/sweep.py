@@ -92,7 +92,7 @@ def timed_run(problem: Problem, integrator: str, steps: int) -> tuple[np.ndarray
     """Run ``problem`` for ``steps`` steps: the observable (m, NaN after a blow-up) and the run's
     cost (its error still unknown: NaN). The world is built before the clock starts."""
     world = problem.build(integrator)
-    stepper = world.active_integrator()  # builds the columns and the model outside the timing
+    stepper = world.view.active_integrator()  # builds the columns and the model outside the timing
     start_energy, blew_up = energy(world), False
     start = time.perf_counter()
     try:
@@ -103,10 +103,10 @@ def timed_run(problem: Problem, integrator: str, steps: int) -> tuple[np.ndarray
     seconds = time.perf_counter() - start
     end_energy = math.nan if blew_up else energy(world)
     substeps = float(getattr(stepper, "mean_substeps", 1.0)) if stepper.adaptive else 1.0
+    evaluations = world.view.evaluator.evaluations
     run = ProblemRun(
-        math.nan, seconds, world.force_evaluations, drift(start_energy, end_energy), blew_up,
-        substeps,
-    )  # fmt: skip
+        math.nan, seconds, evaluations, drift(start_energy, end_energy), blew_up, substeps
+    )
     return observed, run
 
 

@@ -194,7 +194,7 @@ class References:
 def stable_substeps(setup: TuneSetup, method: Method) -> list[int]:
     """The candidate substep counts that ``motes check`` predicts stable for ``method``."""
     world, _ = build_world(configured(setup.scene, method, setup.interval))
-    return [n for n in setup.substeps if estimate(world, setup.interval / n).stable]
+    return [n for n in setup.substeps if estimate(world.view, setup.interval / n).stable]
 
 
 def within(setup: TuneSetup, candidate: Candidate, margin: float = 0.0) -> bool:

@@ -8,15 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from motes.ecs.contracts import WorldView
 from motes.ecs.errors import BlowUpError, SceneError
 from motes.ecs.registry import register_system
 from motes.ecs.schedule import Stage
 from motes.ecs.stability import estimate
-from motes.ecs.world import World
 from motes.systems.integrators.kernels import STATE_LIMIT, first_bad
 
 
-def stiffest_part(world: World) -> tuple[float, str] | None:
+def stiffest_part(world: WorldView) -> tuple[float, str] | None:
     """The highest angular frequency (rad/s) among the active force models, and its source."""
     found = [model.stiffest() for model in world.force_models()]
     # omega = 0 (a spring of k = 0) oscillates at no frequency: it cannot explain a blow-up.
@@ -24,7 +24,7 @@ def stiffest_part(world: World) -> tuple[float, str] | None:
     return max(candidates, key=lambda c: c[0]) if candidates else None
 
 
-def likely_cause(world: World, dt: float) -> str:
+def likely_cause(world: WorldView, dt: float) -> str:
     """A phrase comparing omega dt of the stiffest part (or lambda dt of the strongest drag) with
     the integrator's stability limit."""
     integrator = world.active_integrator()
@@ -64,7 +64,7 @@ def likely_cause(world: World, dt: float) -> str:
     )
 
 
-def check_initial_state(world: World, source: str | None = None) -> None:
+def check_initial_state(world: WorldView, source: str | None = None) -> None:
     """Frame 0 guarded like every other frame: :class:`~motes.ecs.errors.BlowUpError` at frame
     0 if the initial state is non-finite or beyond float32 (what a recording holds).
 
@@ -94,13 +94,13 @@ class BlowUpGuard:
     order = -1
 
     @classmethod
-    def wanted(cls, world: World) -> bool:
+    def wanted(cls, world: WorldView) -> bool:
         return True
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         pass
 
-    def observe(self, world: World) -> None:
+    def observe(self, world: WorldView) -> None:
         check = world.state_check
         if check is None:  # the integrator did not scan the state it wrote: scan it here
             state = world.built_columns.state

@@ -131,7 +131,7 @@ def oscillator() -> Callable[..., World]:
 @pytest.fixture
 def oscillator_energy() -> Callable[[World], float]:
     """Kinetic plus potential energy of a world, J."""
-    return lambda world: world.kinetic_energy() + world.potential_energy()
+    return lambda world: world.view.kinetic_energy() + world.view.potential_energy()
 
 
 @pytest.fixture

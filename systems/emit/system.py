@@ -17,9 +17,8 @@ import numpy as np
 
 from motes.components import Emitter, Lifetime, Spark
 from motes.ecs.columns import Columns
-from motes.ecs.contracts import ForceEvaluator, PostStep
+from motes.ecs.contracts import ForceEvaluator, PostStep, WorldView
 from motes.ecs.registry import register_system
-from motes.ecs.world import World
 from motes.systems.emit.sampling import (
     EMISSION,
     PAYLOAD,
@@ -39,10 +38,10 @@ class Emit(PostStep):
     keeps_finite = True  # it changes no state: it only asks for spawns and despawns
 
     @classmethod
-    def wanted(cls, world: World) -> bool:  # type: ignore[override]
+    def wanted(cls, world: WorldView) -> bool:
         return world.table(Lifetime).count > 0 or bool(world.query(Emitter))
 
-    def __init__(self, world: World) -> None:
+    def __init__(self, world: WorldView) -> None:
         self.world = world
         self.lifetimes = world.table(Lifetime)
         self.sparks = world.table(Spark)

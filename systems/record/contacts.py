@@ -15,8 +15,8 @@ import numpy as np
 import rerun as rr
 
 from motes.components import Plane
+from motes.ecs.contracts import WorldView
 from motes.ecs.schedule import Stage
-from motes.ecs.world import World
 from motes.systems.constraints.solver import Links
 from motes.systems.constraints.system import Constraints
 from motes.systems.record import layout
@@ -32,7 +32,7 @@ TAUT = 1.0 - 1e-9
 length to rounding)."""
 
 
-def constraint_system(world: World) -> Constraints | None:
+def constraint_system(world: WorldView) -> Constraints | None:
     """The world's built-in contact solver, if it runs one."""
     for system in world.schedule.stage(Stage.CONSTRAIN):
         if isinstance(system, Constraints):
@@ -106,13 +106,13 @@ class ContactLayer:
         self.links = links
 
     @classmethod
-    def of(cls, world: World) -> ContactLayer | None:
+    def of(cls, world: WorldView) -> ContactLayer | None:
         """The layer of ``world``'s solver, gathered now (the recorder's rebuild calls it after
         every structural change), or None without one."""
         system = constraint_system(world)
         return None if system is None else cls(system, system.gathered.links(world)[0])
 
-    def log_static(self, stream: rr.RecordingStream, world: World) -> np.ndarray | None:
+    def log_static(self, stream: rr.RecordingStream, world: WorldView) -> np.ndarray | None:
         """The planes' boxes; ``ValueError`` if a plane or the fixed point of a rod or cable is
         beyond what float32 holds (a recording never holds a non-finite value).
 
@@ -137,7 +137,8 @@ class ContactLayer:
             ends = rr.Points3D(points_array(fixed[0]), colors=[ROD_COLOUR], radii=radius)
             stream.log(layout.FIXED_ENDS, ends, static=True)
         if planes.offset.shape[0]:
-            boxes, corners = plane_boxes(planes.normal, planes.offset, world.positions)
+            position = world.columns.state.position[world.live_rows()]
+            boxes, corners = plane_boxes(planes.normal, planes.offset, position)
             stream.log(layout.PLANES, boxes, static=True)
             fixed.append(corners)
         points = np.concatenate(fixed)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import rerun as rr
 
-from motes.ecs.world import World
+from motes.ecs.contracts import WorldView
 from motes.systems.record.figure import Figure
 from motes.systems.record.layers import strain_scale
 from motes.systems.record.snapshot import Live, Ring
@@ -35,7 +35,7 @@ class LayerCost:
     per_keyframe: float = 0.0
 
 
-def layer_costs(world: World, keyframe_every: int, changing: bool = False) -> list[LayerCost]:
+def layer_costs(world: WorldView, keyframe_every: int, changing: bool = False) -> list[LayerCost]:
     """Measure every layer of :data:`LAYERS` on ``world``'s current state (it is not stepped)."""
     figure = Figure.of(world)
     ring = Ring(1)

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from motes.components import Anchor
-from motes.ecs.contracts import ForceModel, Segments
-from motes.ecs.world import World
+from motes.ecs.contracts import ForceModel, Segments, WorldView
 from motes.systems.forces.anchors import Anchors
 from motes.systems.forces.springs import Springs
 from motes.systems.forces.uniform_gravity import UniformGravity
@@ -94,7 +93,7 @@ class Figure:
     others: tuple[ForceModel, ...]
 
     @classmethod
-    def of(cls, world: World) -> Figure:
+    def of(cls, world: WorldView) -> Figure:
         """Gather (copies of) what ``world`` draws now."""
         pairs: list[tuple[Segments, np.ndarray, np.ndarray]] = []
         fixed: list[tuple[Segments, np.ndarray, np.ndarray]] = []
@@ -137,7 +136,7 @@ def _hooke(model: ForceModel, segments: Segments) -> tuple[np.ndarray, np.ndarra
     return np.zeros(count), np.zeros(count, dtype=np.bool_)
 
 
-def structure_key(world: World) -> tuple[int, ...]:
+def structure_key(world: WorldView) -> tuple[int, ...]:
     """What a :class:`Figure` depends on: the spring and anchor tables' structure and parameter
     versions, the rows in use, the masses' version and the live particle count."""
     springs, anchors = world.springs, world.table(Anchor)

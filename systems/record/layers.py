@@ -15,7 +15,7 @@ import pyarrow as pa
 import rerun as rr
 
 from motes.components import Anchor, Buoyancy, Cable, Emitter, Gravitating, Plane, Radius, Rod
-from motes.ecs.world import World
+from motes.ecs.contracts import WorldView
 from motes.systems.record import layout
 from motes.systems.record.columns import POINT
 from motes.systems.record.figure import Figure, SegmentSet
@@ -37,14 +37,14 @@ def points_array(position: np.ndarray) -> pa.Array:
     return pa.FixedSizeListArray.from_arrays(flat, type=POINT)
 
 
-def static_geometry_problem(world: World) -> str | None:
+def static_geometry_problem(world: WorldView) -> str | None:
     """What in the static geometry a recording draws (radii, anchor points, liquid surfaces)
     float32 cannot hold, naming the entity; None when it all fits. (Planes and the fixed points
     of rods and cables: :meth:`~motes.systems.record.contacts.ContactLayer.log_static`.)"""
     radii, _ = particle_looks(world, exact=True)
     bad = np.flatnonzero(~(np.abs(radii) <= FLOAT32_MAX))
     if bad.size:
-        label = world.label(int(world.entity_ids[bad[0]]))
+        label = world.label(int(world.columns.entity_ids[world.live_rows()[bad[0]]]))
         return f"{label}: its drawn radius {radii[bad[0]]:.3g} m is beyond float32"
     anchors = world.table(Anchor)
     far = ~(np.abs(anchors.field("point")) <= FLOAT32_MAX).all(axis=1)
@@ -57,7 +57,7 @@ def static_geometry_problem(world: World) -> str | None:
     return None
 
 
-def log_static(stream: rr.RecordingStream, world: World, figure: Figure, dynamic: bool) -> None:
+def log_static(stream: rr.RecordingStream, world: WorldView, figure: Figure, dynamic: bool) -> None:
     """View coordinates, particle sizes and colours, anchor points and liquid surfaces.
 
     A changing world's particles come and go, so they share one size and colour. ``ValueError``
@@ -89,7 +89,7 @@ def log_static(stream: rr.RecordingStream, world: World, figure: Figure, dynamic
         )
 
 
-def particle_looks(world: World, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def particle_looks(world: WorldView, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Radii (m, float32 (N,); float64 with ``exact``) and packed colours (uint32 (N,)) of the
     live particles, in entity-id order.
 
@@ -99,7 +99,7 @@ def particle_looks(world: World, exact: bool = False) -> tuple[np.ndarray, np.nd
     times the base. Colours: see the module docstring.
     """
     columns = world.columns
-    rows = world.rows(world.entity_ids)
+    rows = world.live_rows()
     order = np.full(columns.count, -1, dtype=np.int64)  # row -> index in id order
     order[rows] = np.arange(rows.shape[0])
     position = columns.state.position[rows]
@@ -125,7 +125,7 @@ def particle_looks(world: World, exact: bool = False) -> tuple[np.ndarray, np.nd
     return radii.astype(np.float32), colours
 
 
-def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
+def liquid_surfaces(world: WorldView) -> tuple[np.ndarray, np.ndarray] | None:
     """One thin box per liquid height, spanning the buoyant particles' x-y extent plus margin."""
     buoys = world.table(Buoyancy)
     if not buoys.count:
@@ -143,7 +143,7 @@ def liquid_surfaces(world: World) -> tuple[np.ndarray, np.ndarray] | None:
     return np.array(centres), np.minimum(np.array(half_sizes), FLOAT32_MAX)
 
 
-def scene_bounds(world: World, figure: Figure, particles: bool = True) -> np.ndarray | None:
+def scene_bounds(world: WorldView, figure: Figure, particles: bool = True) -> np.ndarray | None:
     """Lower and upper corner (m, float64 (2, 3)) of the live particles (unless not
     ``particles``), the anchor points and the emitters; None when there is none of them."""
     parts = [figure.anchors.point]
@@ -164,7 +164,7 @@ def strains(links: SegmentSet, position: np.ndarray) -> np.ndarray:
     return (length - links.rest) / np.maximum(links.rest, 1e-9)
 
 
-def strain_scale(world: World, figure: Figure) -> float:
+def strain_scale(world: WorldView, figure: Figure) -> float:
     """The relative strain drawn in full colour, from the world's own strains, at the nearest
     1-2-5 step.
 
@@ -186,7 +186,7 @@ def strain_scale(world: World, figure: Figure) -> float:
     return _nice(float(np.clip(chosen, *STRAIN_RANGE)))
 
 
-def _load_strain(world: World, figure: Figure) -> float | None:
+def _load_strain(world: WorldView, figure: Figure) -> float | None:
     """Total movable weight (N) over the stiffness times rest length of the links with a fixed
     end (an immovable particle or an anchor point): their strain if they shared the load."""
     mass = figure.mass
@@ -212,7 +212,7 @@ def _nice(value: float) -> float:
     return float(steps[np.argmin(np.abs(np.log(steps / value)))])
 
 
-def legend(world: World, figure: Figure, full_strain: float, dynamic: bool) -> str:
+def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) -> str:
     """The note the blueprint shows beside the 3D view: what the colours of this world mean."""
     percent = f"{100 * full_strain:g} %"
     lines = ["### What the colours mean", ""]

@@ -27,8 +27,8 @@ import numpy as np
 import rerun as rr
 
 from motes.components import Radius
+from motes.ecs.contracts import WorldView
 from motes.ecs.schedule import Stage
-from motes.ecs.world import World
 from motes.systems.emit.system import Emit
 from motes.systems.guard import check_initial_state
 from motes.systems.record import blueprint, layout
@@ -110,7 +110,7 @@ class RerunRecorder:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def begin(self, world: World, scene_text: str | None, settings: dict[str, Any]) -> None:
+    def begin(self, world: WorldView, scene_text: str | None, settings: dict[str, Any]) -> None:
         """Log the static scene (when there is one), the settings, the geometry, the legend and
         the blueprint, then the current state as a keyframe."""
         check_initial_state(world)  # a recording never holds a non-finite value
@@ -153,7 +153,7 @@ class RerunRecorder:
             layout.SETTINGS, rr.TextDocument(text, media_type="text/plain"), static=True
         )
 
-    def rebuild(self, world: World) -> None:
+    def rebuild(self, world: WorldView) -> None:
         """Refresh what is drawn after the world's model changed (called by the world)."""
         if self.writer is not None:
             figure = self._refresh(world)
@@ -161,11 +161,11 @@ class RerunRecorder:
             self._refresh_contacts(world, static=True)
             self._fixed_bounds = union(scene_bounds(world, figure, particles=False), self._drawn)
 
-    def observe(self, world: World) -> None:
+    def observe(self, world: WorldView) -> None:
         if world.frame % self.every == 0:
             self.log_frame(world)
 
-    def log_frame(self, world: World) -> None:
+    def log_frame(self, world: WorldView) -> None:
         """Copy the frame's state into a free slot of the ring (waiting for one) and queue it."""
         if self._error is not None:
             self.close()
@@ -214,7 +214,7 @@ class RerunRecorder:
 
     # --- the worker ----------------------------------------------------------------------------
 
-    def _refresh_contacts(self, world: World, static: bool = False) -> ContactLayer | None:
+    def _refresh_contacts(self, world: WorldView, static: bool = False) -> ContactLayer | None:
         """The contact layer, gathered again after a structural change (rows of rod and cable
         ends may have moved); with ``static``, its planes are logged too."""
         if static or world.version != self._contacts_version:
@@ -227,7 +227,7 @@ class RerunRecorder:
                 self._drawn = self._contacts.log_static(self.stream, world)
         return self._contacts
 
-    def _refresh(self, world: World) -> Figure:
+    def _refresh(self, world: WorldView) -> Figure:
         key = structure_key(world)
         if self._figure is None or key != self._key:
             self._figure, self._key = Figure.of(world), key
@@ -299,7 +299,7 @@ settings, legend, view and static geometry, and the footer."""
 
 
 def estimated_frame_bytes(
-    world: World, layers: Iterable[str] = LAYERS, keyframe_every: int = DEFAULT_KEYFRAME_EVERY
+    world: WorldView, layers: Iterable[str] = LAYERS, keyframe_every: int = DEFAULT_KEYFRAME_EVERY
 ) -> int:
     """About how many bytes one recorded frame of ``world`` adds to a recording.
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from motes.components import Spark
-from motes.ecs.world import World
+from motes.ecs.contracts import WorldView
 from motes.systems.record import layout
 from motes.systems.record.contacts import ContactFrame
 from motes.systems.record.figure import Figure
@@ -69,7 +69,7 @@ class Live:
     next_id: int = 0
 
     @classmethod
-    def of(cls, world: World) -> Live:
+    def of(cls, world: WorldView) -> Live:
         order = world.live_rows()
         sparks = world.table(Spark)
         slots = sparks.slot_of_row[order]
@@ -112,7 +112,7 @@ class Ring:
         per_slot = max(48 * rows, 1)
         return cls(int(np.clip(SLOT_BYTES // per_slot, 3, MAX_SLOTS)))
 
-    def take(self, world: World) -> Snapshot:
+    def take(self, world: WorldView) -> Snapshot:
         """A free slot holding a copy of ``world``'s rows (waiting for one if need be)."""
         slot = self.free.get()
         state = world.columns.state

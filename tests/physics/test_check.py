@@ -24,8 +24,8 @@ def anchored(k: float, m: float, integrator: str = "semi-implicit-euler") -> Wor
 def true_omega_max(world: World) -> float:
     """sqrt of the largest eigenvalue of M^-1/2 (-df/dx) M^-1/2, assembled by finite differences."""
     n = world.particle_count()
-    movable = np.flatnonzero(world.columns.inverse_mass > 0)
-    base = world.state.copy()
+    movable = np.flatnonzero(world.view.columns.inverse_mass > 0)
+    base = world.view.columns.state.copy()
     jacobian = np.zeros((3 * n, 3 * n))
     out_plus, out_minus = np.zeros((n, 3)), np.zeros((n, 3))
     h = 1e-6
@@ -33,11 +33,11 @@ def true_omega_max(world: World) -> float:
         for sign, out in ((1, out_plus), (-1, out_minus)):
             probe = base.copy()
             probe.position.reshape(-1)[column] += sign * h
-            world.evaluate_forces(probe, out)
+            world.view.evaluator(probe, out)
         jacobian[:, column] = (out_plus - out_minus).reshape(-1) / (2 * h)
     keep = np.concatenate([3 * movable + k for k in range(3)])
     keep.sort()
-    scale = np.sqrt(np.repeat(world.columns.inverse_mass, 3))[keep]
+    scale = np.sqrt(np.repeat(world.view.columns.inverse_mass, 3))[keep]
     a = -scale[:, None] * jacobian[np.ix_(keep, keep)] * scale[None, :]
     return float(np.sqrt(max(np.linalg.eigvalsh(0.5 * (a + a.T)).max(), 0.0)))
 
@@ -48,13 +48,13 @@ def true_omega_max(world: World) -> float:
 )
 def test_single_anchored_spring_limit_is_within_2_percent(integrator, limit):
     k, m = 50.0, 2.0
-    prediction = estimate(anchored(k, m, integrator), 0.01)
+    prediction = estimate(anchored(k, m, integrator).view, 0.01)
     assert prediction.dt_max == pytest.approx(limit / math.sqrt(k / m), rel=0.02)
 
 
 def test_prediction_separates_stable_from_unstable_runs():
     k, m = 400.0, 1.0
-    dt_max = estimate(anchored(k, m), 0.01).dt_max
+    dt_max = estimate(anchored(k, m).view, 0.01).dt_max
     for factor, finite in ((0.98, True), (1.02, False)):
         world = anchored(k, m)
         try:
@@ -101,7 +101,7 @@ def test_network_prediction_is_conservative_but_not_below_half(kind):
     world = network(kind.split("-")[0], rng)
     world.step(0.0)
     true_dt_max = 2.0 / true_omega_max(world)
-    predicted = estimate(world, 0.001).dt_max
+    predicted = estimate(world.view, 0.001).dt_max
     assert 0.5 * true_dt_max <= predicted <= true_dt_max * (1 + 1e-6)
 
 
@@ -150,7 +150,7 @@ def test_implicit_euler_is_limited_by_the_drag_it_treats_explicitly():
     # Implicit Euler takes drag from the step's start: v1 = v0 (1 - h k1 / m), which grows in size
     # once h k1 / m > 2. So the prediction is exactly 2 m / k1, and it separates decay from growth.
     k1, m = 4.0, 0.5
-    prediction = estimate(dragged(k1, m, 1.0), 0.01)
+    prediction = estimate(dragged(k1, m, 1.0).view, 0.01)
     assert prediction.dt_max == pytest.approx(2 * m / k1, rel=1e-12)
     assert "drag" in prediction.limiting and "treated explicitly" in prediction.limiting
     for factor, grows in ((0.98, False), (1.02, True)):
@@ -164,12 +164,12 @@ def test_implicit_euler_is_limited_by_softened_pairwise_gravity():
                   softening=0.1)  # fmt: skip
     for x in (0.0, 1.0):
         world.spawn(Position(x, 0, 0), Mass(1.0), Gravitating())
-    prediction = estimate(world, 0.01)
+    prediction = estimate(world.view, 0.01)
     semi_implicit = World(gravity=(0, 0, 0), gravitational_constant=1.0, softening=0.1)
     for x in (0.0, 1.0):
         semi_implicit.spawn(Position(x, 0, 0), Mass(1.0), Gravitating())
     # Pairwise gravity is stepped by semi-implicit Euler inside implicit Euler: the same bound.
-    assert prediction.dt_max == pytest.approx(estimate(semi_implicit, 0.01).dt_max, rel=1e-12)
+    assert prediction.dt_max == pytest.approx(estimate(semi_implicit.view, 0.01).dt_max, rel=1e-12)
     assert math.isfinite(prediction.dt_max) and "pairwise-gravity" in prediction.limiting
 
 

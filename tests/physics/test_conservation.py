@@ -32,14 +32,14 @@ def free_network(integrator: str, seed: int = 1) -> World:
 
 
 def momentum(world: World) -> np.ndarray:
-    return (world.columns.mass[:, None] * world.velocities).sum(axis=0)
+    return (world.view.columns.mass[:, None] * world.velocities).sum(axis=0)
 
 
 @pytest.mark.parametrize("integrator", INTEGRATOR_ORDERS)
 def test_internal_forces_conserve_momentum(integrator):
     world = free_network(integrator)
     p0 = momentum(world)
-    scale = np.abs(world.columns.mass[:, None] * world.velocities).sum()
+    scale = np.abs(world.view.columns.mass[:, None] * world.velocities).sum()
     world.run(500, 0.002)
     assert np.abs(momentum(world) - p0).max() < 1e-13 * scale * 500
 
@@ -47,7 +47,7 @@ def test_internal_forces_conserve_momentum(integrator):
 @pytest.mark.parametrize("integrator", INTEGRATOR_ORDERS)
 def test_centre_of_mass_moves_on_a_straight_line(integrator):
     world = free_network(integrator)
-    mass = world.columns.mass
+    mass = world.view.columns.mass
     total = mass.sum()
     com0 = (mass[:, None] * world.positions).sum(axis=0) / total
     v_com = momentum(world) / total
@@ -82,14 +82,14 @@ def test_parallel_spring_sum_is_bit_identical_to_the_serial_one_for_any_thread_c
             numba.set_num_threads(count)
             world = big_cloth()
             world.schedule  # noqa: B018  (builds the model)
-            if world.evaluator.governor is not None:
-                world.evaluator.governor.pin(True)  # the two-pass path
+            if world.view.evaluator.governor is not None:
+                world.view.evaluator.governor.pin(True)  # the two-pass path
             world.run(100, 1 / 600)
             runs.append(world.positions.copy())
         serial = big_cloth()
         serial.schedule  # noqa: B018
-        if serial.evaluator.governor is not None:
-            serial.evaluator.governor.pin(False)  # the serial loop
+        if serial.view.evaluator.governor is not None:
+            serial.view.evaluator.governor.pin(False)  # the serial loop
         serial.run(100, 1 / 600)
     finally:
         numba.set_num_threads(threads)
@@ -141,15 +141,15 @@ def test_every_integrator_in_row_halves_matches_its_serial_path_bit_for_bit(inte
             numba.set_num_threads(used)
             world = big_cloth(integrator=integrator)
             world.run(1, dt)
-            assert world.evaluator.splits_rows == threads_pay()  # the split path, if it pays
+            assert world.view.evaluator.splits_rows == threads_pay()  # the split path, if it pays
             world.run(59, dt)
             runs.append(world.positions.copy())
     finally:
         numba.set_num_threads(threads)
     serial = big_cloth(integrator=integrator)
     serial.run(1, dt)
-    if serial.evaluator.governor is not None:  # one thread; the spring sum keeps its order
-        serial.evaluator.governor.pin(False)
+    if serial.view.evaluator.governor is not None:  # one thread; the spring sum keeps its order
+        serial.view.evaluator.governor.pin(False)
     serial.run(59, dt)
     assert np.array_equal(runs[0], runs[1])
     assert np.array_equal(runs[0], serial.positions)

@@ -18,14 +18,14 @@ pytestmark = pytest.mark.slow
 
 def test_pile_settles_without_gaining_energy_or_leaving_the_box():
     world = box_world(10, 10, radius=R)
-    start = world.kinetic_energy() + world.potential_energy()
+    start = world.view.kinetic_energy() + world.view.potential_energy()
     planes = [plane for _, plane in world.query(Plane)]
     normal = np.array([p.normal for p in planes])
     offset = np.array([p.offset for p in planes])
     highest, deepest_wall = -np.inf, 0.0
     for _ in range(round(10.0 / DT)):
         world.step(DT)
-        highest = max(highest, world.kinetic_energy() + world.potential_energy())
+        highest = max(highest, world.view.kinetic_energy() + world.view.potential_energy())
         # Planes are solved last in a sweep and the box's planes are orthogonal: at the end of
         # every step no sphere overlaps a wall beyond rounding (let alone crosses it).
         deepest_wall = max(deepest_wall, -np.min(world.positions @ normal.T - offset - R))
@@ -33,7 +33,7 @@ def test_pile_settles_without_gaining_energy_or_leaving_the_box():
     assert deepest_wall <= 1e-12
     # At rest within the solver's resolution: an rms speed below a tenth of g dt (the speed a
     # resting sphere gains and loses each step), i.e. KE < 1000 m (0.1 g dt)^2 / 2 = 1.3e-3 J.
-    assert world.kinetic_energy() <= 1000 * 0.5 * (0.1 * G * DT) ** 2
+    assert world.view.kinetic_energy() <= 1000 * 0.5 * (0.1 * G * DT) ** 2
     # One sweep leaves the lower layers slightly compressed (Gauss-Seidel has not converged
     # through ten layers): penetrations stay a few percent of the radius.
     solver = world.schedule.stage(Stage.CONSTRAIN)[0]

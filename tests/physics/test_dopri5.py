@@ -29,11 +29,11 @@ def kepler_run(integrator: str, frames: int, tolerance: float | None = None) -> 
     """
     world = build_kepler(integrator, ECCENTRICITY)
     if tolerance is not None:
-        world.active_integrator().tolerance = tolerance
+        world.view.active_integrator().tolerance = tolerance
     period = kepler_period()
     world.run(frames, period / frames)
     error = float(np.linalg.norm(relative_position(world) - exact_kepler(period, ECCENTRICITY)))
-    return error, world.force_evaluations
+    return error, world.view.evaluator.evaluations
 
 
 def oscillator(x0: float = 1.0, tolerance: float | None = None) -> World:
@@ -41,7 +41,7 @@ def oscillator(x0: float = 1.0, tolerance: float | None = None) -> World:
     world = World(gravity=(0.0, 0.0, 0.0), integrator="dopri5")
     world.spawn(Position(x0, 0, 0), Velocity(0, 0, 0), Mass(1.0), Anchor((0, 0, 0), 1.0, 0.0))
     if tolerance is not None:
-        world.active_integrator().tolerance = tolerance
+        world.view.active_integrator().tolerance = tolerance
     return world
 
 
@@ -83,7 +83,7 @@ def test_frame_dt_is_kept_and_substeps_land_exactly_on_the_frame_end():
     # 20 s) would show against the bound of 1e-9.
     world = oscillator(tolerance=1e-11)
     dt, time = 1.0, 0.0
-    integrator = world.active_integrator()
+    integrator = world.view.active_integrator()
     for _ in range(20):
         world.step(dt)
         time += dt
@@ -100,7 +100,7 @@ def test_substep_counts_and_force_evaluations_are_accounted_for():
     # first), a rejected one 6 too; the force stage adds one on the first frame only, since the
     # last stage of a frame is reused as the next frame's start (the state is unchanged between).
     world = build_kepler("dopri5", ECCENTRICITY)
-    integrator = world.active_integrator()
+    integrator = world.view.active_integrator()
     integrator.tolerance = 1e-8
     dt = kepler_period() / FRAMES
     counted, per_step = 1, []
@@ -108,7 +108,7 @@ def test_substep_counts_and_force_evaluations_are_accounted_for():
         world.step(dt)
         counted += 6 * (integrator.substeps + integrator.rejected)
         per_step.append(integrator.substeps)
-    assert world.force_evaluations == counted
+    assert world.view.evaluator.evaluations == counted
     assert integrator.steps == FRAMES
     assert integrator.substeps_total == sum(per_step)
     assert integrator.mean_substeps == sum(per_step) / FRAMES
@@ -124,25 +124,25 @@ def test_end_forces_are_reused_only_while_the_state_is_unchanged(monkeypatch):
         """20 frames: (world, the evaluations of its substeps alone)."""
         world = build_kepler("dopri5", ECCENTRICITY)
         if damped:
-            world.add_component(int(world.particles[1]), Damping(0.9))
-        integrator, substep_evaluations = world.active_integrator(), 0
+            world.add_component(int(world.entity_ids[1]), Damping(0.9))
+        integrator, substep_evaluations = world.view.active_integrator(), 0
         for _ in range(20):
             world.step(dt)
             substep_evaluations += 6 * (integrator.substeps + integrator.rejected)
         return world, substep_evaluations
 
     reused, substep_evaluations = run()
-    assert reused.force_evaluations == 1 + substep_evaluations
+    assert reused.view.evaluator.evaluations == 1 + substep_evaluations
     monkeypatch.setattr(DormandPrince5, "forces_at_start", lambda self, columns, forces: False)
     fresh, _ = run()
-    assert fresh.force_evaluations == reused.force_evaluations + 19
+    assert fresh.view.evaluator.evaluations == reused.view.evaluator.evaluations + 19
     assert np.array_equal(reused.positions, fresh.positions)
     assert np.array_equal(reused.velocities, fresh.velocities)
     monkeypatch.undo()
     # Damping scales the velocities after the step: the last stage no longer matches the
     # state, so every frame's force stage runs.
     damped, substep_evaluations = run(damped=True)
-    assert damped.force_evaluations == 20 + substep_evaluations
+    assert damped.view.evaluator.evaluations == 20 + substep_evaluations
 
 
 def test_a_restart_from_a_saved_state_equals_the_unbroken_run_bit_for_bit():
@@ -153,18 +153,17 @@ def test_a_restart_from_a_saved_state_equals_the_unbroken_run_bit_for_bit():
     # where the fresh one evaluates them.
     dt, tolerance = kepler_period() / FRAMES, 1e-8
     unbroken = build_kepler("dopri5", ECCENTRICITY)
-    unbroken.active_integrator().tolerance = tolerance
+    unbroken.view.active_integrator().tolerance = tolerance
     unbroken.run(40, dt)
     saved = unbroken.positions.copy(), unbroken.velocities.copy()
     unbroken.run(40, dt)
     restarted = build_kepler("dopri5", ECCENTRICITY)
-    restarted.active_integrator().tolerance = tolerance
-    restarted.positions[:] = saved[0]
-    restarted.velocities[:] = saved[1]
+    restarted.view.active_integrator().tolerance = tolerance
+    restarted.positions, restarted.velocities = saved
     restarted.run(40, dt)
     assert np.array_equal(restarted.positions, unbroken.positions)
     assert np.array_equal(restarted.velocities, unbroken.velocities)
-    assert restarted.active_integrator().substeps_total > 80  # it did substep
+    assert restarted.view.active_integrator().substeps_total > 80  # it did substep
 
 
 def test_stays_bounded_at_ten_times_the_single_substep_limit():
@@ -179,8 +178,8 @@ def test_stays_bounded_at_ten_times_the_single_substep_limit():
         world.step(10.0)
         amplitudes.append(math.hypot(world.positions[0, 0], world.velocities[0, 0]))
     assert np.abs(np.array(amplitudes) - 1.0).max() < 1e-3
-    assert world.active_integrator().mean_substeps > 10
-    prediction = estimate(world, 10.0)
+    assert world.view.active_integrator().mean_substeps > 10
+    prediction = estimate(world.view, 10.0)
     assert prediction.stable and math.isinf(prediction.dt_max)
     assert "adaptive" in prediction.sentence()
 
@@ -189,7 +188,7 @@ def test_smallest_substep_bounds_the_work_of_a_frame():
     # A tolerance no substep can meet (1e-18, below rounding) must not loop forever: the
     # substeps shrink to dt / max_substeps and are then taken anyway, and the step says so.
     world = oscillator(tolerance=1e-18)
-    integrator = world.active_integrator()
+    integrator = world.view.active_integrator()
     integrator.max_substeps = 40
     world.step(1.0)
     assert not integrator.converged
@@ -218,5 +217,5 @@ def test_a_blow_up_is_not_blamed_on_the_frame_dt():
     # method: at omega dt = 10 dopri5 is stable (above), so the message must not say otherwise.
     from motes.systems.guard import likely_cause
 
-    cause = likely_cause(oscillator(), 10.0)
+    cause = likely_cause(oscillator().view, 10.0)
     assert "sizes its substeps" in cause and "stable below" not in cause

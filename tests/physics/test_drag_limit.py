@@ -36,7 +36,7 @@ def speed_after(world: World, steps: int, dt: float) -> float:
 
 @pytest.mark.parametrize("integrator", EXPLICIT)
 def test_the_predicted_drag_limit_is_where_the_run_turns_unstable(integrator):
-    prediction = estimate(dragged(integrator), 0.01)
+    prediction = estimate(dragged(integrator).view, 0.01)
     assert prediction.limiting.startswith("drag") and "at entity 1" in prediction.limiting
     assert prediction.decay_max == 100.0
     limit = integrators()[integrator].stable_decay_dt
@@ -79,12 +79,12 @@ def test_check_says_unstable_for_the_audited_scene(tmp_path, capsys):
 def test_quadratic_drag_is_linearised_at_the_initial_speed_with_a_note(capsys):
     # lambda = (k1 + 2 k2 |v|) / m = (1 + 2 * 10 * 3) = 61 1/s; the note's speed bound for
     # semi-implicit Euler at dt = 0.01 s: (2 / dt - k1) / (2 k2) = 9.95 m/s.
-    prediction = estimate(dragged("semi-implicit-euler", k1=1.0, k2=10.0, v0=3.0), 0.01)
+    prediction = estimate(dragged("semi-implicit-euler", k1=1.0, k2=10.0, v0=3.0).view, 0.01)
     assert prediction.decay_max == pytest.approx(61.0, rel=1e-15)
     assert prediction.stable
     assert prediction.notes == ("quadratic drag is stable at this dt up to 9.95 m/s",)
 
 
 def test_adaptive_integrators_are_not_limited_by_drag():
-    prediction = estimate(dragged("dopri5", k1=1e6), 0.01)
+    prediction = estimate(dragged("dopri5", k1=1e6).view, 0.01)
     assert prediction.stable

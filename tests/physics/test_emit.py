@@ -33,7 +33,7 @@ def test_no_particle_outlives_its_lifetime_and_each_dies_at_its_first_chance():
     ages_seen = []
     for _ in range(120):
         world.step(DT)
-        ages = world.time - world.born[world.live_rows()]
+        ages = world.time - world.view.born[world.view.live_rows()]
         ages_seen.append(ages.max(initial=0.0))
         assert np.all(ages < 0.5)  # despawned at the end of the step its age reached 0.5 s
     # ... and not earlier: the oldest live particle is within one step of its lifetime.
@@ -77,9 +77,9 @@ def test_a_payload_bursts_each_expiring_spark_into_count_children_where_it_was()
                                   mass=1.0, payload=payload))  # fmt: skip
     for _ in range(60):
         world.step(DT)
-    sparks = world.table(Spark)
+    sparks = world.view.table(Spark)
     generation = sparks.field("generation")
-    born = world.born[sparks.rows]
+    born = world.view.born[sparks.rows]
     expired = int(np.count_nonzero(generation == 1)) // 12
     assert expired * 12 == int(np.count_nonzero(generation == 1)) > 0
     assert np.all(sparks.field("emitter") == emitter)
@@ -88,10 +88,10 @@ def test_a_payload_bursts_each_expiring_spark_into_count_children_where_it_was()
     assert expired + sparks_left == math.floor(30.0 * world.time)
     children = sparks.rows[generation == 1]
     # children leave at the parent's velocity (2 m/s along +z) plus 1 m/s in any direction
-    relative = world.columns.state.velocity[children] - np.array([0.0, 0.0, 2.0])
+    relative = world.view.columns.state.velocity[children] - np.array([0.0, 0.0, 2.0])
     ages = world.time - born[generation == 1]
     assert np.allclose(np.linalg.norm(relative, axis=1), 1.0, atol=1e-12)
-    assert ages.max() < 10.0 and world.table(Lifetime).count == sparks.count
+    assert ages.max() < 10.0 and world.view.table(Lifetime).count == sparks.count
 
 
 def test_the_same_seed_gives_the_same_sparks_and_another_seed_others():

@@ -33,7 +33,7 @@ HAS_IMPLICIT = "implicit-euler" in integrators()
 
 def forces_now(world: World) -> np.ndarray:
     out = np.zeros_like(world.positions)
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     return out
 
 
@@ -128,7 +128,7 @@ def test_blow_up_past_the_limit_is_reported_by_the_guard():
     with pytest.raises(BlowUpError) as caught:
         world.run(2000, dt)
     error = caught.value
-    assert error.entity == int(world.particles[0])
+    assert error.entity == int(world.entity_ids[0])
     # |lambda| = 1.878 per step: the state passes float32 max (3.4e38) after about 140 steps.
     assert 100 < error.frame < 200
     assert "omega dt = 2.1" in str(error)
@@ -401,7 +401,7 @@ def test_coincident_gravitating_bodies_give_no_nan(integrator, softening):
     world.spawn(Position(0.5, 0.5, 0.5), Mass(1.0), Gravitating())
     world.spawn(Position(0.5, 0.5, 0.5), Mass(3.0), Gravitating())
     assert np.all(forces_now(world) == 0.0)
-    energy = world.potential_energy()
+    energy = world.view.potential_energy()
     assert np.isfinite(energy)
     if softening > 0.0:
         assert energy == pytest.approx(-1.0 * 3.0 / softening, rel=1e-15)
@@ -464,7 +464,7 @@ def buoy_world(h: float, s: float) -> World:
 
 
 def vertical_force_at(world: World, z: float) -> float:
-    world.positions[0, 2] = z
+    world.positions = (0.0, 0.0, z)  # the one buoy, at height z
     return forces_now(world)[0, 2]
 
 

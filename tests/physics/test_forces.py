@@ -16,7 +16,7 @@ NO_GRAVITY = (0.0, 0.0, 0.0)
 
 def forces_now(world: World) -> np.ndarray:
     out = np.zeros_like(world.positions)
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     return out
 
 
@@ -197,14 +197,14 @@ def test_circular_kepler_orbit_closes(integrator, tolerance):
 
 def test_kepler_energy_and_angular_momentum_hold_for_symplectic():
     world, period = kepler_pair("velocity-verlet", eccentric_speed=0.8)
-    mass = world.columns.mass
+    mass = world.view.columns.mass
 
     def angular_momentum():
         return (mass[:, None] * np.cross(world.positions, world.velocities)).sum(axis=0)
 
-    e0, l0 = world.kinetic_energy() + world.potential_energy(), angular_momentum()
+    e0, l0 = world.view.kinetic_energy() + world.view.potential_energy(), angular_momentum()
     world.run(10 * 1000, period / 1000)
-    e1, l1 = world.kinetic_energy() + world.potential_energy(), angular_momentum()
+    e1, l1 = world.view.kinetic_energy() + world.view.potential_energy(), angular_momentum()
     assert abs(e1 / e0 - 1) < 1e-3
     assert np.abs(l1 - l0).max() < 1e-12 * np.abs(l0).max() * 1e3
 

@@ -71,7 +71,7 @@ def measured_matrix(integrator: str, z: float, tolerance: float | None = None) -
     for x0, v0 in ((1.0, 0.0), (0.0, 1.0)):
         world = oscillator(integrator, x0, v0)
         if tolerance is not None:
-            world.active_integrator().tolerance = tolerance
+            world.view.active_integrator().tolerance = tolerance
         world.step(z)
         columns.append([world.positions[0, 0], world.velocities[0, 0]])
     return np.array(columns).T
@@ -171,13 +171,13 @@ def test_energy_stays_bounded_with_no_trend_over_ten_thousand_periods(integrator
     z = 2 * math.pi / n
     bound = energy_bound(integrator, z)
     world = oscillator(integrator)
-    e0 = world.kinetic_energy() + world.potential_energy()
+    e0 = world.view.kinetic_energy() + world.view.potential_energy()
 
     def relative_errors(steps: int) -> np.ndarray:
         out = np.empty(steps)
         for i in range(steps):
             world.step(z)
-            out[i] = (world.kinetic_energy() + world.potential_energy()) / e0 - 1.0
+            out[i] = (world.view.kinetic_energy() + world.view.potential_energy()) / e0 - 1.0
         return out
 
     first = relative_errors(window * n)
@@ -206,9 +206,9 @@ def test_flipping_the_velocities_retraces_the_orbit_back_to_the_start(integrator
     dt = kepler_period() / 200
     world.run(150, dt)
     assert np.abs(world.positions - start_p).max() > 0.1  # it went somewhere and came back
-    world.velocities[:] *= -1.0
+    world.velocities = -world.velocities
     world.run(150, dt)
-    world.velocities[:] *= -1.0
+    world.velocities = -world.velocities
     p_error = np.abs(world.positions - start_p).max()
     v_error = np.abs(world.velocities - start_v).max()
     if integrator == "rk4":
@@ -228,16 +228,21 @@ def spring_pair(integrator: str, drag: bool = False) -> World:
     return world
 
 
+def nudge(world: World) -> None:
+    """Move the second particle 5 cm along x, as a user would (through its component)."""
+    world.component(int(world.entity_ids[1]), Position).value[0] += 0.05
+
+
 def test_forest_ruth_reuses_its_end_forces_with_identical_results(monkeypatch):
     from motes.systems.integrators.forest_ruth import ForestRuth
 
     reused = spring_pair("forest-ruth")
     reused.run(200, 0.01)
-    assert reused.force_evaluations == 3 * 200 + 1  # three a step, plus the first start
+    assert reused.view.evaluator.evaluations == 3 * 200 + 1  # three a step, plus the first start
     monkeypatch.setattr(ForestRuth, "forces_at_start", lambda self, columns, forces: False)
     fresh = spring_pair("forest-ruth")
     fresh.run(200, 0.01)
-    assert fresh.force_evaluations == 4 * 200
+    assert fresh.view.evaluator.evaluations == 4 * 200
     assert np.array_equal(reused.positions, fresh.positions)
     assert np.array_equal(reused.velocities, fresh.velocities)
 
@@ -245,18 +250,18 @@ def test_forest_ruth_reuses_its_end_forces_with_identical_results(monkeypatch):
 def test_forest_ruth_reevaluates_after_a_write_or_with_velocity_dependent_forces():
     world = spring_pair("forest-ruth")
     world.run(10, 0.01)
-    world.positions[1, 0] += 0.05  # the end forces are stale now
-    before = world.force_evaluations
+    nudge(world)  # the end forces are stale now
+    before = world.view.evaluator.evaluations
     world.step(0.01)
-    assert world.force_evaluations == before + 4
+    assert world.view.evaluator.evaluations == before + 4
     moved = spring_pair("forest-ruth")
     moved.run(10, 0.01)
-    moved.positions[1, 0] += 0.05
+    nudge(moved)
     moved.step(0.01)
     assert np.array_equal(world.positions, moved.positions)
     dragged = spring_pair("forest-ruth", drag=True)
     dragged.run(50, 0.01)
-    assert dragged.force_evaluations == 4 * 50
+    assert dragged.view.evaluator.evaluations == 4 * 50
 
 
 def test_pefrl_evaluates_four_times_a_step_and_skips_the_force_stage():
@@ -264,8 +269,8 @@ def test_pefrl_evaluates_four_times_a_step_and_skips_the_force_stage():
     # skips the force stage, and the Force accumulators hold the last stage's forces.
     world = spring_pair("pefrl")
     world.run(100, 0.01)
-    assert world.force_evaluations == 4 * 100
-    assert world.active_integrator().needs_start_forces is False
+    assert world.view.evaluator.evaluations == 4 * 100
+    assert world.view.active_integrator().needs_start_forces is False
 
 
 @pytest.mark.parametrize("integrator", [*SYMPLECTIC_4, "dopri5"])
@@ -386,10 +391,10 @@ def test_dopri5_fixed_step_decays_below_its_limit_and_grows_above_it():
     for factor in (0.99, 1.01):
         z = factor * limit
         world = oscillator("dopri5")
-        world.active_integrator().tolerance = math.inf
+        world.view.active_integrator().tolerance = math.inf
         world.run(5000, z)
         amplitude = math.hypot(world.positions[0, 0], world.velocities[0, 0])
         expected = abs(dopri5_stability_function(1j * z)) ** 5000
         assert amplitude == pytest.approx(expected, rel=1e-10)
         assert (amplitude < 0.985) if factor < 1 else (amplitude > 1.015)
-        assert world.active_integrator().mean_substeps == 1.0
+        assert world.view.active_integrator().mean_substeps == 1.0

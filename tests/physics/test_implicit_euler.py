@@ -17,7 +17,7 @@ G = (0.0, 0.0, -9.807)
 
 def model(world: World, name: str):
     """The active force model called ``name``."""
-    return next(m for m in world.force_models() if m.name == name)
+    return next(m for m in world.view.force_models() if m.name == name)
 
 
 # --- the force differentials against central differences ---------------------------------------
@@ -156,10 +156,10 @@ def test_energy_decays_by_one_over_one_plus_z_squared_each_step(z):
     # x^2 + v^2 shrinks by exactly 1 / (1 + z^2) per step. At z = 1 the particle lands exactly on
     # its anchor at step 2, where only the zero-rest-length differential (-k I) keeps it implicit.
     world = oscillator("implicit-euler")
-    energies = [(world.kinetic_energy() + world.potential_energy())]
+    energies = [(world.view.kinetic_energy() + world.view.potential_energy())]
     for _ in range(30):
         world.step(z)
-        energies.append(world.kinetic_energy() + world.potential_energy())
+        energies.append(world.view.kinetic_energy() + world.view.potential_energy())
     ratios = np.array(energies[1:]) / np.array(energies[:-1])
     assert np.allclose(ratios, 1.0 / (1.0 + z * z), rtol=1e-9, atol=0)
 
@@ -201,7 +201,7 @@ def cloth(integrator: str, n: int = 10, k: float = 1e4, m: float = 0.01, a: floa
 def scaled_stiffness(world: World) -> np.ndarray:
     """-M^-1/2 K M^-1/2 over the movable degrees of freedom, assembled column by column; its
     eigenvalues are the squared angular frequencies, rad^2/s^2."""
-    columns = world.columns
+    columns = world.view.columns
     n = columns.count
     s = np.repeat(np.sqrt(columns.inverse_mass), 3)
     unit = np.eye(3 * n)
@@ -246,11 +246,11 @@ def test_momentum_conserved_with_internal_springs():
     rng = np.random.default_rng(4)
     world = random_springs(rng, 20, (0.6, 1.6))  # stretched, compressed and slack springs
     world.integrator = "implicit-euler"
-    world.velocities[:] = rng.normal(size=(20, 3)) + np.array([1.0, -2.0, 0.5])
-    mass = world.columns.mass[:, None]
+    world.velocities = rng.normal(size=(20, 3)) + np.array([1.0, -2.0, 0.5])
+    mass = world.view.columns.mass[:, None]
     p0 = (mass * world.velocities).sum(axis=0)
     scale = np.abs(mass * world.velocities).sum()
-    integrator = world.active_integrator()
+    integrator = world.view.active_integrator()
     iterations, worst = 0, 0.0
     for _ in range(100):
         world.step(0.5)  # omega dt up to ~ 7
@@ -271,7 +271,7 @@ def test_immovable_particles_stay_exactly_put():
         world.connect(a, b, stiffness=20.0, rest_length=0.2)
     world.add_component(left, Anchor((0.0, 0.0, 1.0), stiffness=100.0, rest_length=0.0))
     world.add_component(right, Buoyancy(volume=1.0, max_depth=0.5))
-    fixed = world.rows([left, right])
+    fixed = world.view.rows([left, right])
     start = world.positions.copy()
     world.run(50, 0.05)
     assert np.array_equal(world.positions[fixed], start[fixed])
@@ -289,7 +289,7 @@ def test_without_differentials_it_is_semi_implicit_euler():
         world = World(gravity=G, integrator=integrator)
         world.spawn(Position(0.0, 0.0, 10.0), Velocity(3.0, 0.0, 20.0), Mass(2.0), Drag(0.1, 0.05))
         world.run(100, 0.01)
-        assert world.force_evaluations == 100  # one per step: the force stage's
+        assert world.view.evaluator.evaluations == 100  # one per step: the force stage's
         return world.positions[0].copy()
 
     assert np.allclose(final("implicit-euler"), final("semi-implicit-euler"), rtol=1e-13, atol=0)

@@ -21,7 +21,7 @@ G = np.array([0.0, 0.0, -9.807])
 
 def energy(world: World) -> float:
     """Kinetic plus potential energy, J."""
-    return world.kinetic_energy() + world.potential_energy()
+    return world.view.kinetic_energy() + world.view.potential_energy()
 
 
 def projectile(integrator: str, h: float, t: float) -> np.ndarray:
@@ -116,16 +116,21 @@ def spring_pair(with_drag: bool = False) -> World:
     return world
 
 
+def nudge(world: World) -> None:
+    """Move the second particle 5 cm along x, as a user would (through its component)."""
+    world.component(int(world.entity_ids[1]), Position).value[0] += 0.05
+
+
 def test_verlet_reuses_its_end_forces_with_identical_results(monkeypatch):
     from motes.systems.integrators.velocity_verlet import VelocityVerlet
 
     reused = spring_pair()
     reused.run(200, 0.01)
-    assert reused.force_evaluations == 201  # one per step, plus the first step's start
+    assert reused.view.evaluator.evaluations == 201  # one per step, plus the first step's start
     monkeypatch.setattr(VelocityVerlet, "forces_at_start", lambda self, columns, forces: False)
     fresh = spring_pair()
     fresh.run(200, 0.01)
-    assert fresh.force_evaluations == 400
+    assert fresh.view.evaluator.evaluations == 400
     assert np.array_equal(reused.positions, fresh.positions)
     assert np.array_equal(reused.velocities, fresh.velocities)
 
@@ -133,18 +138,18 @@ def test_verlet_reuses_its_end_forces_with_identical_results(monkeypatch):
 def test_verlet_reevaluates_after_positions_change_or_with_velocity_dependent_forces():
     world = spring_pair()
     world.run(10, 0.01)
-    world.positions[1, 0] += 0.05  # a user moves a particle: the end forces are stale
-    before = world.force_evaluations
+    nudge(world)  # a user moves a particle: the end forces are stale
+    before = world.view.evaluator.evaluations
     world.step(0.01)
-    assert world.force_evaluations == before + 2
+    assert world.view.evaluator.evaluations == before + 2
     out = np.zeros((2, 3))
     moved = spring_pair()
     moved.run(10, 0.01)
-    moved.positions[1, 0] += 0.05
+    nudge(moved)
     moved.step(0.01)
     assert np.array_equal(world.positions, moved.positions)
     dragged = spring_pair(with_drag=True)
     dragged.run(50, 0.01)
-    assert dragged.force_evaluations == 100  # drag depends on velocity: two a step
-    dragged.evaluate_forces(dragged.state, out)
+    assert dragged.view.evaluator.evaluations == 100  # drag depends on velocity: two a step
+    dragged.view.evaluator(dragged.view.columns.state, out)
     assert np.all(np.isfinite(out))

@@ -91,7 +91,7 @@ class Network:
             world.add_component(ids[i], Anchor(point, k, rest, bungee))
         for i, volume, s, h in self.buoys:
             world.add_component(ids[i], Buoyancy(volume, s, h, 1000.0))
-        assert world.particles.tolist() == ids  # rows are in spawn order
+        assert world.entity_ids.tolist() == ids  # rows are in spawn order
         return world
 
 
@@ -121,7 +121,7 @@ def free_networks(draw):
 
 
 def momentum(world: World) -> np.ndarray:
-    return (world.columns.mass[:, None] * world.velocities).sum(axis=0)
+    return (world.view.columns.mass[:, None] * world.velocities).sum(axis=0)
 
 
 @pytest.mark.parametrize("integrator", ALL)
@@ -129,7 +129,7 @@ def momentum(world: World) -> np.ndarray:
 @given(network=free_networks())
 def test_internal_forces_conserve_momentum(integrator, network):
     world = network.build(integrator)
-    mass = world.columns.mass[:, None]
+    mass = world.view.columns.mass[:, None]
     dt = 0.2 / network.omega_bound()
     p0 = momentum(world)
     # Rounding scale: each step rounds every m v (to eps of sum m |v|) and every momentum change
@@ -213,12 +213,12 @@ def test_symplectic_energy_stays_bounded_without_trend(integrator, network):
     omega_max = network.omega_bound()
     dt = 0.2 * 2.0 / omega_max  # omega_max dt = 0.4: a fifth of the limit
     world = network.build(integrator)
-    e0 = world.kinetic_energy() + world.potential_energy()
+    e0 = world.view.kinetic_energy() + world.view.potential_energy()
     steps = 2000
     error = np.empty(steps)
     for n in range(steps):
         world.step(dt)
-        error[n] = abs(world.kinetic_energy() + world.potential_energy() - e0) / e0
+        error[n] = abs(world.view.kinetic_energy() + world.view.potential_energy() - e0) / e0
     # Bound: the linear theory's worst case at z = 0.4 (0.5 for semi-implicit Euler, 0.042 for
     # Verlet; two equal masses on one spring reach 0.8 of it, as the bound is tight for them),
     # with 25 % for the springs' geometric nonlinearity. Explicit Euler grows by (1 + z^2)^n and

@@ -84,12 +84,12 @@ def test_overwriting_the_state_right_after_logging_leaves_the_file_as_logged(tmp
     stream = rr.RecordingStream("motes-test")
     stream.save(path)
     recorder = RerunRecorder(stream, keyframe_every=1)
-    recorder.begin(world, None, {})  # frame 0: zeros
+    recorder.begin(world.view, None, {})  # frame 0: zeros
     for frame in range(1, 30):
         world.frame = frame
-        world.positions[:] = frame  # the state logged at this frame...
-        recorder.log_frame(world)
-        world.positions[:] = -1.0  # ...overwritten before the worker draws it
+        world.positions = frame  # the state logged at this frame...
+        recorder.log_frame(world.view)
+        world.positions = -1.0  # ...overwritten before the worker draws it
     recorder.close()
     stream.flush()
     stream.disconnect()

@@ -59,6 +59,17 @@ def test_the_layers_contract_names_every_folder_the_package_maps(repository):
     assert {f"motes.{name}" for name in mapped} == set(LAYERS)
 
 
+def test_systems_may_not_import_the_world_class(repository):
+    """Systems get a world's view (WorldView), never the World: the contract says so."""
+    config = tomllib.loads((repository / "pyproject.toml").read_text())
+    forbidden = [c for c in config["tool"]["importlinter"]["contracts"] if c["type"] == "forbidden"]
+    assert any(
+        c["source_modules"] == ["motes.systems"] and c["forbidden_modules"] == ["motes.ecs.world"]
+        and not c.get("allow_indirect_imports", False)
+        for c in forbidden
+    )  # fmt: skip
+
+
 def test_no_import_cycle_between_modules():
     graph = grimp.build_graph(*LAYERS)
     modules = sorted(graph.modules)

@@ -65,7 +65,11 @@ def test_to_scene_of_a_stepped_world_holds_its_current_state():
     """Velocities of -0.0 and the last dt included: the copy goes on as the original does."""
     world = readme_world()
     world.run(300, DT)
-    world.velocities[0] = -0.0  # the post: immovable, its sign of zero kept anyway
+    world.component(int(world.entity_ids[0]), Velocity).value = (
+        -0.0,
+        -0.0,
+        -0.0,
+    )  # the post: immovable, its sign of zero kept anyway
     text = world.to_scene()
     assert tomllib.loads(text)["world"]["dt"] == DT
     copy = World.from_scene(text)

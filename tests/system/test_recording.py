@@ -104,7 +104,7 @@ def test_anchors_liquid_and_view_are_drawn(recorded):
 
 def test_energies_are_recorded_and_match_the_world(recorded, tmp_path):
     world, _ = build_world(parse_scene(LINKS, "links"))
-    expected = world.kinetic_energy() + world.potential_energy()
+    expected = world.view.kinetic_energy() + world.view.potential_energy()
     total = entity_columns(recorded, "/energy/total", static=False)
     frames = total.column("frame").to_numpy()
     values = np.array([v[0] for v in total.column("Scalars:scalars").to_pylist()])

@@ -148,7 +148,7 @@ def test_kepler_solution_solves_keplers_equation_and_closes_the_orbit():
 def test_chain_has_ten_particles_with_one_fixed():
     world = chain_problem(quick=True).build("rk4")
     assert world.particle_count() == 10
-    assert np.isinf(world.columns.mass).sum() == 1
+    assert np.isinf(world.view.columns.mass).sum() == 1
 
 
 @pytest.mark.parametrize(

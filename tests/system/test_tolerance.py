@@ -46,15 +46,15 @@ def write(tmp_path: Path, text: str = SCENE) -> Path:
 
 def test_the_tolerance_reaches_dopri5_and_survives_a_rebuild():
     world, _ = build_world(parse_scene(SCENE))
-    assert world.active_integrator().tolerance == 1e-9
+    assert world.view.active_integrator().tolerance == 1e-9
     world.spawn(Position(5.0, 0.0, 0.0), Mass(1.0))  # a new particle: a new integrator instance
     world.step(0.05)
-    assert world.active_integrator().tolerance == 1e-9
+    assert world.view.active_integrator().tolerance == 1e-9
 
 
 def test_without_a_tolerance_dopri5_keeps_its_default():
     world, _ = build_world(parse_scene(SCENE.replace("tolerance = 1e-9\n", "")))
-    assert world.active_integrator().tolerance == 1e-6
+    assert world.view.active_integrator().tolerance == 1e-6
 
 
 def test_a_tighter_tolerance_takes_more_substeps_and_changes_the_run():
@@ -64,7 +64,7 @@ def test_a_tighter_tolerance_takes_more_substeps_and_changes_the_run():
     for tolerance in (1e-3, 1e-9):
         world, _ = build_world(parse_scene(SCENE.replace("1e-9", str(tolerance))))
         world.run(20, 0.05)
-        results[tolerance] = (world.active_integrator().mean_substeps, world.positions.copy())
+        results[tolerance] = (world.view.active_integrator().mean_substeps, world.positions.copy())
     assert results[1e-3][0] == 1.0 and results[1e-9][0] > 2.0
     assert not np.array_equal(results[1e-3][1], results[1e-9][1])
 
@@ -115,5 +115,5 @@ def test_explain_reports_dopri5s_mean_substeps(tmp_path, capsys):
     # The same 201 steps counted directly: --explain profiles 200 frames after a first step.
     world, _ = build_world(parse_scene(SCENE))
     world.run(201, 0.05)
-    assert f"dopri5: {world.active_integrator().mean_substeps:.3g} substeps" in line
+    assert f"dopri5: {world.view.active_integrator().mean_substeps:.3g} substeps" in line
     assert "tolerance 1e-09" in line

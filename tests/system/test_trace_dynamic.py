@@ -75,4 +75,4 @@ def test_a_static_world_traces_every_particle_in_every_frame():
     assert run.alive.all()
     world, _ = build_world(load_scene(resolve("bridge")))
     assert np.array_equal(run.ids, world.entity_ids)
-    assert run.names[:2] == [world.name(int(e)) for e in world.entity_ids[:2]]
+    assert run.names[:2] == [world.view.name(int(e)) for e in world.entity_ids[:2]]

@@ -47,10 +47,10 @@ def test_a_churned_world_solves_its_rods_at_the_rows_they_moved_to():
         world.despawn_many(sparks.pop(0))
         sparks.append(world.spawn_particles(rng.uniform(1, 2, (5, 3)), None, 0.01))
         world.step(1e-3)
-    world.compact()
+    world.view.compact()
     world.step(1e-3)
     links, ids = world_links(world)
-    ends = world.columns.state.position[links.a]
+    ends = world.view.columns.state.position[links.a]
     lengths = np.linalg.norm(ends - links.point, axis=1)
     assert not np.array_equal(links.a, rows_before)  # the bobs' rows did move
     assert ids.shape[0] == 10 and np.allclose(lengths, 1.0, rtol=1e-9, atol=0.0)
@@ -58,4 +58,4 @@ def test_a_churned_world_solves_its_rods_at_the_rows_they_moved_to():
 
 def world_links(world: World):
     (system,) = world.schedule.stage(Stage.CONSTRAIN)
-    return system.gathered.links(world)
+    return system.gathered.links(world.view)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from motes.components import ContactSettings
+from motes.components import ContactSettings, Velocity
 from motes.ecs import World
 from motes.ecs.schedule import Stage
 from motes.scene.pile import box_world
@@ -75,7 +75,7 @@ def test_a_fast_particle_through_the_pile_changes_nothing(monkeypatch):
     # step: it is changed at every step, and its pairs come from the search around it.
     def kick(world: World, k: int) -> None:
         if k == 30:
-            world.velocities[200] = (0.3, -0.2, -20.0)
+            world.component(int(world.entity_ids[200]), Velocity).value = (0.3, -0.2, -20.0)
 
     expected = searched(monkeypatch, pile, 60, kick)
     seen = modes(monkeypatch)

@@ -109,7 +109,7 @@ def test_restart_from_the_state_is_bit_exact():
     x, v = world.positions.copy(), world.velocities.copy()
     world.run(100, DT)
     restarted = mixed_world()
-    restarted.positions[:], restarted.velocities[:] = x, v
+    restarted.positions, restarted.velocities = x, v
     restarted.run(100, DT)
     assert np.array_equal(state(restarted), state(world))
 
@@ -127,7 +127,7 @@ def test_rows_out_of_id_order_step_like_a_world_built_from_scratch():
     a.step(DT)
     new = a.spawn_particles(lattice(5, 1)[:20] + np.array([0.0, 0.0, 1.0]), None, 1.0, radii=R)
     a.step(DT)
-    rows = a.rows(a.entity_ids)
+    rows = a.view.rows(a.entity_ids)
     assert not np.all(np.diff(rows) > 0), "the test needs rows out of id order"
     b = World(contacts=ContactSettings(friction=0.3, restitution=0.2))
     box(b)
@@ -198,12 +198,14 @@ def test_spawn_particles_radii_is_the_radius_column():
     for r in (0.1, 0.0, 0.3):
         single.spawn(Position(0.0, 0.0, 0.0), Mass(1.0), Radius(r))
     single.particle_count()  # applies the queued spawns
-    assert np.array_equal(single.table(Radius).field("metres"), world.table(Radius).field("metres"))
+    assert np.array_equal(
+        single.view.table(Radius).field("metres"), world.view.table(Radius).field("metres")
+    )
 
 
 def test_profile_times_the_constrain_stage():
     world = mixed_world()
-    costs, _ = world.profile(3, DT)
+    costs, _ = world.view.profile(3, DT)
     found = [c for c in costs if c.stage == "constrain"]
     assert len(found) == 1 and found[0].seconds > 0.0
     assert "spheres" in found[0].description

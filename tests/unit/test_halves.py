@@ -80,7 +80,7 @@ def test_switching_ways_every_step_changes_no_bit(integrator, big_cloth):
     for way in ("threads", "one thread", "flip"):
         world = big_cloth(integrator=integrator)
         world.run(1, 1 / 600)
-        governor = world.evaluator.governor
+        governor = world.view.evaluator.governor
         if way == "flip":
             governor.observe = lambda seconds, g=governor: setattr(g, "threads", not g.threads)
         else:
@@ -143,11 +143,11 @@ def test_a_hopeless_try_is_given_up_after_its_second_step():
 def test_world_step_times_every_step_and_keeps_its_governor_across_rebuilds(big_cloth):
     world = big_cloth()
     world.run(1, 1 / 600)
-    governor = world.evaluator.governor
+    governor = world.view.evaluator.governor
     seen = []
     governor.observe = seen.append
     world.run(10, 1 / 600)
     assert len(seen) == 10 and all(s > 0.0 for s in seen)
     world.gravity = (0.0, 0.0, -1.0)  # a model setting: the model is rebuilt
     world.run(1, 1 / 600)
-    assert world.evaluator.governor is governor and len(seen) == 11
+    assert world.view.evaluator.governor is governor and len(seen) == 11

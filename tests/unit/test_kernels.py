@@ -166,15 +166,15 @@ def free_world(count: int) -> World:
 
 
 def test_rows_split_from_the_threshold_or_when_springs_split():
-    assert not free_world(100).evaluator.splits_rows
-    assert free_world(PARALLEL_MIN_PARTICLES).evaluator.splits_rows == threads_pay()
+    assert not free_world(100).view.evaluator.splits_rows
+    assert free_world(PARALLEL_MIN_PARTICLES).view.evaluator.splits_rows == threads_pay()
     cloth = World(gravity=(0.0, 0.0, -9.807))
     ids = [cloth.spawn(Position(i, 0, 0), Velocity(0, 0, 0), Mass(1.0)) for i in range(4500)]
     cloth.connect_grid(ids, columns=90, stiffness=10.0, rest_length=1.0)  # 8,910 springs
     cloth.schedule  # noqa: B018
-    springs = cloth.force_models()[0]
+    springs = cloth.view.force_models()[0]
     assert springs.splits_rows  # the order is the scene's, whatever the machine
-    assert cloth.evaluator.splits_rows == threads_pay()  # the threads are the machine's
+    assert cloth.view.evaluator.splits_rows == threads_pay()  # the threads are the machine's
 
 
 def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
@@ -187,8 +187,8 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
     world.connect_many(ids[1:300:7], ids[2:301:7], 5.0)  # new springs, ids above the others
     fresh = world.spawn_particles(np.zeros((50, 3)))  # into the holes, out of id order
     world.connect_many(fresh, np.setdiff1d(ids[3:80], ids[::7])[:50], 7.0, rest_length=0.1)
-    links = world.springs
-    columns = world.columns
+    links = world.view.springs
+    columns = world.view.columns
     p = columns.state.position + np.random.default_rng(4).normal(
         0.0, 0.05, columns.state.position.shape
     )
@@ -208,7 +208,7 @@ from motes.ecs.parallel import threads_pay
 from motes.scene.cloth import Cloth
 world = Cloth(70, pins="top").world()
 world.run(30, 1 / 600)
-print(threads_pay(), world.evaluator.splits_rows)
+print(threads_pay(), world.view.evaluator.splits_rows)
 np.save({path!r}, world.positions)
 """
 
@@ -238,7 +238,7 @@ def test_mass_edit_updates_the_per_component_inverse_mass():
     world.step(DT)
     world.component(a, Mass).kg = 4.0
     world.step(DT)
-    columns = world.columns
+    columns = world.view.columns
     assert np.array_equal(columns.inverse_mass_xyz, np.repeat([0.25, 0.0], 3).reshape(2, 3))
 
 

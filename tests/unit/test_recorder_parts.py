@@ -27,8 +27,8 @@ def scene_world(name: str, steps: int = 0) -> World:
 
 
 def drawn_links(world: World, per_full: float = 20.0):
-    springs = Figure.of(world).springs
-    position = world.columns.state.position
+    springs = Figure.of(world.view).springs
+    position = world.view.columns.state.position
     pairs = np.empty((springs.count, 2, 3), np.float32)
     colours = np.empty(springs.count, np.uint32)
     energy = draw_links(
@@ -44,7 +44,7 @@ def test_the_link_kernel_matches_numpy_and_the_spring_model():
     assert np.array_equal(pairs[:, 0], position[springs.start].astype(np.float32))
     assert np.array_equal(pairs[:, 1], position[springs.end].astype(np.float32))
     # The same sum in the same order as the force model's: the same bits.
-    (model,) = [m for m in world.force_models() if m.name == "springs"]
+    (model,) = [m for m in world.view.force_models() if m.name == "springs"]
     assert energy == model.potential_energy(position)
     t = np.clip(strains(springs, position) * 20.0, -1.0, 1.0)
     grey = 200.0 - 200.0 * np.abs(t)
@@ -60,8 +60,8 @@ def test_the_link_kernel_matches_numpy_and_the_spring_model():
 
 def test_the_particle_kernel_gives_the_points_and_the_energies():
     world = scene_world("cloth", steps=200)
-    columns = world.columns
-    order = world.live_rows()
+    columns = world.view.columns
+    order = world.view.live_rows()
     points = np.empty((order.shape[0], 3), np.float32)
     bounds = np.array([[np.inf] * 3, [-np.inf] * 3])
     kinetic, gravity = draw_particles(
@@ -69,8 +69,8 @@ def test_the_particle_kernel_gives_the_points_and_the_energies():
         points, bounds,
     )  # fmt: skip
     assert np.array_equal(points, world.positions.astype(np.float32))
-    assert kinetic == pytest.approx(world.kinetic_energy(), rel=1e-12)
-    (model,) = [m for m in world.force_models() if m.name == "uniform-gravity"]
+    assert kinetic == pytest.approx(world.view.kinetic_energy(), rel=1e-12)
+    (model,) = [m for m in world.view.force_models() if m.name == "uniform-gravity"]
     assert gravity == pytest.approx(model.potential_energy(columns.state.position), rel=1e-12)
     assert np.array_equal(bounds, [world.positions.min(0), world.positions.max(0)])
 
@@ -79,9 +79,9 @@ def test_the_ring_makes_the_simulation_wait_for_a_free_slot():
     world = World()
     world.spawn(Position(0.0, 0.0, 0.0), Mass(1.0))
     ring = Ring(3)
-    held = [ring.take(world) for _ in range(3)]
+    held = [ring.take(world.view) for _ in range(3)]
     got: list[object] = []
-    waiting = threading.Thread(target=lambda: got.append(ring.take(world)))
+    waiting = threading.Thread(target=lambda: got.append(ring.take(world.view)))
     waiting.start()
     waiting.join(timeout=0.3)
     assert waiting.is_alive() and not got  # all three in use: it waits
@@ -93,13 +93,13 @@ def test_the_ring_makes_the_simulation_wait_for_a_free_slot():
 def test_the_strain_scale_comes_from_the_world_s_own_strains():
     # The bridge starts loaded at 5.3 % strain: twice that, at the nearest 1-2-5 step.
     bridge = scene_world("bridge")
-    assert strain_scale(bridge, Figure.of(bridge)) == pytest.approx(0.1)
+    assert strain_scale(bridge.view, Figure.of(bridge.view)) == pytest.approx(0.1)
     # The cloth starts at rest length: the strain its pinned springs take holding its weight.
     cloth = scene_world("cloth")
-    assert strain_scale(cloth, Figure.of(cloth)) == pytest.approx(0.05)
+    assert strain_scale(cloth.view, Figure.of(cloth.view)) == pytest.approx(0.05)
     plain = World()
     plain.spawn(Position(0.0, 0.0, 0.0), Mass(1.0))
-    assert strain_scale(plain, Figure.of(plain)) == 0.05  # nothing to scale by
+    assert strain_scale(plain.view, Figure.of(plain.view)) == 0.05  # nothing to scale by
 
 
 def test_the_eye_frames_the_bounds():

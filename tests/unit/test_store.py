@@ -91,10 +91,10 @@ def test_a_churned_world_steps_bit_for_bit_like_one_built_from_scratch():
         fresh.step(0.01)
     assert np.array_equal(world.positions, fresh.positions)
     assert np.array_equal(world.velocities, fresh.velocities)
-    out_a, out_b = np.zeros((world.columns.count, 3)), np.zeros((fresh.columns.count, 3))
-    world.evaluate_forces(world.state, out_a)
-    fresh.evaluate_forces(fresh.state, out_b)
-    assert np.array_equal(out_a[world.live_rows()], out_b[fresh.live_rows()])
+    out_a, out_b = np.zeros((world.view.columns.count, 3)), np.zeros((fresh.view.columns.count, 3))
+    world.view.evaluator(world.view.columns.state, out_a)
+    fresh.view.evaluator(fresh.view.columns.state, out_b)
+    assert np.array_equal(out_a[world.view.live_rows()], out_b[fresh.view.live_rows()])
 
 
 @pytest.mark.parametrize("bulk", [True, False])
@@ -123,7 +123,8 @@ def test_a_world_churned_frame_after_frame_steps_like_one_built_from_scratch(bul
         world.step(0.01)
         if not bulk:  # the components given to spawn() became live faces of the world
             position, _, mass, drag, _ = given[-1]
-            assert np.array_equal(position.value, world.positions_of([made[-1]])[0])
+            row = world.view.rows(made[-1])
+            assert np.array_equal(position.value, world.view.columns.state.position[row])
             assert mass.kg == m and drag.k2 == 0.002
     assert not world._entities.store.in_id_order()
     fresh = rebuilt(world, snapshot(world))
@@ -188,7 +189,7 @@ def test_ids_only_grow_and_are_never_reused():
         lambda w, e: w.add_component(e, Drag(1.0)),
         lambda w, e: w.remove_component(e, Drag),
         lambda w, e: w.despawn(e),
-        lambda w, e: w.rows([e]),
+        lambda w, e: w.view.rows([e]),
         lambda w, e: w.despawn_many([e]),
     ],
 )
@@ -237,25 +238,37 @@ def test_changes_made_during_a_step_are_applied_at_its_end():
     assert reaper.seen == [3, 3, 2]
 
 
-def test_positions_are_a_view_until_rows_leave_id_order_then_a_read_only_copy():
+def test_positions_are_a_read_only_snapshot_before_and_after_a_despawn():
+    """One behaviour whatever the rows' order: a copy made at each read that a write to raises
+    on and later changes leave alone; assigning writes the live particles in id order."""
     world = World()
-    ids = world.spawn_particles(np.arange(12.0).reshape(4, 3))
-    view = world.positions
-    view[0, 0] = 100.0
-    assert world.positions[0, 0] == 100.0
-    world.despawn(int(ids[1]))
-    copy = world.positions
-    assert copy.shape == (3, 3) and not copy.flags.writeable
-    with pytest.raises(ValueError):
-        copy[0, 0] = 1.0
-    assert np.array_equal(world.entity_ids, ids[[0, 2, 3]])
-    assert np.array_equal(world.positions_of(ids[[3, 0]]), copy[[2, 0]])
+    ids = world.spawn_particles(np.arange(12.0).reshape(4, 3), velocities=np.ones((4, 3)))
+    for gone in (None, 1):
+        if gone is not None:
+            world.despawn(int(ids[gone]))  # a hole: the rows leave id order
+            ids = np.delete(ids, gone)
+        for name in ("positions", "velocities", "entity_ids"):
+            snapshot = getattr(world, name)
+            assert not snapshot.flags.writeable
+            with pytest.raises(ValueError):
+                snapshot[0] = 1
+        before = world.positions
+        moved = before + 10.0 * np.arange(1.0, ids.shape[0] + 1.0)[:, None]
+        world.positions = moved
+        assert np.array_equal(before, moved - 10.0 * np.arange(1.0, ids.shape[0] + 1.0)[:, None])
+        rows = world.view.rows(ids)
+        assert np.array_equal(world.view.columns.state.position[rows], moved)  # in id order
+        world.velocities = (0.0, 0.0, -1.0)  # one for all
+        assert np.array_equal(world.velocities, np.tile([0.0, 0.0, -1.0], (ids.shape[0], 1)))
+        assert np.array_equal(world.entity_ids, ids)
+    with pytest.raises(ValueError, match="positions: expected 3 rows of 3"):
+        world.positions = np.zeros((4, 3))
 
 
 def test_compaction_keeps_every_bit_and_puts_rows_back_in_id_order():
     world, particles = churned()
     before = world.positions.copy()
-    world.compact()
+    world.view.compact()
     assert world._entities.store.in_id_order()
     assert np.array_equal(world.positions, before)
     fresh = rebuilt(world, particles)
@@ -269,10 +282,10 @@ def test_a_parameter_edit_writes_one_table_entry_and_reaches_the_next_step():
     a, b = world.spawn_particles([[0.0, 0, 0], [2.0, 0, 0]]).tolist()
     spring = world.component(world.connect(a, b, 1.0, 1.0), Spring)
     out = np.zeros((2, 3))
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     assert out[0, 0] == 1.0
     spring.stiffness = 3.0
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     assert out[0, 0] == 3.0 and spring.a == a and spring.b == b
     with pytest.raises(ValueError, match="ends cannot change"):
         spring.a = b

@@ -28,7 +28,7 @@ def test_components_are_views_of_the_columns():
     e = world.spawn_particle((1.0, 2.0, 3.0))
     world.step(0.01)
     position = world.component(e, Position)
-    assert np.shares_memory(position.value, world.positions)
+    assert np.shares_memory(position.value, world.view.columns.state.position)
     position.value[2] = 100.0  # writing the component writes the column
     assert world.positions[0, 2] == 100.0
     world.step(0.01)
@@ -40,21 +40,21 @@ def test_rows_follow_entity_ids_and_rebuild_on_structure_change():
     a = world.spawn_particle((0, 0, 0))
     b = world.spawn_particle((1, 0, 0), velocity=(1, 0, 0))
     world.step(0.1)
-    columns = world.columns
+    columns = world.view.columns
     c = world.spawn_particle((2, 0, 0))
-    assert world.columns is not columns  # rebuilt
-    assert world.particles.tolist() == [a, b, c]
+    assert world.view.columns is not columns  # rebuilt
+    assert world.entity_ids.tolist() == [a, b, c]
     assert world.positions[1].tolist() == pytest.approx([1.1, 0, 0])  # state carried over
     world.despawn(b)
-    assert world.particles.tolist() == [a, c]
+    assert world.entity_ids.tolist() == [a, c]
 
 
 def test_unchanged_world_is_not_rebuilt():
     world = chain_world()
     world.step(0.001)
-    columns = world.columns
+    columns = world.view.columns
     world.run(5, 0.001)
-    assert world.columns is columns
+    assert world.view.columns is columns
 
 
 def test_user_components_live_in_esper_beside_the_particle_store():
@@ -76,11 +76,11 @@ def test_parameter_edit_reaches_the_model():
     b = world.spawn_particle((2, 0, 0))
     spring = world.component(world.connect(a, b, stiffness=1.0, rest_length=1.0), Spring)
     out = np.zeros((2, 3))
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     assert out[0, 0] == 1.0
     spring.stiffness = 3.0
     world.step(0.0)
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     assert out[0, 0] == 3.0
 
 
@@ -90,7 +90,7 @@ def test_only_models_with_components_are_scheduled():
     names = [s.name for s in world.schedule]
     assert "springs" not in names and "pairwise-gravity" not in names
     assert "uniform-gravity" not in names  # zero gravity: nothing to do
-    world.add_component(world.particles[0], Gravitating())
+    world.add_component(world.entity_ids[0], Gravitating())
     assert "pairwise-gravity" in [s.name for s in world.schedule]
 
 
@@ -204,7 +204,7 @@ def test_gravity_is_replaced_not_mutated_so_the_model_follows():
         world.gravity[2] = -15.0
     world.gravity = (0, 0, -15.0)
     out = np.zeros((1, 3))
-    world.evaluate_forces(world.state, out)
+    world.view.evaluator(world.view.columns.state, out)
     assert out[0].tolist() == [0.0, 0.0, -30.0]
 
 
@@ -227,10 +227,10 @@ def test_the_constraint_version_moves_only_when_a_plane_rod_or_cable_comes_or_go
 
     world = World()
     a, b, c = (int(i) for i in world.spawn_particles(np.eye(3), None, 1.0))
-    seen = [world.constraint_version]
+    seen = [world.view.constraint_version]
 
     def moved() -> bool:
-        seen.append(world.constraint_version)
+        seen.append(world.view.constraint_version)
         return seen[-1] != seen[-2]
 
     world.despawn_many(world.spawn_particles(np.zeros((4, 3)), None, 1.0))
