@@ -74,42 +74,43 @@ def mark_despawns(ids, kind, next_id, marked):
 
 
 @njit(cache=True, nogil=True)
-def free_rows(
-    rows, kind, index, row_entity, position, velocity, force, born, mass, inverse_mass,
-    inverse_mass_xyz, free, free_count,
-):  # fmt: skip
-    """Make ``rows`` (int64 (k,), unique) holes: their ids GONE, their rows inert (zero state,
-    inverse mass 0, mass inf), pushed on the ``free`` stack (ascending) from ``free_count``."""
-    for i in range(rows.shape[0]):
-        r = rows[i]
+def replace_rows(freed, new, store, free_count, rows_in_use):
+    """Make the rows ``freed`` (int64 (k,), unique, any order) holes, then give the ``new``
+    particles rows; either may be empty. Returns the rows changed, int64 (k + n,): ``freed``,
+    then the rows given; the caller moves its counters and grew ``free`` and the columns first.
+
+    ``new``: (ids int64 (n,), position float64 (n, 3) m, velocity (n, 3) m/s, mass (n,) kg, inf
+    immovable, born (n,) or (1,) for all, s). ``store``: the store's own arrays (kind and index,
+    by id; row_entity, position, velocity, force, born, mass, inverse_mass, inverse_mass_xyz, by
+    row; free, the stack of holes, ``free_count`` deep). A freed row is inert: its id GONE, zero
+    state, inverse mass 0, mass inf; the freed rows go on the stack ascending (so their order
+    changes nothing), and the new particles take holes first, the most recently freed first,
+    then new rows from ``rows_in_use``.
+    """
+    ids, position, velocity, mass, born = new
+    kind, index, row_entity, x, v, f, birth, m, inverse_mass, inverse_mass_xyz, free = store
+    for i in range(freed.shape[0]):
+        r = freed[i]
         entity = row_entity[r]
         kind[entity] = _GONE
         index[entity] = -1
         row_entity[r] = -1
         for c in range(3):
-            position[r, c] = 0.0
-            velocity[r, c] = 0.0
-            force[r, c] = 0.0
+            x[r, c] = 0.0
+            v[r, c] = 0.0
+            f[r, c] = 0.0
             inverse_mass_xyz[r, c] = 0.0
-        born[r] = 0.0
-        mass[r] = np.inf
+        birth[r] = 0.0
+        m[r] = np.inf
         inverse_mass[r] = 0.0
-    free[free_count : free_count + rows.shape[0]] = np.sort(rows)
-
-
-@njit(cache=True, nogil=True)
-def fill_rows(
-    ids, position, velocity, mass, born, kind, index, row_entity, store_position,
-    store_velocity, store_force, store_born, store_mass, inverse_mass, inverse_mass_xyz,
-    free, free_count, rows_in_use,
-):  # fmt: skip
-    """Give the particles ``ids`` (int64 (n,)) rows: holes first, most recently freed first
-    (the top of ``free``, ``free_count`` deep), then new rows from ``rows_in_use``. Writes their
-    state, mass (kg; inf: immovable) and inverse mass, birth time (``born``: (n,) or (1,) for
-    all, s) and the id table. Returns the rows (int64 (n,)); the caller moves its counters."""
+    k = freed.shape[0]
+    free[free_count : free_count + k] = np.sort(freed)
+    free_count += k
     n = ids.shape[0]
     reused = min(n, free_count)
-    rows = np.empty(n, dtype=np.int64)
+    changed = np.empty(k + n, dtype=np.int64)
+    changed[:k] = freed
+    rows = changed[k:]
     for i in range(reused):
         rows[i] = free[free_count - 1 - i]
     for i in range(reused, n):
@@ -118,28 +119,30 @@ def fill_rows(
     for i in range(n):
         r = rows[i]
         for c in range(3):
-            store_position[r, c] = position[i, c]
-            store_velocity[r, c] = velocity[i, c]
-            store_force[r, c] = 0.0
-        store_born[r] = born[0] if every else born[i]
+            x[r, c] = position[i, c]
+            v[r, c] = velocity[i, c]
+            f[r, c] = 0.0
+        birth[r] = born[0] if every else born[i]
         row_entity[r] = ids[i]
-        m = mass[i]
-        store_mass[r] = m
-        inverse = 0.0 if np.isinf(m) else 1.0 / m
+        mass_i = mass[i]
+        m[r] = mass_i
+        inverse = 0.0 if np.isinf(mass_i) else 1.0 / mass_i
         inverse_mass[r] = inverse
         for c in range(3):
             inverse_mass_xyz[r, c] = inverse
         kind[ids[i]] = _PARTICLE
         index[ids[i]] = r
-    return rows
+    return changed
 
 
 @njit(cache=True, nogil=True)
-def table_remove(rows, slot_of_row, entry_rows, entry_entity, count):
+def table_remove(rows, entries, count):
     """Take the entries of store ``rows`` (unique; rows without one are ignored) out of a table
     of ``count`` entries: the entries past the new end that stay move, in order, into the holes
-    below it. Moves ``entry_rows``, ``entry_entity`` and ``slot_of_row``; returns (holes,
-    movers, new count) so the caller moves each field ``field[holes] = field[movers]``."""
+    below it. ``entries``: the table's (slot_of_row, entry_rows, entry_entity), all moved here;
+    returns (holes, movers, new count) so the caller moves each field
+    ``field[holes] = field[movers]``."""
+    slot_of_row, entry_rows, entry_entity = entries
     slots = np.empty(rows.shape[0], dtype=np.int64)
     k = 0
     for i in range(rows.shape[0]):
@@ -173,11 +176,13 @@ def table_remove(rows, slot_of_row, entry_rows, entry_entity, count):
 
 
 @njit(cache=True, nogil=True)
-def table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, count):
+def table_slots(rows, entities, entries, count):
     """Slots for entries of store ``rows`` (unique) of a table of ``count`` entries: a row's
-    own if it has one, else the next new one, in order. Writes ``entry_rows`` and
-    ``slot_of_row`` of the new ones and ``entry_entity`` of all (the caller grew them to
-    ``count + len(rows)``). Returns (slots, how many are new)."""
+    own if it has one, else the next new one, in order. Of ``entries`` (as
+    :func:`table_remove`'s), writes ``entry_rows`` and ``slot_of_row`` of the new ones and
+    ``entry_entity`` of all (the caller grew them to ``count + len(rows)``). Returns (slots, how
+    many are new)."""
+    slot_of_row, entry_rows, entry_entity = entries
     slots = np.empty(rows.shape[0], dtype=np.int64)
     end = count
     for i in range(rows.shape[0]):
@@ -193,7 +198,7 @@ def table_slots(rows, entities, slot_of_row, entry_rows, entry_entity, count):
 
 
 @njit(cache=True, nogil=True)
-def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, count):
+def table_churn(removed, rows, entities, entries, count):
     """A batch's despawns and spawns on one table, keeping its order: the entries of store
     rows ``removed`` go, and store ``rows`` (unique, with ``entities``) get entries; a new
     entry takes the slot its row's old entry had if that row was just freed (a churning
@@ -201,12 +206,13 @@ def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, 
     keeps walking the rows in order), then the other holes in order, then new slots at the
     end; holes left over are filled from the end, in order, as :func:`table_remove` does.
 
-    Moves ``entry_rows``, ``entry_entity`` and ``slot_of_row`` (grown by the caller to
+    Moves ``entries`` (as :func:`table_remove`'s, grown by the caller to
     ``count + len(rows)``). Returns (holes, movers, slots, new count, how many entries are
     new): the caller moves each field ``field[holes] = field[movers]`` first, then writes the
     new values ``field[slots] = values``. Each entry adds its own row's term only, so which
     slot it holds changes no bit of any model's result.
     """
+    slot_of_row, entry_rows, entry_entity = entries
     k, n = removed.shape[0], rows.shape[0]
     freed = np.empty(k, dtype=np.int64)  # the slots the removed rows' entries held
     h = 0
@@ -283,49 +289,11 @@ def table_churn(removed, rows, entities, slot_of_row, entry_rows, entry_entity, 
 
 
 @njit(cache=True, nogil=True)
-def churn_rows(
-    removed_ids, ids, position, velocity, mass, born, kind, index, next_id, marked, row_entity,
-    store_position, store_velocity, store_force, store_born, store_mass, inverse_mass,
-    inverse_mass_xyz, free, free_count, rows_in_use,
-):  # fmt: skip
-    """A batch's despawn of the particles ``removed_ids`` (unique, any order; their despawn
-    marks are cleared) by :func:`free_rows`, then its spawn of ``ids`` by :func:`fill_rows`,
-    in one call. Changes nothing and returns (False, empty) if some id of ``removed_ids`` is
-    not a particle; else (True, the rows it changed: the k freed ones, then the n filled
-    ones, int64 (k + n,)). The caller grew ``free`` and the columns.
-
-    The order of ``removed_ids`` changes nothing: the freed rows go on the stack sorted."""
-    k = removed_ids.shape[0]
-    changed = np.empty(k + ids.shape[0], dtype=np.int64)
-    for i in range(k):  # (particle_rows, without its optional result)
-        entity = removed_ids[i]
-        if not (0 < entity < next_id) or kind[entity] != _PARTICLE:
-            return False, changed[:0]
-        changed[i] = index[entity]
-    for i in range(k):
-        marked[removed_ids[i]] = 0
-    free_rows(
-        changed[:k], kind, index, row_entity, store_position, store_velocity, store_force,
-        store_born, store_mass, inverse_mass, inverse_mass_xyz, free, free_count,
-    )  # fmt: skip
-    changed[k:] = fill_rows(
-        ids, position, velocity, mass, born, kind, index, row_entity, store_position,
-        store_velocity, store_force, store_born, store_mass, inverse_mass, inverse_mass_xyz,
-        free, free_count + k, rows_in_use,
-    )  # fmt: skip
-    return True, changed
-
-
-@njit(cache=True, nogil=True)
-def table_churn_floats(
-    removed, rows, entities, slot_of_row, entry_rows, entry_entity, count, fields, values
-):  # fmt: skip
+def table_churn_floats(removed, rows, entities, entries, count, fields, values):
     """:func:`table_churn` for a table whose fields are all float64 scalars, moving and writing
     them too: ``fields`` the table's arrays, ``values`` the new entries' (n,), in one order
     (tuples of 1-D float64 arrays). Returns (new count, how many entries are new)."""
-    holes, movers, slots, end, fresh = table_churn(
-        removed, rows, entities, slot_of_row, entry_rows, entry_entity, count
-    )
+    holes, movers, slots, end, fresh = table_churn(removed, rows, entities, entries, count)
     for j in range(len(fields)):
         field, value = fields[j], values[j]
         for i in range(holes.shape[0]):

@@ -81,11 +81,30 @@ class Changes:
     """Whether ``spawns`` holds an entity that is no particle (a rod, a cable, a plane...)."""
     cancels: bool = False
     """Whether some queued despawn names a queued spawn (which is then dropped, not applied)."""
+    _batched: list[Any] | None = None
+
+    def batches(self) -> list[Any]:
+        """The queued spawns as :func:`batched` makes them (made once, until the spawns change
+        through :meth:`keep_spawns` or the queue is cleared)."""
+        if self._batched is None:
+            self._batched = batched(self.spawns)
+        return self._batched
+
+    def keep_spawns(self, kept: list[Any]) -> None:
+        """Replace the queued spawns by ``kept`` (those a despawn in the queue left)."""
+        self.spawns[:] = kept
+        self._batched = None
 
     def __bool__(self) -> bool:
         return bool(
             self.despawns or self.despawn_arrays or self.spawns or self.edits or self.springs
         )
+
+    def despawned_unsorted(self) -> np.ndarray:
+        """Every queued despawn, each once, in any order (no sort where the order is moot)."""
+        if self.despawns or len(self.despawn_arrays) > 1:
+            return self.despawned_ids()
+        return self.despawn_arrays[0] if self.despawn_arrays else _NONE
 
     def despawned_ids(self) -> np.ndarray:
         """Every queued despawn, sorted by id (each once: a second despawn fails when asked)."""
@@ -103,6 +122,52 @@ class Changes:
         self.marked = 0
         self.others = False
         self.cancels = False
+        self._batched = None
+
+
+_NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
+
+
+def batched(items: list[Any]) -> list[Any]:
+    """Queued spawns as batches: runs of single spawns with the same parameter types become one
+    :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
+    out: list[Any] = []
+    run: list[SingleSpawn] = []
+    kinds: set[type] = set()  # the parameter types of the run's singles
+    for item in items:
+        if isinstance(item, SingleSpawn):
+            mine = {type(p) for p in item.parameters}
+            if run and kinds != mine:
+                out.append(gather_singles(run))
+                run = []
+            kinds = mine
+            run.append(item)
+            continue
+        if run:
+            out.append(gather_singles(run))
+            run = []
+        out.append(item)
+    if run:
+        out.append(gather_singles(run))
+    return out
+
+
+def subset(batch: ParticleSpawn, keep: np.ndarray) -> ParticleSpawn:
+    """The particles ``keep`` (indices) of a queued bulk spawn."""
+    position = np.full(batch.ids.shape[0], -1, dtype=np.int64)
+    position[keep] = np.arange(keep.shape[0])
+    tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
+    for kind, (part, values) in batch.tables.items():
+        if part is None:
+            tables[kind] = (None, {k: v[keep] for k, v in values.items()})
+        else:
+            inside = position[part] >= 0
+            tables[kind] = (position[part[inside]], {k: v[inside] for k, v in values.items()})
+    names = None if batch.names is None else [batch.names[i] for i in keep.tolist()]
+    return ParticleSpawn(
+        batch.ids[keep], batch.position[keep], batch.velocity[keep], batch.mass[keep], tables,
+        names, batch.others, batch.bind,
+    )  # fmt: skip
 
 
 def merged_springs(batches: list[SpringSpawn]) -> SpringSpawn | None:

@@ -21,7 +21,7 @@ from motes.components import Force, Mass, Name, Position, Spring, Velocity
 from motes.components.base import Parameters
 from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
 from motes.ecs.bookkeeping import particle_rows
-from motes.ecs.changes import ParticleSpawn, SpringSpawn
+from motes.ecs.changes import Changes, ParticleSpawn, SpringSpawn
 from motes.ecs.handles import ColumnHandle, MassBinding, SpringBinding, TableBinding
 from motes.ecs.pages import small_pages
 from motes.ecs.particle_store import GONE, OTHER, PARTICLE, SPRING, ParticleStore
@@ -158,32 +158,40 @@ class Entities:
         if batch.bind:
             self._bind_all(batch.bind)
 
-    def churn(
-        self, despawned: np.ndarray, batch: ParticleSpawn, born: float, touched: BatchEffects
-    ) -> bool:
-        """:meth:`despawn` of ``despawned`` (unique ids, in any order; their despawn marks are
-        cleared here), then :meth:`spawn` of ``batch``, in one kernel call for the store and
-        one per table, when both are of the plain kind a churning frame makes (in bulk or one
-        at a time): particles only, with no springs, names, esper components or partial
-        tables. Otherwise returns False, having changed nothing but perhaps the capacity
-        (which the tables follow)."""
+    def churn(self, changes: Changes, born: float, touched: BatchEffects) -> bool:
+        """Apply a churning frame's queue in one pass, the one fast path of a batch: the rows of
+        the despawned particles freed and the spawned ones filled in one kernel call, and one
+        call per table, which keeps its order (see :meth:`RowTable.churn`).
+
+        It applies, and returns True, when the world has no springs, names, esper components,
+        rods or cables, and the queue holds only despawns of particles and spawns that make one
+        batch of plain particles (in bulk or one at a time: no names, esper components or
+        tables for part of the batch). Otherwise it returns False having changed nothing: the
+        world applies the queue the general way."""
         if self.springs.live or self.names or self._esper_of or self.bonds_of:
             return False
+        if changes.cancels or changes.edits or changes.springs or changes.others:
+            return False
+        batches = changes.batches()
+        if len(batches) != 1:
+            return False
+        batch = batches[0]
         if batch.names is not None or batch.others:
             return False
-        if any(subset is not None for subset, _ in batch.tables.values()):
+        if any(part is not None for part, _ in batch.tables.values()):
             return False
+        gone = changes.despawned_unsorted()
+        ids = self.store.ids
+        freed = particle_rows(gone, ids.kind, ids.index, ids.next_id)
+        if freed is None:  # an id passed over by skip_ids, never made
+            return False
+        ids.marked[gone] = 0
         store = self.store
         before, rows_before = store.capacity, store.rows
-        done = store.churn(despawned, batch.ids, batch.position, batch.velocity, batch.mass, born)
-        grew = self._follow_capacity(before)
-        touched.grew |= grew
-        if done is None:
-            return False
-        k = despawned.shape[0]
-        freed, rows = done[:k], done[k:]
-        touched.grew |= store.rows != rows_before
-        touched.mass_rows.append(done)
+        changed = store.replace(freed, batch.ids, batch.position, batch.velocity, batch.mass, born)
+        touched.grew |= self._follow_capacity(before) or store.rows != rows_before
+        touched.mass_rows.append(changed)
+        rows = changed[freed.shape[0] :]
         if self.springs.count:  # as _free(): a reused row starts with no list
             self.springs.forget_rows(freed)
         spawned = batch.tables

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from motes.ecs.bookkeeping import churn_rows, fill_rows, free_rows, kinds_of
+from motes.ecs.bookkeeping import kinds_of, replace_rows
 from motes.ecs.columns import Columns, State
 from motes.ecs.pages import small_pages
 
@@ -28,6 +28,10 @@ spawned but not yet applied (see :mod:`motes.ecs.changes`; a particle so has a k
 own, which springs may join), or passed over by :meth:`Ids.skip_to` and so still free to be
 claimed once, by a restart."""
 QUEUED = (PENDING, PENDING_PARTICLE)
+
+_NO_ROWS = np.zeros(0, dtype=np.int64)  # (nothing writes these: they have no elements)
+_NO_STATE = np.zeros((0, 3))
+_NO_MASS = np.zeros(0)
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -199,67 +203,61 @@ class ParticleStore:
 
         Holes are filled first, most recently freed first, then new rows at the end.
         """
-        n = ids.shape[0]
-        reused = min(n, self._free_count)
-        fresh = n - reused
-        if self.rows + fresh > self.capacity:
-            self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        born_column = np.asarray(born, dtype=np.float64).reshape(-1)  # (n,) or (1,) for all
-        rows: np.ndarray = fill_rows(
-            ids, position, velocity, mass, born_column, self.ids.kind, self.ids.index,
-            self.row_entity, self.position, self.velocity, self.force, self.born, self.mass,
-            self.inverse_mass, self.inverse_mass_xyz, self._free, self._free_count, self.rows,
-        )  # fmt: skip
-        self._free_count -= reused
-        self.live += n
-        self._filled(ids, reused, fresh)
-        return rows
+        return self.replace(_NO_ROWS, ids, position, velocity, mass, born)
 
     def remove(self, rows: np.ndarray) -> None:
         """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
-        count = rows.shape[0]
-        self._reserve_free(count)
-        free_rows(
-            rows, self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
-            self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
-            self._free, self._free_count,
-        )  # fmt: skip
-        self._free_count += count
-        self.live -= count
+        self._replace(rows, _NO_ROWS, _NO_STATE, _NO_STATE, _NO_MASS, _NO_MASS)
 
-    def churn(
+    def replace(
         self,
-        removed: np.ndarray,
+        freed: np.ndarray,
         ids: np.ndarray,
         position: np.ndarray,
         velocity: np.ndarray,
         mass: np.ndarray,
-        born: float,
-    ) -> np.ndarray | None:
-        """:meth:`remove` the particles ``removed`` (ids, int64 (k,), unique, in any order;
-        their despawn marks cleared), then :meth:`add` ``ids``, in one kernel call; return the
-        rows changed: the k freed, then the n filled (int64 (k + n,)). None, with nothing
-        changed but perhaps the capacity, if some id of ``removed`` is not a particle."""
-        k, n = removed.shape[0], ids.shape[0]
+        born: float | np.ndarray,
+    ) -> np.ndarray:
+        """:meth:`remove` the rows ``freed`` (int64 (k,), unique, any order), then :meth:`add`
+        the particles ``ids`` (``born``: s, one for all or (n,)), in one kernel call; return the
+        rows changed: ``freed``, then the rows given to ``ids`` (int64 (k + n,))."""
+        if isinstance(born, float):
+            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
+            column = self._born
+        else:
+            column = np.asarray(born, dtype=np.float64).reshape(-1)
+        changed, reused, fresh = self._replace(freed, ids, position, velocity, mass, column)
+        self._filled(ids, reused, fresh)
+        return changed
+
+    def _replace(
+        self,
+        freed: np.ndarray,
+        ids: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        mass: np.ndarray,
+        born: np.ndarray,
+    ) -> tuple[np.ndarray, int, int]:
+        k, n = freed.shape[0], ids.shape[0]
         self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        table = self.ids
-        self._born[0] = born  # (a birth time for all, as the kernel takes it)
-        done, changed = churn_rows(
-            removed, ids, position, velocity, mass, self._born,
-            table.kind, table.index, table.next_id, table.marked, self.row_entity,
-            self.position, self.velocity, self.force, self.born, self.mass, self.inverse_mass,
-            self.inverse_mass_xyz, self._free, self._free_count, self.rows,
-        )  # fmt: skip
-        if not done:
-            return None
+        new = (ids, position, velocity, mass, born)
+        changed: np.ndarray = replace_rows(freed, new, self._arrays(), self._free_count, self.rows)
         self._free_count += k - reused
         self.live += n - k
-        self._filled(ids, reused, fresh)
-        return changed
+        return changed, reused, fresh
+
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        """The arrays :func:`~motes.ecs.bookkeeping.replace_rows` writes, in its order."""
+        return (
+            self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
+            self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
+            self._free,
+        )  # fmt: skip
 
     def _reserve_free(self, count: int) -> None:
         """Room in the free list for ``count`` more rows."""

@@ -89,6 +89,10 @@ class RowTable:
         """The values of field ``name`` of every entry, (count, *shape): a view."""
         return self._fields[name][: self.count]
 
+    def _entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the bookkeeping kernels move: (slot_of_row, rows, entity), whole arrays."""
+        return self.slot_of_row, self._rows, self._entity
+
     def grow_rows(self, row_capacity: int) -> None:
         """Follow the store's capacity."""
         self._row_capacity = row_capacity
@@ -104,9 +108,7 @@ class RowTable:
             self._entity = _grow(self._entity, end)
             for name in self._fields:
                 self._fields[name] = _grow(self._fields[name], end)
-        slots, fresh = table_slots(
-            rows, entities, self.slot_of_row, self._rows, self._entity, self.count
-        )
+        slots, fresh = table_slots(rows, entities, self._entries(), self.count)
         if fresh:
             self.count += fresh
             self.version += 1
@@ -119,9 +121,7 @@ class RowTable:
         """Take the entries of ``rows`` out (rows without one are ignored)."""
         if self._slot_of_row is None:
             return  # no entry was ever made
-        holes, movers, end = table_remove(
-            rows, self._slot_of_row, self._rows, self._entity, self.count
-        )
+        holes, movers, end = table_remove(rows, self._entries(), self.count)
         if end == self.count:
             return
         for array in self._fields.values():
@@ -152,13 +152,13 @@ class RowTable:
             # too, for a frame's fixed cost is mostly calls. (The kernel takes the new values
             # as one tuple of C-ordered arrays: ascontiguousarray returns them as they are.)
             floats = tuple(map(np.ascontiguousarray, map(values.__getitem__, self._fields)))
+            fields = tuple(self._fields.values())
             count, fresh = table_churn_floats(
-                removed, rows, entities, self.slot_of_row, self._rows, self._entity,
-                self.count, tuple(self._fields.values()), floats,
-            )  # fmt: skip
+                removed, rows, entities, self._entries(), self.count, fields, floats
+            )
         else:
             holes, movers, slots, count, fresh = table_churn(
-                removed, rows, entities, self.slot_of_row, self._rows, self._entity, self.count
+                removed, rows, entities, self._entries(), self.count
             )
             for name, array in self._fields.items():
                 if holes.shape[0]:

@@ -31,7 +31,7 @@ from motes.components import (
     Velocity,
 )
 from motes.components.base import vector3
-from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, gather_singles, merged_springs
+from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, merged_springs, subset
 from motes.ecs.columns import Columns, State
 from motes.ecs.compose import Composing
 from motes.ecs.contracts import Integrator
@@ -535,18 +535,9 @@ class World(Composing):
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
         changes, entities = self._changes, self._entities
-        batches = None  # the spawns as batches, made once (nothing below changes them then)
-        if not (changes.cancels or changes.edits or changes.springs or changes.others):
-            batches = _batches(changes.spawns)
-            if len(batches) == 1:  # a churning frame's: particles out, particles in, no more
-                out = changes.despawn_arrays
-                if changes.despawns or len(out) > 1:
-                    gone = changes.despawned_ids()
-                else:
-                    gone = out[0] if out else _NONE
-                if entities.churn(gone, batches[0], self.time, touched):
-                    self._applied(touched)
-                    return
+        if entities.churn(changes, self.time, touched):  # particles out, particles in, no more
+            self._applied(touched)
+            return
         despawned = changes.despawned_ids()
         entities.store.ids.marked[despawned] = 0
         if changes.cancels:
@@ -558,7 +549,7 @@ class World(Composing):
         if changes.springs:
             self._drop_springs_to(despawned)
         self._drop_bonds_to(despawned)
-        for batch in _batches(changes.spawns) if batches is None else batches:
+        for batch in changes.batches():
             if isinstance(batch, ParticleSpawn):
                 entities.spawn(batch, self.time, touched)
             else:
@@ -603,10 +594,10 @@ class World(Composing):
                     kept.append(item)
             elif isinstance(item, ParticleSpawn):
                 keep = ~np.isin(item.ids, ids)
-                kept.append(_subset(item, np.flatnonzero(keep)))
+                kept.append(subset(item, np.flatnonzero(keep)))
             elif item[0] not in gone:
                 kept.append(item)
-        self._changes.spawns[:] = kept
+        self._changes.keep_spawns(kept)
         for springs in self._changes.springs:
             keep = ~np.isin(springs.ids, ids)
             springs.ids, springs.a, springs.b = springs.ids[keep], springs.a[keep], springs.b[keep]
@@ -641,7 +632,7 @@ class World(Composing):
                 self._entities.store.ids.kind[item[0]] = GONE
                 continue
             kept.append(item)
-        spawns[:] = kept
+        self._changes.keep_spawns(kept)
 
     def _compact_now(self) -> None:
         self._version += 1
@@ -735,51 +726,6 @@ class World(Composing):
             self._base[rows] = constant[0].constant_force(rows)
         for model in constant[1:]:
             self._base[rows] += model.constant_force(rows)
-
-
-_NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
-
-
-def _batches(items: list[Any]) -> list[Any]:
-    """Queued spawns as batches: runs of single spawns with the same parameter types become one
-    :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
-    out: list[Any] = []
-    run: list[SingleSpawn] = []
-    kinds: set[type] = set()  # the parameter types of the run's singles
-    for item in items:
-        if isinstance(item, SingleSpawn):
-            mine = {type(p) for p in item.parameters}
-            if run and kinds != mine:
-                out.append(gather_singles(run))
-                run = []
-            kinds = mine
-            run.append(item)
-            continue
-        if run:
-            out.append(gather_singles(run))
-            run = []
-        out.append(item)
-    if run:
-        out.append(gather_singles(run))
-    return out
-
-
-def _subset(batch: ParticleSpawn, keep: np.ndarray) -> ParticleSpawn:
-    """The particles ``keep`` (indices) of a queued bulk spawn."""
-    position = np.full(batch.ids.shape[0], -1, dtype=np.int64)
-    position[keep] = np.arange(keep.shape[0])
-    tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
-    for kind, (subset, values) in batch.tables.items():
-        if subset is None:
-            tables[kind] = (None, {k: v[keep] for k, v in values.items()})
-        else:
-            inside = position[subset] >= 0
-            tables[kind] = (position[subset[inside]], {k: v[inside] for k, v in values.items()})
-    names = None if batch.names is None else [batch.names[i] for i in keep.tolist()]
-    return ParticleSpawn(
-        batch.ids[keep], batch.position[keep], batch.velocity[keep], batch.mass[keep], tables,
-        names, batch.others, batch.bind,
-    )  # fmt: skip
 
 
 def _forget_esper_world(name: str) -> None:

@@ -1,7 +1,7 @@
 """The compiled bookkeeping of a churning frame against the step-by-step calls it replaces.
 
-A batch of despawns then spawns applied in one call (``ParticleStore.churn``, ``RowTable.churn``)
-must leave the store exactly as ``remove`` then ``add`` do, and each table with the same entries
+A batch of despawns then spawns applied in one call (``ParticleStore.replace``,
+``RowTable.churn``) must leave the store exactly as ``remove`` then ``add`` do, and each table with the same entries
 (row, entity, values) as ``remove`` then ``put``, its slots consistent, and a refilled row in the
 slot its old entry had (so a churning table keeps its order).
 """
@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 from motes.components import Anchor, Drag
+from motes.ecs.changes import Changes, ParticleSpawn
+from motes.ecs.entities import BatchEffects, Entities
 from motes.ecs.particle_store import PARTICLE, PENDING_PARTICLE, ParticleStore
 from motes.ecs.tables import RowTable
 
@@ -41,7 +43,7 @@ def entries(table: RowTable) -> dict[int, tuple]:
 
 
 @pytest.mark.parametrize("seed", range(12))
-def test_a_store_churn_is_remove_then_add(seed):
+def test_a_store_replace_is_remove_then_add(seed):
     rng = np.random.default_rng(seed)
     one, _ = filled_store(np.random.default_rng(seed), 50)
     two, _ = filled_store(np.random.default_rng(seed), 50)
@@ -53,15 +55,14 @@ def test_a_store_churn_is_remove_then_add(seed):
         two.ids.allocate(n, PENDING_PARTICLE)
         position, velocity = rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3))
         mass = rng.uniform(0.5, 2.0, n)
-        one.ids.marked[gone] = 1  # as despawn_many leaves them
-        changed = one.churn(rng.permutation(gone), new, position, velocity, mass, 0.5 * frame)
+        freed = one.ids.index[rng.permutation(gone)]  # in any order
+        changed = one.replace(freed, new, position, velocity, mass, 0.5 * frame)
         before = two.ids.index[gone]
         two.remove(before)
-        assert np.array_equal(np.sort(changed[: gone.size]), np.sort(before))
+        assert np.array_equal(changed[: gone.size], freed)
         assert np.array_equal(
             changed[gone.size :], two.add(new, position, velocity, mass, 0.5 * frame)
         )
-        assert not one.ids.marked.any()
         for name in STORE_COLUMNS:
             assert np.array_equal(getattr(one, name), getattr(two, name), equal_nan=True), name
         for name in ("rows", "live", "capacity", "ordered", "_free_count", "mass_version"):
@@ -70,15 +71,25 @@ def test_a_store_churn_is_remove_then_add(seed):
         assert np.array_equal(one.ids.index, two.ids.index)
 
 
-def test_a_store_churn_of_an_id_that_is_no_particle_changes_nothing():
-    store, ids = filled_store(np.random.default_rng(1), 10)
+def test_a_churning_queue_that_despawns_an_id_that_is_no_particle_changes_nothing():
+    """Entities.churn, the one fast path, leaves such a queue (an id passed over by skip_ids,
+    never made) to the general way, having changed nothing."""
+    entities = Entities()
+    ids = entities.store.ids.allocate(10, PENDING_PARTICLE)
+    entities.spawn(ParticleSpawn(ids, np.ones((10, 3)), np.ones((10, 3)), np.ones(10)), 0.0,
+                   BatchEffects())  # fmt: skip
+    skipped = entities.store.ids.next_id
+    entities.store.ids.skip_to(skipped + 1)
+    new = entities.store.ids.allocate(2, PENDING_PARTICLE)
+    changes = Changes(despawn_arrays=[np.array([ids[0], skipped])])
+    changes.spawns.append(ParticleSpawn(new, np.zeros((2, 3)), np.zeros((2, 3)), np.ones(2)))
+    store = entities.store
     kept = {name: getattr(store, name).copy() for name in STORE_COLUMNS}
-    new = store.ids.allocate(2, PENDING_PARTICLE)
-    z = np.zeros((2, 3))
-    assert store.churn(np.array([ids[0], new[0]]), new, z, z, np.ones(2), 0.0) is None
+    touched = BatchEffects()
+    assert not entities.churn(changes, 0.0, touched)
     for name in STORE_COLUMNS:
         assert np.array_equal(getattr(store, name), kept[name]), name
-    assert store.ids.kind[ids[0]] == PARTICLE and store.live == 10
+    assert store.ids.kind[ids[0]] == PARTICLE and store.live == 10 and touched == BatchEffects()
 
 
 @pytest.mark.parametrize("kind", [Drag, Anchor])  # all-float fields in the kernel, and not
