@@ -17,8 +17,8 @@ from motes.ecs.registry import register_system
 from motes.systems.forces.base import PerParticleModel
 from motes.systems.forces.hooke import (
     accumulate_anchors,
+    anchor_energy,
     differential_anchors,
-    link_energy,
 )
 
 
@@ -31,7 +31,7 @@ class Anchors(PerParticleModel):
     has_differential = True
 
     def _arrays(self) -> tuple[np.ndarray, ...]:
-        """rows, point (K, 3) m, stiffness N/m, rest length m, bungee: the table's views."""
+        """The table's views as the kernels take them (``anchors``: :mod:`~.hooke`)."""
         t = self.table
         return (
             t.rows,
@@ -46,10 +46,10 @@ class Anchors(PerParticleModel):
         return Segments(t.rows, None, t.field("point"), t.field("rest_length"))
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        accumulate_anchors(position, *self._arrays(), force)
+        accumulate_anchors(position, self._arrays(), force)
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
-        differential_anchors(position, *self._arrays(), dx, out)
+        differential_anchors(position, self._arrays(), dx, out)
 
     def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
         # An anchor adds only a diagonal block of norm k: omega^2 = k w for a lone anchor.
@@ -57,10 +57,7 @@ class Anchors(PerParticleModel):
         return np.bincount(rows, stiffness * inverse_mass[rows], minlength=inverse_mass.shape[0])
 
     def potential_energy(self, position: np.ndarray) -> float:
-        rows, point, stiffness, rest, bungee = self._arrays()
-        fixed = np.full(rows.shape[0], -1, dtype=np.int64)
-        alive = np.ones(rows.shape[0], dtype=np.bool_)
-        return float(link_energy(position, rows, fixed, point, stiffness, rest, bungee, alive))
+        return float(anchor_energy(position, self._arrays()))
 
     def stiffest(self) -> tuple[float, str] | None:
         rows, stiffness = self.table.rows, self.table.field("stiffness")

@@ -11,8 +11,6 @@ The differential is df_z/dz = -rho V g / (2 s) strictly inside the partial zone 
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numba import njit
 
@@ -23,12 +21,13 @@ from motes.systems.forces.base import PerParticleModel
 
 
 @njit(cache=True, nogil=True)
-def accumulate_buoyancy(position, rows, surface, half_height, volume, density, g, force):
+def accumulate_buoyancy(position, buoys, g, force):
     """force[row, 2] += rho V g q for each buoyant row, q = clip((h + s - z) / (2 s), 0, 1).
 
-    ``surface`` h (m), ``half_height`` s (m), ``volume`` V (m^3), ``density`` rho (kg/m^3), each
-    (B,); ``g`` = |gravity| (m/s^2).
+    ``buoys``: (rows int64, surface h m, half_height s m, volume V m^3, density rho kg/m^3),
+    each (B,); ``g`` = |gravity| (m/s^2).
     """
+    rows, surface, half_height, volume, density = buoys
     for b in range(rows.shape[0]):
         i = np.uint64(rows[b])
         q = (surface[b] + half_height[b] - position[i, 2]) / (2.0 * half_height[b])
@@ -36,8 +35,9 @@ def accumulate_buoyancy(position, rows, surface, half_height, volume, density, g
 
 
 @njit(cache=True, nogil=True)
-def differential_buoyancy(position, rows, surface, half_height, volume, density, g, dx, out):
+def differential_buoyancy(position, buoys, g, dx, out):
     """Add (df/dx) dx into ``out`` (float64 (N, 3), N): only z depends on z, only while partial."""
+    rows, surface, half_height, volume, density = buoys
     for b in range(rows.shape[0]):
         i = np.uint64(rows[b])
         s = half_height[b]
@@ -58,13 +58,11 @@ class BuoyancyForce(PerParticleModel):
         super().__init__(world)
         self.g = float(np.linalg.norm(world.gravity))
 
-    def _arrays(self) -> tuple[Any, ...]:
-        """rows, surface h, half-height s, volume V, density rho (the table's views), g."""
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        """The table's views as the kernels take them (``buoys``)."""
         t = self.table
-        return (
-            t.rows, t.field("liquid_height"), t.field("max_depth"), t.field("volume"),
-            t.field("liquid_density"), self.g,
-        )  # fmt: skip
+        fields = ("liquid_height", "max_depth", "volume", "liquid_density")
+        return (t.rows, *map(t.field, fields))
 
     def full_force(self) -> np.ndarray:
         """Force when fully submerged, N, (B,): the weight of the displaced liquid, rho V g."""
@@ -72,10 +70,10 @@ class BuoyancyForce(PerParticleModel):
         return t.field("liquid_density") * t.field("volume") * self.g
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        accumulate_buoyancy(position, *self._arrays(), force)
+        accumulate_buoyancy(position, self._arrays(), self.g, force)
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
-        differential_buoyancy(position, *self._arrays(), dx, out)
+        differential_buoyancy(position, self._arrays(), self.g, dx, out)
 
     def heave_omega2(self) -> np.ndarray:
         """In the partial zone df_z/dz = -rho V g / (2 s): each buoy's heave omega^2, (B,)."""

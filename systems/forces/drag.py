@@ -15,7 +15,7 @@ def accumulate_drag(velocity, rows, k1, k2, force):
     """force[rows[i]] -= (k1[i] + k2[i] |v|) v for each drag entry; ``velocity`` and ``force``
     float64 (N, 3), ``rows`` int64 (K,), ``k1`` N s/m and ``k2`` N s^2/m^2 (K,)."""
     for i in range(rows.shape[0]):
-        r = np.uint64(rows[i])  # unsigned: no wraparound check (see links.add_springs)
+        r = np.uint64(rows[i])  # unsigned: no wraparound check (see hooke.accumulate_springs)
         vx, vy, vz = velocity[r, 0], velocity[r, 1], velocity[r, 2]
         scale = k1[i] + k2[i] * np.sqrt(vx * vx + vy * vy + vz * vz)
         force[r, 0] -= scale * vx

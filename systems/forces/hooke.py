@@ -1,4 +1,4 @@
-"""The kernels of Hooke links: springs between two particles, anchored springs to a point.
+"""The kernels of Hooke springs: springs between two particles, anchored springs to a point.
 
 Springs: f_a = -k (L - l) u, f_b = -f_a; anchors: the same law with d = p - point.
 
@@ -18,7 +18,13 @@ one of rest length l > 0 contributes nothing (its direction, like its force, is 
 Springs are summed in the order of their arrays; :mod:`motes.systems.forces.springs` chooses it
 (entity-id order, or the row halves that two threads can share without changing a bit).
 
-All the link kernels live in this one module because numba's disk cache does not notice a change
+The kernels take a table's arrays as one tuple: ``springs`` is (a, b, stiffness, rest_length,
+bungee, alive), each (S,): the ends' particle rows (int64), N/m, m, and two bools;
+``anchors`` is (rows, point, stiffness, rest_length, bungee): the particle rows (int64 (A,)),
+the fixed points (float64 (A, 3), m), then as for springs. (Plain tuples: numba types them at a
+call as fast as loose arrays, named tuples several times slower.)
+
+All the Hooke kernels live in this one module because numba's disk cache does not notice a change
 to a jitted callee in another module: kept together, editing this file recompiles every kernel
 that calls :func:`hooke_scale` or :func:`spring_jacobian_apply`.
 """
@@ -31,7 +37,7 @@ from numba import njit, prange
 
 @njit(cache=True, nogil=True, inline="always")
 def hooke_scale(dx, dy, dz, stiffness, rest_length, bungee):
-    """(-k (L - l) / L, True) for a link of separation d = (dx, dy, dz) m: the force on its first
+    """(-k (L - l) / L, True) for a spring of separation d = (dx, dy, dz) m: the force on its first
     end is that scale times d (N). (0, False) when it exerts nothing: L = 0 (the direction is
     undefined) or a slack bungee."""
     length = np.sqrt(dx * dx + dy * dy + dz * dz)
@@ -42,12 +48,10 @@ def hooke_scale(dx, dy, dz, stiffness, rest_length, bungee):
 
 
 @njit(cache=True, nogil=True)
-def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, alive, force):
-    """Add every live spring's force into ``force`` (float64 (N, 3), N), in slot order.
-
-    ``end_a``/``end_b``: int64 (S,) particle rows; ``stiffness`` N/m, ``rest_length`` m,
-    ``bungee`` and ``alive`` (S,). Each particle gets its springs' terms in slot (= id) order.
-    """
+def accumulate_springs(position, springs, force):
+    """Add every live spring's force into ``force`` (float64 (N, 3), N), in slot order: each
+    particle gets its springs' terms in slot (= id) order."""
+    end_a, end_b, stiffness, rest_length, bungee, alive = springs
     # Unsigned indices spare numba's negative-index wraparound on every access; with it, the
     # loop spilled registers to the stack and ran markedly slower (docs/speed.md).
     for s in range(np.uint64(0), np.uint64(end_a.shape[0])):
@@ -70,8 +74,9 @@ def accumulate_springs(position, end_a, end_b, stiffness, rest_length, bungee, a
 
 
 @njit(cache=True, nogil=True, inline="always")
-def spring_term(position, end_a, end_b, stiffness, rest_length, bungee, alive, s, terms, pulls):
+def spring_term(position, springs, s, terms, pulls):
     """Spring ``s``'s force on its end a, N, into ``terms[s]``; ``pulls[s]``: whether it acts."""
+    end_a, end_b, stiffness, rest_length, bungee, alive = springs
     pulls[s] = False
     if not alive[s]:
         return
@@ -89,10 +94,10 @@ def spring_term(position, end_a, end_b, stiffness, rest_length, bungee, alive, s
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def spring_terms(position, end_a, end_b, stiffness, rest_length, bungee, alive, terms, pulls):
+def spring_terms(position, springs, terms, pulls):
     """Every spring's term (see :func:`spring_term`), the springs shared among the threads."""
-    for s in prange(end_a.shape[0]):
-        spring_term(position, end_a, end_b, stiffness, rest_length, bungee, alive, s, terms, pulls)
+    for s in prange(springs[0].shape[0]):
+        spring_term(position, springs, s, terms, pulls)
 
 
 @njit(cache=True, nogil=True, parallel=True)
@@ -127,10 +132,11 @@ def gather_spring_terms(head, nxt, terms, pulls, force):
 
 
 @njit(cache=True, nogil=True)
-def accumulate_anchors(position, rows, point, stiffness, rest_length, bungee, force):
-    """Add each anchor's force into ``force`` (float64 (N, 3)); ``point`` is (A, 3), m."""
+def accumulate_anchors(position, anchors, force):
+    """Add each anchor's force into ``force`` (float64 (N, 3), N)."""
+    rows, point, stiffness, rest_length, bungee = anchors
     for s in range(rows.shape[0]):
-        i = np.uint64(rows[s])  # unsigned: no wraparound check (see add_springs)
+        i = np.uint64(rows[s])  # unsigned: no wraparound check (see accumulate_springs)
         dx = position[i, 0] - point[s, 0]
         dy = position[i, 1] - point[s, 1]
         dz = position[i, 2] - point[s, 2]
@@ -175,15 +181,16 @@ def spring_jacobian_apply(dx, dy, dz, stiffness, rest_length, bungee, ex, ey, ez
 
 
 @njit(cache=True, nogil=True)
-def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee, alive, dx, out):
+def differential_springs(position, springs, dx, out):
     """Add (df/dx) dx of every live spring into ``out`` (float64 (N, 3), N); ``dx`` (N, 3), m.
 
     Serial, springs in entity-id order, for a reproducible sum.
     """
+    end_a, end_b, stiffness, rest_length, bungee, alive = springs
     for s in range(end_a.shape[0]):
         if not alive[s]:
             continue
-        i = np.uint64(end_a[s])  # unsigned: no wraparound check (see add_springs)
+        i = np.uint64(end_a[s])  # unsigned: no wraparound check (see accumulate_springs)
         j = np.uint64(end_b[s])
         fx, fy, fz = spring_jacobian_apply(
             position[i, 0] - position[j, 0],
@@ -205,11 +212,9 @@ def differential_springs(position, end_a, end_b, stiffness, rest_length, bungee,
 
 
 @njit(cache=True, nogil=True)
-def differential_anchors(position, rows, point, stiffness, rest_length, bungee, dx, out):
-    """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m.
-
-    ``rows`` (A,) and ``point`` (A, 3) m as in :func:`accumulate_anchors`.
-    """
+def differential_anchors(position, anchors, dx, out):
+    """Add (df/dx) dx of every anchor into ``out`` (float64 (N, 3), N); ``dx`` is (N, 3), m."""
+    rows, point, stiffness, rest_length, bungee = anchors
     for s in range(rows.shape[0]):
         i = np.uint64(rows[s])
         fx, fy, fz = spring_jacobian_apply(
@@ -229,18 +234,35 @@ def differential_anchors(position, rows, point, stiffness, rest_length, bungee, 
 
 
 @njit(cache=True, nogil=True)
-def link_energy(position, end_a, end_b, point, stiffness, rest_length, bungee, alive):
-    """Elastic energy sum k (L - l)^2 / 2, J, of the live links from ``end_a`` rows to ``end_b``
-    rows, or to the fixed ``point`` rows (A, 3) where ``end_b`` is negative (anchors)."""
+def spring_energy(position, springs):
+    """Elastic energy sum k (L - l)^2 / 2, J, of the live springs (a slack bungee: none)."""
+    end_a, end_b, stiffness, rest_length, bungee, alive = springs
     energy = 0.0
     for s in range(end_a.shape[0]):
         if not alive[s]:
             continue
         i = end_a[s]
         j = end_b[s]
-        dx = position[i, 0] - (position[j, 0] if j >= 0 else point[s, 0])
-        dy = position[i, 1] - (position[j, 1] if j >= 0 else point[s, 1])
-        dz = position[i, 2] - (position[j, 2] if j >= 0 else point[s, 2])
+        dx = position[i, 0] - position[j, 0]
+        dy = position[i, 1] - position[j, 1]
+        dz = position[i, 2] - position[j, 2]
+        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
+        if bungee[s] and stretch < 0.0:
+            continue
+        energy += 0.5 * stiffness[s] * stretch * stretch
+    return energy
+
+
+@njit(cache=True, nogil=True)
+def anchor_energy(position, anchors):
+    """Elastic energy, J, of the anchors, as :func:`spring_energy`."""
+    rows, point, stiffness, rest_length, bungee = anchors
+    energy = 0.0
+    for s in range(rows.shape[0]):
+        i = rows[s]
+        dx = position[i, 0] - point[s, 0]
+        dy = position[i, 1] - point[s, 1]
+        dz = position[i, 2] - point[s, 2]
         stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
         if bungee[s] and stretch < 0.0:
             continue

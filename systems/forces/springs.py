@@ -22,7 +22,7 @@ from motes.systems.forces.hooke import (
     accumulate_springs,
     differential_springs,
     gather_spring_terms,
-    link_energy,
+    spring_energy,
     spring_terms,
 )
 
@@ -50,10 +50,9 @@ class Springs(ForceModel):
         """Set by the force evaluator when halves may run on two threads (motes.ecs.parallel)."""
 
     def _arrays(self) -> tuple[np.ndarray, ...]:
+        """The table's views as the kernels take them (``springs``: :mod:`~.hooke`)."""
         t = self.table
-        return (
-            t.a, t.b, t.field("stiffness"), t.field("rest_length"), t.field("bungee"), t.alive,
-        )  # fmt: skip
+        return t.a, t.b, t.field("stiffness"), t.field("rest_length"), t.field("bungee"), t.alive
 
     @property
     def splits_rows(self) -> bool:
@@ -64,21 +63,22 @@ class Springs(ForceModel):
         """Load both ways' kernels now, not in the step where the governor first switches."""
         empty, none = np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
         flags = np.zeros(0, dtype=np.bool_)
-        accumulate_springs(empty, none, none, np.zeros(0), np.zeros(0), flags, flags, empty)
-        spring_terms(empty, none, none, np.zeros(0), np.zeros(0), flags, flags, empty, flags)
+        springs = (none, none, np.zeros(0), np.zeros(0), flags, flags)
+        accumulate_springs(empty, springs, empty)
+        spring_terms(empty, springs, empty, flags)
         gather_spring_terms(none, none, empty, flags, empty)
 
     def accumulate(self, position: np.ndarray, velocity: np.ndarray, force: np.ndarray) -> None:
-        arrays = self._arrays()
+        springs = self._arrays()
         if self.governor is None or not self.governor.threads or not self.splits_rows:
-            accumulate_springs(position, *arrays, force)
+            accumulate_springs(position, springs, force)
             return
         count = self.table.count
         if self.terms.shape[0] < count:
             self.terms = np.zeros((2 * count, 3))
             self.pulls = np.zeros(2 * count, dtype=np.bool_)
         terms, pulls = self.terms[:count], self.pulls[:count]
-        spring_terms(position, *arrays, terms, pulls)
+        spring_terms(position, springs, terms, pulls)
         rows = force.shape[0]
         gather_spring_terms(self.table.head[:rows], self.table.next, terms, pulls, force)
 
@@ -88,7 +88,7 @@ class Springs(ForceModel):
         return Segments(t.a[alive], t.b[alive], None, t.field("rest_length")[alive])
 
     def add_differential(self, position: np.ndarray, dx: np.ndarray, out: np.ndarray) -> None:
-        differential_springs(position, *self._arrays(), dx, out)
+        differential_springs(position, self._arrays(), dx, out)
 
     def gershgorin_rows(self, inverse_mass: np.ndarray) -> np.ndarray | None:
         # A spring's 3x3 blocks have norm k near its rest length (k u u^T, plus k c (I - u u^T)
@@ -102,8 +102,7 @@ class Springs(ForceModel):
         return rows + np.bincount(b, stiffness * w_b + coupling, minlength=n)
 
     def potential_energy(self, position: np.ndarray) -> float:
-        a, b, stiffness, rest, bungee, alive = self._arrays()
-        return float(link_energy(position, a, b, np.zeros((0, 3)), stiffness, rest, bungee, alive))
+        return float(spring_energy(position, self._arrays()))
 
     def stiffest(self) -> tuple[float, str] | None:
         # Two free masses on a spring oscillate at omega^2 = k / mu = k (1/m_a + 1/m_b).

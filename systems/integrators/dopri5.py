@@ -110,14 +110,17 @@ EXPONENT = 0.2
 
 
 @njit(cache=True, nogil=True)
-def stage_state(
-    position, velocity, inverse_mass_xyz, stage_velocity, stage_force, a, stage, h, out_p, out_v
-):
+def stage_state(start, slopes, a, stage, h, out):
     """The state of ``stage``: out = y0 + h sum_{j < stage} a[stage, j] k_j.
 
-    k_j = (stage_velocity[j], stage_force[j] / m); ``stage_velocity`` and ``stage_force`` are
-    (7, N, 3), m/s and N; ``a`` the (7, 7) tableau; ``h`` s.
+    ``start`` y0 and ``out``: (positions m, velocities m/s), float64 (N, 3) each. ``slopes``:
+    (stage_velocity, stage_force, inverse_mass_xyz), k_j = (stage_velocity[j],
+    stage_force[j] / m): (7, N, 3) m/s, (7, N, 3) N and (N, 3) 1/kg. ``a`` the (7, 7) tableau;
+    ``h`` s.
     """
+    position, velocity = start
+    stage_velocity, stage_force, inverse_mass_xyz = slopes
+    out_p, out_v = out
     size = 3 * position.shape[0]
     p, v, w = position.reshape(size), velocity.reshape(size), inverse_mass_xyz.reshape(size)
     k_p, k_f = stage_velocity.reshape(STAGES, size), stage_force.reshape(STAGES, size)
@@ -133,9 +136,13 @@ def stage_state(
 
 
 @njit(cache=True, nogil=True)
-def error_norm(p0, v0, p1, v1, inverse_mass_xyz, stage_velocity, stage_force, e, h, tolerance):
+def error_norm(start, end, slopes, e, h, tolerance):
     """max_i |h sum_j e_j k_j,i| / (tol + tol max(|y0_i|, |y1_i|)) over every component i of
-    positions and velocities; inf if any is NaN (a diverged substep is never accepted)."""
+    positions and velocities; inf if any is NaN (a diverged substep is never accepted).
+    ``start`` y0 and ``end`` y1: (positions, velocities); ``slopes`` as :func:`stage_state`'s."""
+    p0, v0 = start
+    p1, v1 = end
+    stage_velocity, stage_force, inverse_mass_xyz = slopes
     size = 3 * p0.shape[0]
     p0, v0, p1, v1 = p0.reshape(size), v0.reshape(size), p1.reshape(size), v1.reshape(size)
     w = inverse_mass_xyz.reshape(size)
@@ -254,14 +261,15 @@ class DormandPrince5(Integrator):
         fixed = math.isinf(self.tolerance) or not math.isfinite(dt)
         done, h, growth = 0.0, dt, FACTOR_MAX
         v0, p1, v1, f1 = velocities[0], self.end_position, velocities[6], forces_of[6]
+        start, end, slopes = (p0, v0), (p1, v1), (k_p, k_f, w)
         while True:
             remaining = dt - done
             pieces = 1 if fixed else math.ceil(remaining / h)  # both have the sign of dt
             h = remaining / pieces
             for stage, probe in enumerate(self.probes, start=1):
-                stage_state(p0, v0, w, k_p, k_f, A, stage, h, probe.position, probe.velocity)
+                stage_state(start, slopes, A, stage, h, (probe.position, probe.velocity))
                 forces(probe, forces_of[stage])
-            err = 0.0 if fixed else error_norm(p0, v0, p1, v1, w, k_p, k_f, E, h, self.tolerance)
+            err = 0.0 if fixed else error_norm(start, end, slopes, E, h, self.tolerance)
             if err <= 1.0 or abs(h) <= smallest:
                 self.substeps += 1
                 self.converged &= err <= 1.0

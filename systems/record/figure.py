@@ -49,6 +49,13 @@ class SegmentSet:
     def count(self) -> int:
         return int(self.start.shape[0])
 
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """What :func:`~motes.systems.record.kernels.draw_segments` takes, in its order."""
+        return (
+            self.start, self.end, self.point, self.rest, self.inverse_rest, self.stiffness,
+            self.bungee,
+        )  # fmt: skip
+
     @classmethod
     def joined(cls, parts: list[tuple[Segments, np.ndarray, np.ndarray]]) -> SegmentSet:
         """One set of several models' segments, each with its stiffness and bungee flags."""

@@ -1,6 +1,6 @@
 """The recorder's compiled pass over one frame: gather, strain colour and energy at once.
 
-One pass over the particles and one over the links, writing straight into the chunk buffers the
+One pass over the particles and one over the segments, writing straight into the chunk buffers the
 frame is logged from, makes no temporary array: numpy's fancy indexing and ``linalg.norm`` would
 make several (S, 3) arrays a frame. The kernels release the GIL, so the simulation thread runs
 on while the recorder's worker draws.
@@ -13,19 +13,20 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def draw_links(position, start, end, point, rest, inverse_rest, stiffness, bungee, per_full,
-               pairs, colours):  # fmt: skip
-    """Segments, colours and elastic energy of links from ``start`` rows to ``end`` rows, or to
-    the fixed ``point`` (L, 3) where ``end`` is negative (anchors).
+def draw_segments(position, segments, per_full, pairs, colours):
+    """Segments, colours and elastic energy of the ``segments``: (start, end, point, rest,
+    inverse_rest, stiffness, bungee), from ``start`` rows to ``end`` rows (int64 (L,)), or to
+    the fixed ``point`` (float64 (L, 3), m) where ``end`` is negative (anchors).
 
     ``position``: float64 (rows, 3), m. ``rest``: float64 (L,), m, and ``inverse_rest`` its
-    inverse (1/m, from at least 1e-9 m); ``stiffness``: float64 (L,), N/m (0 for links whose
+    inverse (1/m, from at least 1e-9 m); ``stiffness``: float64 (L,), N/m (0 for segments whose
     model is not a Hooke spring: drawn, no energy); ``bungee``: bool (L,); ``per_full``: 1 over
     the strain drawn in full colour. Writes ``pairs`` (float32 (L, 2, 3), m) and ``colours``
     (uint32 RGBA (L,)): grey at rest, towards red stretched and blue compressed, full from
     that strain on. Returns the energy sum k (|d| - l)^2 / 2 (J), a bungee counting only while
     stretched, as the force models do.
     """
+    start, end, point, rest, inverse_rest, stiffness, bungee = segments
     energy = 0.0
     for s in range(start.shape[0]):
         i = start[s]

@@ -34,7 +34,7 @@ from motes.systems.record.columns import (
 )
 from motes.systems.record.contacts import ContactFrame
 from motes.systems.record.figure import SegmentSet
-from motes.systems.record.kernels import draw_links, draw_particles
+from motes.systems.record.kernels import draw_particles, draw_segments
 from motes.systems.record.snapshot import Snapshot
 
 CHUNK_FRAMES = 256
@@ -125,8 +125,8 @@ class FrameWriter:
             ids = any_value(layout.IDS_FIELD)
             row = self.chunk.row(layout.IDS, frame, ns, {ids: (INTEGERS, count, expect)})
             row[ids][:] = live.ids
-        potential += self._links(layout.SPRINGS, figure.springs, position, frame, ns)
-        potential += self._links(layout.ANCHOR_SPRINGS, figure.anchors, position, frame, ns)
+        potential += self._segments(layout.SPRINGS, figure.springs, position, frame, ns)
+        potential += self._segments(layout.ANCHOR_SPRINGS, figure.anchors, position, frame, ns)
         potential += snapshot.other_energy
         if "energy" in self.layers:
             self._energies(frame, ns, kinetic, potential)
@@ -151,11 +151,11 @@ class FrameWriter:
                 row = self.chunk.row(path, frame, ns, {SCALARS: (FLOATS, 1, CHUNK_FRAMES)})
                 row[SCALARS][0] = value
 
-    def _links(
-        self, path: str, links: SegmentSet, position: np.ndarray, frame: int, ns: int
+    def _segments(
+        self, path: str, segments: SegmentSet, position: np.ndarray, frame: int, ns: int
     ) -> float:
-        """Draw ``links`` into the chunk (if springs are recorded); their energy, J."""
-        count = links.count
+        """Draw ``segments`` into the chunk (if springs are recorded); their energy, J."""
+        count = segments.count
         if not count:
             return 0.0
         if "springs" in self.layers:
@@ -170,12 +170,8 @@ class FrameWriter:
         else:
             pairs = self.scratch("pairs", (count, 2, 3), np.float32)
             colours = self.scratch("colours", (count,), np.uint32)
-        return float(
-            draw_links(
-                position, links.start, links.end, links.point, links.rest, links.inverse_rest,
-                links.stiffness, links.bungee, 1.0 / self.strain.full, pairs, colours,
-            )
-        )  # fmt: skip
+        per_full = 1.0 / self.strain.full
+        return float(draw_segments(position, segments.arrays(), per_full, pairs, colours))
 
     def _state(self, snapshot: Snapshot, ns: int) -> None:
         exact = snapshot.exact()

@@ -128,7 +128,7 @@ def test_buoyancy_kernel_is_continuous_at_surface_and_full_depth():
         for dz in (-eps, 0.0, eps):
             force = np.zeros((1, 3))
             position = np.array([[0.0, 0.0, z + dz]])
-            accumulate_buoyancy(position, np.array([0]), h, s, full, np.ones(1), 1.0, force)
+            accumulate_buoyancy(position, (np.array([0]), h, s, full, np.ones(1)), 1.0, force)
             assert force[0, 2] == pytest.approx(full[0] * q, abs=1e-10)
             assert force[0, :2].tolist() == [0.0, 0.0]
 

@@ -192,12 +192,12 @@ def test_two_pass_spring_sum_matches_the_serial_loop_bit_for_bit_with_holes():
     p = columns.state.position + np.random.default_rng(4).normal(
         0.0, 0.05, columns.state.position.shape
     )
-    arrays = (links.a, links.b, links.field("stiffness"), links.field("rest_length"),
-              links.field("bungee"), links.alive)  # fmt: skip
+    springs = (links.a, links.b, links.field("stiffness"), links.field("rest_length"),
+               links.field("bungee"), links.alive)  # fmt: skip
     serial, gathered = np.ones_like(p), np.ones_like(p)
-    accumulate_springs(p, *arrays, serial)
+    accumulate_springs(p, springs, serial)
     terms, pulls = np.zeros((links.count, 3)), np.zeros(links.count, dtype=np.bool_)
-    spring_terms(p, *arrays, terms, pulls)
+    spring_terms(p, springs, terms, pulls)
     gather_spring_terms(links.head[: p.shape[0]], links.next, terms, pulls, gathered)
     assert np.array_equal(serial, gathered) and not np.array_equal(serial, np.ones_like(p))
 

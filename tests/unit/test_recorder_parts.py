@@ -15,7 +15,7 @@ from motes.scene.builtin import scene_path
 from motes.scene.schema import load_scene
 from motes.systems.record.blueprint import FIELD_OF_VIEW, MARGIN, eye
 from motes.systems.record.figure import Figure
-from motes.systems.record.kernels import draw_links, draw_particles
+from motes.systems.record.kernels import draw_particles, draw_segments
 from motes.systems.record.layers import strain_scale, strains
 from motes.systems.record.snapshot import Ring
 
@@ -26,21 +26,18 @@ def scene_world(name: str, steps: int = 0) -> World:
     return world
 
 
-def drawn_links(world: World, per_full: float = 20.0):
+def drawn_segments(world: World, per_full: float = 20.0):
     springs = Figure.of(world.view).springs
     position = world.view.columns.state.position
     pairs = np.empty((springs.count, 2, 3), np.float32)
     colours = np.empty(springs.count, np.uint32)
-    energy = draw_links(
-        position, springs.start, springs.end, springs.point, springs.rest,
-        springs.inverse_rest, springs.stiffness, springs.bungee, per_full, pairs, colours,
-    )  # fmt: skip
+    energy = draw_segments(position, springs.arrays(), per_full, pairs, colours)
     return springs, position, pairs, colours, energy
 
 
-def test_the_link_kernel_matches_numpy_and_the_spring_model():
+def test_the_segment_kernel_matches_numpy_and_the_spring_model():
     world = scene_world("cloth", steps=200)
-    springs, position, pairs, colours, energy = drawn_links(world)
+    springs, position, pairs, colours, energy = drawn_segments(world)
     assert np.array_equal(pairs[:, 0], position[springs.start].astype(np.float32))
     assert np.array_equal(pairs[:, 1], position[springs.end].astype(np.float32))
     # The same sum in the same order as the force model's: the same bits.
