@@ -1,7 +1,7 @@
 """``motes run SCENE --explain``: the systems a scene activates and what each costs per frame.
 
-The costs are measured by :meth:`motes.ecs.World.profile` on a throwaway copy of the world (built
-from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
+The costs are measured by :meth:`motes.ecs.view.View.profile` on a throwaway copy of the world
+(built from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
 reports how many substeps its steps took, on average, over the measured frames.
 """
 

@@ -2,14 +2,16 @@
 entries removed and put.
 
 Each kernel does in one call what :mod:`motes.ecs.particle_store` and :mod:`motes.ecs.tables`
-once did in a dozen or two numpy calls, so that a changing frame costs a few microseconds of
-fixed work and then what changed (a numpy call on a hundred rows costs about as much as the work
-on them). They write exactly what those numpy calls wrote, in the same order, so nothing of a
-world's layout (which row a particle gets, which slot an entry takes) and no bit of its state
-differs.
+once did in a dozen or two numpy calls, so that a changing frame's fixed work is a few calls
+and then what changed (a numpy call on a hundred rows costs about as much as the work on them;
+docs/speed.md has the figures). They write exactly what those numpy calls wrote, in the same
+order, so nothing of a world's layout (which row a particle gets, which slot an entry takes) and
+no bit of its state differs.
 
 Arrays are the store's and the tables' own (not views of the rows in use); callers grow them
-first, so no kernel allocates more than its result.
+first, so no kernel allocates more than its result. A kernel takes the arrays of one owner as
+one tuple (the store's, a table's, a batch's), unpacked at its top: numba types a plain tuple at
+a call as fast as loose arrays (benchmarks/kernel_calls.py).
 """
 
 from __future__ import annotations

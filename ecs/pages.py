@@ -3,10 +3,10 @@
 numpy asks the kernel for transparent huge pages (``madvise(MADV_HUGEPAGE)``) on every array of
 4 MB and more. Where the kernel honours that (``/sys/kernel/mm/transparent_hugepage/enabled``
 set to ``madvise``, the common default), the first write to each 2 MB page faults, zeroes the
-whole page and may compact memory to find one: on the 2-core VM motes is measured on,
-building a 1,000,000-particle world took 0.36 s that way and 0.085 s on 4 KB pages, and its
-first step 0.10 s against 0.05 s (docs/speed.md). The kernels stream over the columns, so huge
-pages buy them nothing measurable here.
+whole page and may compact memory to find one: on the 2-core VM motes is measured on, that
+made building a 1,000,000-particle world and its first step several times slower than on 4 KB
+pages (docs/speed.md has the figures). The kernels stream over the columns, so huge pages buy
+them nothing measurable here.
 
 :class:`small_pages` turns numpy's request off for a block and restores it after, so only the
 arrays a world makes inside it are affected, never the caller's: the blocks that grow the

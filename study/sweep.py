@@ -6,7 +6,7 @@ timesteps, halving dt from the problem's coarsest step; each (problem, integrato
 chain that decides from each run's error whether to halve again, so the runs of all sweeps go
 to the workers at once. A run's error is the largest distance (m) between its observable and
 the analytic answer (or a converged reference); its cost is the number of force evaluations
-(``World.force_evaluations``, the integrators' extra stages included) and its wall time.
+(``world.view.evaluator.evaluations``, the integrators' extra stages included) and its wall time.
 :mod:`motes.study.report` analyses and writes the result.
 """
 

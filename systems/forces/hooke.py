@@ -21,8 +21,9 @@ Springs are summed in the order of their arrays; :mod:`motes.systems.forces.spri
 The kernels take a table's arrays as one tuple: ``springs`` is (a, b, stiffness, rest_length,
 bungee, alive), each (S,): the ends' particle rows (int64), N/m, m, and two bools;
 ``anchors`` is (rows, point, stiffness, rest_length, bungee): the particle rows (int64 (A,)),
-the fixed points (float64 (A, 3), m), then as for springs. (Plain tuples: numba types them at a
-call as fast as loose arrays, named tuples several times slower.)
+the fixed points (float64 (A, 3), m), then as for springs. (Plain tuples, not named ones:
+numba types a plain tuple at a call as fast as loose arrays, a named tuple slower;
+benchmarks/kernel_calls.py.)
 
 All the Hooke kernels live in this one module because numba's disk cache does not notice a change
 to a jitted callee in another module: kept together, editing this file recompiles every kernel
