@@ -30,8 +30,7 @@ claimed once, by a restart."""
 QUEUED = (PENDING, PENDING_PARTICLE)
 
 _NO_ROWS = np.zeros(0, dtype=np.int64)  # (nothing writes these: they have no elements)
-_NO_STATE = np.zeros((0, 3))
-_NO_MASS = np.zeros(0)
+_NO_PARTICLES = (_NO_ROWS, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(1))
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -207,7 +206,7 @@ class ParticleStore:
 
     def remove(self, rows: np.ndarray) -> None:
         """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
-        self._replace(rows, _NO_ROWS, _NO_STATE, _NO_STATE, _NO_MASS, _NO_MASS)
+        self._replace(rows, _NO_PARTICLES)
 
     def replace(
         self,
@@ -226,26 +225,20 @@ class ParticleStore:
             column = self._born
         else:
             column = np.asarray(born, dtype=np.float64).reshape(-1)
-        changed, reused, fresh = self._replace(freed, ids, position, velocity, mass, column)
+        changed, reused, fresh = self._replace(freed, (ids, position, velocity, mass, column))
         self._filled(ids, reused, fresh)
         return changed
 
     def _replace(
-        self,
-        freed: np.ndarray,
-        ids: np.ndarray,
-        position: np.ndarray,
-        velocity: np.ndarray,
-        mass: np.ndarray,
-        born: np.ndarray,
+        self, freed: np.ndarray, new: tuple[np.ndarray, ...]
     ) -> tuple[np.ndarray, int, int]:
-        k, n = freed.shape[0], ids.shape[0]
+        """(rows changed, how many took holes, how many new rows): ``new`` as the kernel's."""
+        k, n = freed.shape[0], new[0].shape[0]
         self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        new = (ids, position, velocity, mass, born)
         changed: np.ndarray = replace_rows(freed, new, self._arrays(), self._free_count, self.rows)
         self._free_count += k - reused
         self.live += n - k

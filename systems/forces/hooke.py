@@ -240,17 +240,12 @@ def spring_energy(position, springs):
     end_a, end_b, stiffness, rest_length, bungee, alive = springs
     energy = 0.0
     for s in range(end_a.shape[0]):
-        if not alive[s]:
-            continue
-        i = end_a[s]
-        j = end_b[s]
-        dx = position[i, 0] - position[j, 0]
-        dy = position[i, 1] - position[j, 1]
-        dz = position[i, 2] - position[j, 2]
-        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
-        if bungee[s] and stretch < 0.0:
-            continue
-        energy += 0.5 * stiffness[s] * stretch * stretch
+        if alive[s]:
+            i, j = end_a[s], end_b[s]
+            dx = position[i, 0] - position[j, 0]
+            dy = position[i, 1] - position[j, 1]
+            dz = position[i, 2] - position[j, 2]
+            energy += elastic_energy(dx, dy, dz, stiffness[s], rest_length[s], bungee[s])
     return energy
 
 
@@ -264,8 +259,15 @@ def anchor_energy(position, anchors):
         dx = position[i, 0] - point[s, 0]
         dy = position[i, 1] - point[s, 1]
         dz = position[i, 2] - point[s, 2]
-        stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length[s]
-        if bungee[s] and stretch < 0.0:
-            continue
-        energy += 0.5 * stiffness[s] * stretch * stretch
+        energy += elastic_energy(dx, dy, dz, stiffness[s], rest_length[s], bungee[s])
     return energy
+
+
+@njit(cache=True, nogil=True, inline="always")
+def elastic_energy(dx, dy, dz, stiffness, rest_length, bungee):
+    """k (L - l)^2 / 2, J, of a spring of separation d = (dx, dy, dz) m; 0 for a slack bungee
+    (adding it changes no sum: the sums start at +0 and add no negative term)."""
+    stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest_length
+    if bungee and stretch < 0.0:
+        return 0.0
+    return 0.5 * stiffness * stretch * stretch
