@@ -76,24 +76,36 @@ def mark_despawns(ids, kind, next_id, marked):
 
 
 @njit(cache=True, nogil=True)
-def replace_rows(freed, new, store, free_count, rows_in_use):
-    """Make the rows ``freed`` (int64 (k,), unique, any order) holes, then give the ``new``
-    particles rows; either may be empty. Returns the rows changed, int64 (k + n,): ``freed``,
-    then the rows given; the caller moves its counters and grew ``free`` and the columns first.
+def replace_rows(gone, new, store, next_id, free_count, rows_in_use):
+    """Despawn the particles ``gone`` (ids, int64 (k,), unique, any order: their rows become
+    holes, their despawn marks are cleared), then give the ``new`` particles rows; either may be
+    empty. Returns (True, the rows changed, int64 (k + n,): those of ``gone``, then those
+    given), or (False, empty) having changed nothing if some id of ``gone`` is no particle. The
+    caller moves its counters, and grew ``free`` and the columns first.
 
     ``new``: (ids int64 (n,), position float64 (n, 3) m, velocity (n, 3) m/s, mass (n,) kg, inf
-    immovable, born (n,) or (1,) for all, s). ``store``: the store's own arrays (kind and index,
-    by id; row_entity, position, velocity, force, born, mass, inverse_mass, inverse_mass_xyz, by
-    row; free, the stack of holes, ``free_count`` deep). A freed row is inert: its id GONE, zero
-    state, inverse mass 0, mass inf; the freed rows go on the stack ascending (so their order
-    changes nothing), and the new particles take holes first, the most recently freed first,
-    then new rows from ``rows_in_use``.
+    immovable, born (n,) or (1,) for all, s). ``store``: the store's own arrays (kind, index and
+    marked, by id, for ids below ``next_id``; row_entity, position, velocity, force, born, mass,
+    inverse_mass, inverse_mass_xyz, by row; free, the stack of holes, ``free_count`` deep). A
+    freed row is inert: its id GONE, zero state, inverse mass 0, mass inf; the freed rows go on
+    the stack ascending (so their order changes nothing), and the new particles take holes
+    first, the most recently freed first, then new rows from ``rows_in_use``.
     """
     ids, position, velocity, mass, born = new
-    kind, index, row_entity, x, v, f, birth, m, inverse_mass, inverse_mass_xyz, free = store
-    for i in range(freed.shape[0]):
+    kind, index, marked = store[:3]
+    row_entity, x, v, f, birth, m, inverse_mass, inverse_mass_xyz, free = store[3:]
+    k, n = gone.shape[0], ids.shape[0]
+    changed = np.empty(k + n, dtype=np.int64)
+    for i in range(k):  # (particle_rows, without its optional result)
+        entity = gone[i]
+        if not (0 < entity < next_id) or kind[entity] != _PARTICLE:
+            return False, changed[:0]
+        changed[i] = index[entity]
+    freed = changed[:k]
+    for i in range(k):
         r = freed[i]
-        entity = row_entity[r]
+        entity = gone[i]
+        marked[entity] = 0
         kind[entity] = _GONE
         index[entity] = -1
         row_entity[r] = -1
@@ -105,13 +117,9 @@ def replace_rows(freed, new, store, free_count, rows_in_use):
         birth[r] = 0.0
         m[r] = np.inf
         inverse_mass[r] = 0.0
-    k = freed.shape[0]
     free[free_count : free_count + k] = np.sort(freed)
     free_count += k
-    n = ids.shape[0]
     reused = min(n, free_count)
-    changed = np.empty(k + n, dtype=np.int64)
-    changed[:k] = freed
     rows = changed[k:]
     for i in range(reused):
         rows[i] = free[free_count - 1 - i]
@@ -134,7 +142,7 @@ def replace_rows(freed, new, store, free_count, rows_in_use):
             inverse_mass_xyz[r, c] = inverse
         kind[ids[i]] = _PARTICLE
         index[ids[i]] = r
-    return changed
+    return True, changed
 
 
 @njit(cache=True, nogil=True)

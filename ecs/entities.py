@@ -92,7 +92,7 @@ class Entities:
             table = self.store.ids
             only = particle_rows(ids, table.kind, table.index, table.next_id)
             if only is not None:  # particles only, nothing joined to them: just their rows
-                self._free(only, touched)
+                self._free(ids, only, touched)
                 return
         kinds = self.store.ids.kinds(ids)
         particles, springs = ids[kinds == PARTICLE], ids[kinds == SPRING]
@@ -109,7 +109,7 @@ class Entities:
             if self.names:
                 for entity in particles.tolist():
                     self.names.pop(entity, None)
-            self._free(rows, touched)
+            self._free(particles, rows, touched)
         # A particle takes its rods and cables along, like its springs.
         bonds: set[int] = set()
         if self.bonds_of:  # (the few particles joined to some, found by a set intersection)
@@ -126,15 +126,16 @@ class Entities:
             for entity in [e for e in particles.tolist() if e in esper_of]:
                 self._forget_esper(entity)
 
-    def _free(self, rows: np.ndarray, touched: BatchEffects) -> None:
-        """Make the particles' ``rows`` holes, their table entries and spring lists gone."""
+    def _free(self, ids: np.ndarray, rows: np.ndarray, touched: BatchEffects) -> None:
+        """Make the particles ``ids``' ``rows`` holes, their table entries and spring lists
+        gone."""
         if self.springs.count:  # (dead springs too: a reused row must start with no list)
             self.springs.forget_rows(rows)
         for table in self.tables.values():
             if table.count:
                 table.remove(rows)
                 touched.kinds |= table.count == 0
-        self.store.remove(rows)
+        self.store.remove(ids)
         touched.mass_rows.append(rows)
 
     def spawn(self, batch: ParticleSpawn, born: float, touched: BatchEffects) -> None:
@@ -166,8 +167,8 @@ class Entities:
         It applies, and returns True, when the world has no springs, names, esper components,
         rods or cables, and the queue holds only despawns of particles and spawns that make one
         batch of plain particles (in bulk or one at a time: no names, esper components or
-        tables for part of the batch). Otherwise it returns False having changed nothing: the
-        world applies the queue the general way."""
+        tables for part of the batch). Otherwise it returns False having changed nothing (but
+        perhaps the capacity): the world applies the queue the general way."""
         if self.springs.live or self.names or self._esper_of or self.bonds_of:
             return False
         if changes.cancels or changes.edits or changes.springs or changes.others:
@@ -181,17 +182,15 @@ class Entities:
         if any(part is not None for part, _ in batch.tables.values()):
             return False
         gone = changes.despawned_unsorted()
-        ids = self.store.ids
-        freed = particle_rows(gone, ids.kind, ids.index, ids.next_id)
-        if freed is None:  # an id passed over by skip_ids, never made
-            return False
-        ids.marked[gone] = 0
         store = self.store
         before, rows_before = store.capacity, store.rows
-        changed = store.replace(freed, batch.ids, batch.position, batch.velocity, batch.mass, born)
-        touched.grew |= self._follow_capacity(before) or store.rows != rows_before
+        changed = store.replace(gone, batch.ids, batch.position, batch.velocity, batch.mass, born)
+        touched.grew |= self._follow_capacity(before)  # (the tables follow the capacity)
+        if changed is None:  # a despawned id is no particle (one passed over by skip_ids)
+            return False
+        touched.grew |= store.rows != rows_before
         touched.mass_rows.append(changed)
-        rows = changed[freed.shape[0] :]
+        freed, rows = changed[: gone.shape[0]], changed[gone.shape[0] :]
         if self.springs.count:  # as _free(): a reused row starts with no list
             self.springs.forget_rows(freed)
         spawned = batch.tables

@@ -29,8 +29,9 @@ own, which springs may join), or passed over by :meth:`Ids.skip_to` and so still
 claimed once, by a restart."""
 QUEUED = (PENDING, PENDING_PARTICLE)
 
-_NO_ROWS = np.zeros(0, dtype=np.int64)  # (nothing writes these: they have no elements)
-_NO_PARTICLES = (_NO_ROWS, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(1))
+_NO_IDS = np.zeros(0, dtype=np.int64)  # (nothing writes these: they have no elements)
+_NO_PARTICLES = (_NO_IDS, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(1))
+"""(ids, position, velocity, mass, born) of no particle: what a despawn alone spawns."""
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -202,55 +203,76 @@ class ParticleStore:
 
         Holes are filled first, most recently freed first, then new rows at the end.
         """
-        return self.replace(_NO_ROWS, ids, position, velocity, mass, born)
+        rows = self.replace(_NO_IDS, ids, position, velocity, mass, born)
+        assert rows is not None  # (nothing despawned: nothing to refuse)
+        return rows
 
-    def remove(self, rows: np.ndarray) -> None:
-        """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
-        self._replace(rows, _NO_PARTICLES)
+    def remove(self, ids: np.ndarray) -> None:
+        """Despawn the particles ``ids`` (int64 (k,), unique, all particles: the caller knows):
+        their rows become holes, inert (inverse mass 0, zero state) and free for reuse."""
+        done = self._replace(ids, *_NO_PARTICLES)
+        assert done is not None, "remove: some id is no particle"
 
     def replace(
         self,
-        freed: np.ndarray,
+        gone: np.ndarray,
         ids: np.ndarray,
         position: np.ndarray,
         velocity: np.ndarray,
         mass: np.ndarray,
         born: float | np.ndarray,
-    ) -> np.ndarray:
-        """:meth:`remove` the rows ``freed`` (int64 (k,), unique, any order), then :meth:`add`
-        the particles ``ids`` (``born``: s, one for all or (n,)), in one kernel call; return the
-        rows changed: ``freed``, then the rows given to ``ids`` (int64 (k + n,))."""
-        if isinstance(born, float):
-            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
-            column = self._born
-        else:
-            column = np.asarray(born, dtype=np.float64).reshape(-1)
-        changed, reused, fresh = self._replace(freed, (ids, position, velocity, mass, column))
+    ) -> np.ndarray | None:
+        """:meth:`remove` the particles ``gone`` (ids, int64 (k,), unique, in any order; their
+        despawn marks cleared), then :meth:`add` ``ids`` (``born``: s, one for all or (n,)), in
+        one kernel call (:func:`~motes.ecs.bookkeeping.replace_rows`); return the rows changed:
+        those of ``gone``, then those given to ``ids`` (int64 (k + n,)). None, having changed
+        nothing but perhaps the capacity, if some id of ``gone`` is no particle."""
+        done = self._replace(gone, ids, position, velocity, mass, born)
+        if done is None:
+            return None
+        changed, reused, fresh = done
         self._filled(ids, reused, fresh)
         return changed
 
     def _replace(
-        self, freed: np.ndarray, new: tuple[np.ndarray, ...]
-    ) -> tuple[np.ndarray, int, int]:
-        """(rows changed, how many took holes, how many new rows): ``new`` as the kernel's."""
-        k, n = freed.shape[0], new[0].shape[0]
+        self,
+        gone: np.ndarray,
+        ids: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        mass: np.ndarray,
+        born: float | np.ndarray,
+    ) -> tuple[np.ndarray, int, int] | None:
+        """:meth:`replace` but for the mass version and order: (rows changed, how many took
+        holes, how many new rows), or None. A despawn alone (:meth:`remove`) leaves the mass
+        version where it was, as it always has (what reads masses also watches its table's
+        version and the counts, which a despawn moves)."""
+        k, n = gone.shape[0], ids.shape[0]
         self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        changed: np.ndarray = replace_rows(freed, new, self._arrays(), self._free_count, self.rows)
-        self._free_count += k - reused
-        self.live += n - k
-        return changed, reused, fresh
-
-    def _arrays(self) -> tuple[np.ndarray, ...]:
-        """The arrays :func:`~motes.ecs.bookkeeping.replace_rows` writes, in its order."""
-        return (
-            self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
+        if isinstance(born, float):
+            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
+            column = self._born
+        else:
+            column = np.asarray(born, dtype=np.float64).reshape(-1)
+        table = self.ids
+        store = (
+            table.kind, table.index, table.marked, self.row_entity, self.position, self.velocity,
             self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
             self._free,
         )  # fmt: skip
+        done, changed = replace_rows(
+            gone, (ids, position, velocity, mass, column), store, table.next_id,
+            self._free_count, self.rows,
+        )  # fmt: skip
+        if not done:
+            return None
+        self._free_count += k - reused
+        self.live += n - k
+        return changed, reused, fresh
 
     def _reserve_free(self, count: int) -> None:
         """Room in the free list for ``count`` more rows."""

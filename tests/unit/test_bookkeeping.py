@@ -55,14 +55,16 @@ def test_a_store_replace_is_remove_then_add(seed):
         two.ids.allocate(n, PENDING_PARTICLE)
         position, velocity = rng.normal(0, 1, (n, 3)), rng.normal(0, 1, (n, 3))
         mass = rng.uniform(0.5, 2.0, n)
-        freed = one.ids.index[rng.permutation(gone)]  # in any order
-        changed = one.replace(freed, new, position, velocity, mass, 0.5 * frame)
-        before = two.ids.index[gone]
-        two.remove(before)
-        assert np.array_equal(changed[: gone.size], freed)
+        one.ids.marked[gone] = 1  # as despawn_many leaves them
+        shuffled = rng.permutation(gone)  # in any order
+        changed = one.replace(shuffled, new, position, velocity, mass, 0.5 * frame)
+        assert changed is not None
+        assert np.array_equal(changed[: gone.size], two.ids.index[shuffled])
+        two.remove(gone)
         assert np.array_equal(
             changed[gone.size :], two.add(new, position, velocity, mass, 0.5 * frame)
         )
+        assert not one.ids.marked.any()
         for name in STORE_COLUMNS:
             assert np.array_equal(getattr(one, name), getattr(two, name), equal_nan=True), name
         for name in ("rows", "live", "capacity", "ordered", "_free_count", "mass_version"):
