@@ -42,7 +42,7 @@ class Owner(Protocol):
     contacts: ContactSettings
     frame: int
     time: float
-    last_dt: float
+    _last_dt: float
     _entities: Entities
     _integrator: Integrator | None
     _forces: Evaluator | TimedEvaluator | None
@@ -97,7 +97,7 @@ class View:
 
     @property
     def last_dt(self) -> float:
-        return self._world.last_dt
+        return self._world._last_dt
 
     # --- particles ------------------------------------------------------------------------------
 

@@ -109,8 +109,7 @@ class World(Composing):
         """Steps taken since the world was made."""
         self.time = 0.0
         """Simulated time in s: the sum of the dt of every step."""
-        self.last_dt = 0.0
-        """The dt of the latest step, s."""
+        self._last_dt = 0.0  # the dt of the latest step, s (world.view.last_dt)
         self._state_check: tuple[int, int] | None = None  # (WorldView.state_check)
         self._view = View(self)
         weakref.finalize(self, _forget_esper_world, self._entities.esper_name)
@@ -375,7 +374,7 @@ class World(Composing):
             self._state_check = check if self._post_step_keeps_finite else None
             self.frame += 1
             self.time += dt
-            self.last_dt = dt
+            self._last_dt = dt
         finally:
             self._stepping = False
         if self._changes:
@@ -408,10 +407,10 @@ class World(Composing):
 
     def advance(self, elapsed: float, dt: float | None = None, max_steps: int = 8) -> float:
         """A game loop's fixed steps: add ``elapsed`` s of real time and take as many steps of
-        ``dt`` (default :attr:`last_dt`) as it covers, never more than ``max_steps`` (time a
+        ``dt`` (default: the latest step's) as it covers, never more than ``max_steps`` (time a
         slow frame could not catch up is dropped, so it cannot spiral). Returns the fraction
         of a step left over, in [0, 1), for :meth:`interpolated_positions`."""
-        step = self.last_dt if dt is None else float(dt)
+        step = self._last_dt if dt is None else float(dt)
         if not step > 0.0:
             raise ValueError(f"advance: dt must be > 0 s, got {step} (give dt on the first call)")
         self._accumulated += max(float(elapsed), 0.0)
@@ -511,7 +510,7 @@ class World(Composing):
 
     def to_scene(self, dt: float | None = None, frames: int | None = None) -> str:
         """The TOML text of a scene of this world's current state and parameters, exact: the
-        world :meth:`from_scene` builds from it steps bit for bit as this one. ``dt`` (s) and
+        world :meth:`from_scene_text` builds from it steps bit for bit as this one. ``dt`` (s) and
         ``frames`` fill its ``[world]`` table. Raises an error naming what a scene cannot
         express (user systems, user components, live sparks' lifetimes)."""
         text: str = front_end("to_scene")(self, dt, frames)
@@ -519,8 +518,14 @@ class World(Composing):
 
     @classmethod
     def from_scene(cls, source: Any) -> World:
-        """The world of a scene file's path, a built-in scene's name, or a scene's TOML text."""
+        """The world of a scene file's path (a ``Path`` or a string) or a built-in scene's name."""
         world: World = front_end("from_scene")(source)
+        return world
+
+    @classmethod
+    def from_scene_text(cls, text: str) -> World:
+        """The world of a scene's TOML ``text``, such as :meth:`to_scene` returns."""
+        world: World = front_end("from_scene_text")(text)
         return world
 
     # --- applying changes ----------------------------------------------------------------------

@@ -83,7 +83,7 @@ def record(
                             layers=layers, live=bool(live))  # fmt: skip
     world.add_system(recorder)
     try:
-        recorder.begin(world.view, text, {**settings, "dt": world.last_dt or None})
+        recorder.begin(world.view, text, {**settings, "dt": world.view.last_dt or None})
         yield recorder
     finally:
         try:

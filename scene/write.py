@@ -119,7 +119,7 @@ def scene_text(world: World, dt: float | None = None, frames: int | None = None)
 def _settings(world: World, dt: float | None, frames: int | None) -> dict[str, Any]:
     defaults = Settings()
     table: dict[str, Any] = {
-        "dt": float(dt if dt is not None else (world.last_dt or defaults.dt)),
+        "dt": float(dt if dt is not None else (world.view.last_dt or defaults.dt)),
         "frames": int(frames if frames is not None else defaults.frames),
         "integrator": world.integrator,
         "gravity": world.gravity.tolist(),

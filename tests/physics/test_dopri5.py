@@ -87,7 +87,7 @@ def test_frame_dt_is_kept_and_substeps_land_exactly_on_the_frame_end():
     for _ in range(20):
         world.step(dt)
         time += dt
-        assert world.time == time and world.last_dt == dt
+        assert world.time == time and world.view.last_dt == dt
         assert integrator.substeps > 1
         t = world.time
         assert abs(world.positions[0, 0] - math.cos(t)) < 1e-9
