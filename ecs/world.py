@@ -29,8 +29,8 @@ from motes.components import (
     Rod,
     Spring,
     Velocity,
+    settings,
 )
-from motes.components.base import vector3
 from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, merged_springs, subset
 from motes.ecs.columns import Columns, State
 from motes.ecs.compose import Composing
@@ -123,7 +123,7 @@ class World(Composing):
 
     @gravity.setter
     def gravity(self, value: Iterable[float]) -> None:
-        vector = vector3(value, "gravity")
+        vector = settings.gravity(value)
         vector.flags.writeable = False  # an in-place edit would go unnoticed by the model
         self._gravity = vector
         self._model_dirty = True
@@ -147,7 +147,7 @@ class World(Composing):
 
     @gravitational_constant.setter
     def gravitational_constant(self, value: float) -> None:
-        self._gravitational_constant = float(value)
+        self._gravitational_constant = settings.gravitational_constant(value)
         self._model_dirty = True
 
     @property
@@ -157,7 +157,7 @@ class World(Composing):
 
     @softening.setter
     def softening(self, value: float) -> None:
-        self._softening = float(value)
+        self._softening = settings.softening(value)
         self._model_dirty = True
 
     @property

@@ -9,8 +9,9 @@ quoted with control characters escaped and long values cut short, so a message s
 This module checks the TOML's types and structure (tables, keys, names, ids); the values are
 checked by the components' fields (:mod:`motes.components.fields`), whose reason the message
 repeats after the file, entry and key: a value the scene refuses, the API refuses for the same
-reason. The ``[world]`` and ``[pairwise_gravity]`` settings, which no component holds, are
-checked by fields of their own here.
+reason. The world's settings of ``[world]`` and ``[pairwise_gravity]`` (gravity, G, the
+softening) are checked by the fields the ``World`` checks them by
+(:mod:`motes.components.settings`); the run's (dt, frames...) by fields of their own here.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from motes.components import (
     Spring,
     Velocity,
 )
+from motes.components import settings as world_settings
 from motes.components.base import Parameters
 from motes.components.contacts import joins_itself
 from motes.components.emit import SPEED
@@ -74,14 +76,12 @@ TOP_KEYS = {
 }  # fmt: skip
 
 
-# The settings no component holds: dt (s), frame counts, the adaptive tolerance (m), gravity
-# (m/s^2), G (m^3 kg^-1 s^-2) and the Plummer softening (m).
+# The run's settings: dt (s), frame counts, the adaptive tolerance (m). (Gravity, G and the
+# softening are the world's: motes.components.settings.)
 DT = Field(np.float64, unit="s", positive=True)
 FRAMES = Field(np.int64, minimum=0)
 EVERY = Field(np.int64, minimum=1)
 TOLERANCE = Field(np.float64, unit="m", positive=True, allow_inf=True)
-GRAVITY = Field(np.float64, shape=(3,), unit="m/s^2")
-NONNEGATIVE = Field(np.float64, minimum=0.0)
 
 
 @dataclass(frozen=True)
@@ -246,8 +246,9 @@ class _Checker:
         settings = self.settings(self.table(data, "world", "top level"), "[world]")
         pairwise = self.table(data, "pairwise_gravity", "top level")
         self.keys(pairwise, PAIRWISE_KEYS, "[pairwise_gravity]")
-        G = self.number(pairwise, "G", "[pairwise_gravity]", GRAVITATIONAL_CONSTANT, NONNEGATIVE)  # noqa: N806
-        eps = self.number(pairwise, "softening", "[pairwise_gravity]", 0.0, NONNEGATIVE)
+        where, rules = "[pairwise_gravity]", world_settings
+        G = self.number(pairwise, "G", where, GRAVITATIONAL_CONSTANT, rules.GRAVITATIONAL_CONSTANT)  # noqa: N806
+        eps = self.number(pairwise, "softening", where, 0.0, rules.SOFTENING)
         particles = tuple(
             self.particle(entry, f"particles[{i}]")
             for i, entry in enumerate(self.entries(data, "particles"))
@@ -318,7 +319,7 @@ class _Checker:
             raise self.fail(
                 entry, "integrator", f"unknown integrator {show(integrator)} (known: {known})"
             )
-        gravity = self.vector(table, "gravity", entry, defaults.gravity, GRAVITY)
+        gravity = self.vector(table, "gravity", entry, defaults.gravity, world_settings.GRAVITY)
         keyframe_every = self.integer(
             table, "keyframe_every", entry, defaults.keyframe_every, EVERY
         )

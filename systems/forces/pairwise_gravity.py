@@ -107,13 +107,7 @@ class PairwiseGravity(ForceModel):
         self.world = world
         self.table = world.table(Gravitating)
         self.G = float(world.gravitational_constant)
-        self.softening = float(world.softening)
-        if not (np.isfinite(self.G) and self.G >= 0.0):
-            raise ValueError(f"pairwise gravity: G must be finite and >= 0, got {self.G}")
-        if not (np.isfinite(self.softening) and self.softening >= 0.0):
-            raise ValueError(
-                f"pairwise gravity: softening must be finite and >= 0, got {self.softening}"
-            )
+        self.softening = float(world.softening)  # (both checked by the world's settings)
         # eps^2 and eps^3 overflow to inf for a huge softening (1e155, 1e103): the pull and the
         # stiffness then vanish, as they should, rather than a Python float raising.
         self.softening2 = _power(self.softening, 2)

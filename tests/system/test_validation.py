@@ -38,6 +38,7 @@ from motes.components import (
     Spring,
     Velocity,
 )
+from motes.components import settings as world_settings
 from motes.components.contacts import FRICTION, LENGTH, OFFSET, POINT, THRESHOLD
 from motes.components.fields import Field, FieldError
 from motes.ecs import World
@@ -269,6 +270,11 @@ SCALAR_CASES: dict[str, Case] = {
     "payload lifetime": (
         lambda v: {**BASE, "emitters": [{**EMITTER, "payload": {**PAYLOAD, "lifetime": v}}]},
         lambda v: Payload(**{**PAYLOAD, "lifetime": v}), "emitters[0] (jet) payload: lifetime"),
+    # The world's own settings: World(...) and its setters check them as the scene does.
+    "world G": (lambda v: {**BASE, "pairwise_gravity": {"G": v}},
+                lambda v: World(gravitational_constant=v), "[pairwise_gravity]: G"),
+    "world softening": (lambda v: {**BASE, "pairwise_gravity": {"softening": v}},
+                        lambda v: setattr(World(), "softening", v), "[pairwise_gravity]: softening"),
 }  # fmt: skip
 INTEGER_CASES: dict[str, Case] = {
     "contacts iterations": (lambda v: {**BASE, "contacts": {"iterations": v}},
@@ -292,6 +298,8 @@ VECTOR_CASES: dict[str, Case] = {
                          "emitters[0] (jet): position"),
     "emitter direction": (lambda v: {**BASE, "emitters": [{**EMITTER, "direction": v}]},
                           lambda v: Emitter(**EMIT, direction=v), "emitters[0] (jet): direction"),
+    "world gravity": (lambda v: {**BASE, "world": {"gravity": v}}, lambda v: World(gravity=v),
+                      "[world]: gravity"),
 }  # fmt: skip
 PAIR_CASES: dict[str, Case] = {
     "emitter speed": (lambda v: {**BASE, "emitters": [{**EMITTER, "speed": v}]},
@@ -405,3 +413,37 @@ def test_bulk_calls_refuse_what_single_calls_refuse_with_the_same_reason():
     with pytest.raises(FieldError, match=r"^Spring\.stiffness\[1\]: must be >= 0, got -1\.0$"):
         world.connect_many(ids[:2], ids[1:], [1.0, -1.0])
     assert world.particle_count() == 3  # nothing half-made
+
+
+def test_the_world_settings_are_checked_where_the_scene_checks_them():
+    """World(...) and its setters refuse what a scene's [world] and [pairwise_gravity] refuse
+    (once accepted: a negative G, a NaN softening, an infinite gravity), naming the keyword, and
+    leave the world as it was."""
+    for call, message in [
+        (lambda: World(gravitational_constant=-1), "gravitational_constant: must be >= 0, got -1"),
+        (lambda: World(softening=math.nan), "softening: must be finite, got nan"),
+        (lambda: World(gravity=(0.0, 0.0, -math.inf)), "gravity: must be finite, got [0.0, 0.0, -inf]"),
+    ]:  # fmt: skip
+        with pytest.raises(FieldError) as error:
+            call()
+        assert str(error.value) == message
+    world = World(gravitational_constant=2.0, softening=0.5)
+    for name, bad in [
+        ("gravitational_constant", -1e-300),
+        ("softening", -1.0),
+        ("gravity", [0, 0, math.nan]),
+    ]:
+        with pytest.raises(FieldError):
+            setattr(world, name, bad)
+    assert (world.gravitational_constant, world.softening) == (2.0, 0.5)
+    assert world.gravity.tolist() == [0.0, 0.0, -9.807]
+
+
+@SETTINGS
+@given(allowed(world_settings.GRAVITY), allowed(world_settings.GRAVITATIONAL_CONSTANT),
+       allowed(world_settings.SOFTENING))  # fmt: skip
+def test_every_world_setting_the_api_takes_a_scene_reads_back_exactly(gravity, g, softening):
+    world = World(gravity=gravity, gravitational_constant=g, softening=softening)
+    again = World.from_scene_text(world.to_scene())
+    got = (*again.gravity.tolist(), again.gravitational_constant, again.softening)
+    assert _bits(list(got)) == _bits([*map(float, gravity), float(g), float(softening)])
