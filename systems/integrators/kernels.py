@@ -18,7 +18,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-STATE_LIMIT = float(np.finfo(np.float32).max)
+from motes.components.fields import FLOAT32_MAX
+
+STATE_LIMIT = FLOAT32_MAX
+"""The largest magnitude of a position or velocity a run goes on with (what a recording holds)."""
 
 
 @njit(cache=True, nogil=True)

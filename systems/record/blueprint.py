@@ -12,8 +12,8 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from motes.components.fields import FLOAT32_MAX
 from motes.systems.record import layout
-from motes.systems.record.layout import FLOAT32_MAX
 
 LOOK_FROM = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
 """Direction from the target to the eye: in front (-y), a little right (+x) and above (+z)."""

@@ -15,13 +15,13 @@ import numpy as np
 import rerun as rr
 
 from motes.components import Plane
+from motes.components.fields import FLOAT32_MAX
 from motes.ecs.contracts import WorldView
 from motes.ecs.schedule import Stage
 from motes.systems.constraints.solver import Links
 from motes.systems.constraints.system import Constraints
 from motes.systems.record import layout
 from motes.systems.record.layers import particle_looks, points_array
-from motes.systems.record.layout import FLOAT32_MAX
 
 PLANE_COLOUR = [150, 150, 160, 70]
 ROD_COLOUR = 0xB4B4B4FF

@@ -15,11 +15,11 @@ import pyarrow as pa
 import rerun as rr
 
 from motes.components import Anchor, Buoyancy, Cable, Emitter, Gravitating, Plane, Radius, Rod
+from motes.components.fields import FLOAT32_MAX
 from motes.ecs.contracts import WorldView
 from motes.systems.record import layout
 from motes.systems.record.columns import POINT
 from motes.systems.record.figure import Figure, SegmentSet
-from motes.systems.record.layout import FLOAT32_MAX
 
 MOVABLE = 0x8CC8FFFF
 IMMOVABLE = 0x5A5F6EFF

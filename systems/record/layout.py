@@ -35,8 +35,6 @@ MAX_SIM_TIME_S = (2**63 - 1) * 1e-9 * (1.0 - 1e-9)
 int64 nanoseconds (9.22e9 s, 292 years); the margin covers dt summed in floating point."""
 MAX_FRAME = 2**63 - 1
 """The largest frame number the ``frame`` timeline (int64) holds."""
-FLOAT32_MAX = float(np.finfo(np.float32).max)
-"""The largest magnitude the float32 geometry of a recording holds (points, segments, radii)."""
 
 SCENE = "/scene"
 """Static ``TextDocument``: the scene's TOML text, as given."""
