@@ -157,7 +157,7 @@ def bin_particles(
     # Everything read in the loops is in locals: numba cannot tell that the stores into
     # cell_start or the sorted copies leave dims, k_lo and wrap alone, and reloads them after
     # each store. The histogram and the scatter are passes of their own for the same reason
-    # (one fused pass measured 1.8x as long).
+    # (one fused pass is slower: docs/speed.md).
     d0, d1, d2 = dims[0], dims[1], dims[2]
     l0, l1, l2 = k_lo[0], k_lo[1], k_lo[2]
     w0, w1, w2 = wrap[0], wrap[1], wrap[2]
@@ -213,7 +213,7 @@ def search_pairs(
     branch, since rows and cells are unrelated). In the dense grid the three cells of a row are
     adjacent in the sort: one contiguous range, found once per cell, not per particle. Every
     test writes its pair to raw_a, raw_b (int64 (cap,), rows) and advances the count only on a
-    hit: no unpredictable branch in the inner loop (1.75 -> 0.95 ms for 10,000 particles).
+    hit: no unpredictable branch in the inner loop (docs/speed.md has what it saves).
 
     Returns (count, stored): all the hits, and whether they all fitted in ``cap``.
     """
