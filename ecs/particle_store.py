@@ -210,7 +210,7 @@ class ParticleStore:
     def remove(self, ids: np.ndarray) -> None:
         """Despawn the particles ``ids`` (int64 (k,), unique, all particles: the caller knows):
         their rows become holes, inert (inverse mass 0, zero state) and free for reuse."""
-        done = self._replace(ids, *_NO_PARTICLES)
+        done = self._replace(ids, _NO_PARTICLES)
         assert done is not None, "remove: some id is no particle"
 
     def replace(
@@ -227,7 +227,12 @@ class ParticleStore:
         one kernel call (:func:`~motes.ecs.bookkeeping.replace_rows`); return the rows changed:
         those of ``gone``, then those given to ``ids`` (int64 (k + n,)). None, having changed
         nothing but perhaps the capacity, if some id of ``gone`` is no particle."""
-        done = self._replace(gone, ids, position, velocity, mass, born)
+        if isinstance(born, float):
+            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
+            column = self._born
+        else:
+            column = np.asarray(born, dtype=np.float64).reshape(-1)
+        done = self._replace(gone, (ids, position, velocity, mass, column))
         if done is None:
             return None
         changed, reused, fresh = done
@@ -235,39 +240,26 @@ class ParticleStore:
         return changed
 
     def _replace(
-        self,
-        gone: np.ndarray,
-        ids: np.ndarray,
-        position: np.ndarray,
-        velocity: np.ndarray,
-        mass: np.ndarray,
-        born: float | np.ndarray,
+        self, gone: np.ndarray, new: tuple[np.ndarray, ...]
     ) -> tuple[np.ndarray, int, int] | None:
-        """:meth:`replace` but for the mass version and order: (rows changed, how many took
-        holes, how many new rows), or None. A despawn alone (:meth:`remove`) leaves the mass
-        version where it was, as it always has (what reads masses also watches its table's
-        version and the counts, which a despawn moves)."""
-        k, n = gone.shape[0], ids.shape[0]
+        """:meth:`replace` of the particles ``new`` (the kernel's tuple: ids, position,
+        velocity, mass, born (n,) or (1,)) but for the mass version and order: (rows changed,
+        how many took holes, how many new rows), or None. A despawn alone (:meth:`remove`)
+        leaves the mass version where it was, as it always has (what reads masses also watches
+        its table's version and the counts, which a despawn moves)."""
+        k, n = gone.shape[0], new[0].shape[0]
         self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        if isinstance(born, float):
-            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
-            column = self._born
-        else:
-            column = np.asarray(born, dtype=np.float64).reshape(-1)
         table = self.ids
         store = (
             table.kind, table.index, table.marked, self.row_entity, self.position, self.velocity,
             self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
             self._free,
         )  # fmt: skip
-        done, changed = replace_rows(
-            gone, (ids, position, velocity, mass, column), store, table.next_id,
-            self._free_count, self.rows,
-        )  # fmt: skip
+        done, changed = replace_rows(gone, new, store, table.next_id, self._free_count, self.rows)
         if not done:
             return None
         self._free_count += k - reused
