@@ -4,12 +4,11 @@ alike, so both refuse the same values for the same reason (:class:`FieldError`'s
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
-from motes.components.base import vector3
-from motes.components.fields import Field
+from motes.components.fields import Field, FieldError, quote
 
 GRAVITY = Field(np.float64, shape=(3,), unit="m/s^2")
 """Uniform gravity: any finite vector, m/s^2."""
@@ -19,9 +18,15 @@ SOFTENING = Field(np.float64, unit="m", minimum=0.0)
 """The Plummer softening length of pairwise gravity: finite and >= 0, m."""
 
 
-def gravity(value: Iterable[float]) -> np.ndarray:
-    """``value`` as a checked gravity vector, a fresh float64 (3,) array, m/s^2."""
-    vector: np.ndarray = GRAVITY.one(vector3(value, "gravity"), "gravity")
+def gravity(value: Any) -> np.ndarray:
+    """``value`` (3 numbers) as a checked gravity vector, a fresh float64 (3,) array, m/s^2."""
+    try:
+        shape = np.shape(value)
+    except ValueError:  # (ragged)
+        shape = None
+    if shape != (3,):
+        raise FieldError("gravity", f"expected 3 numbers, got {quote(value)}")
+    vector: np.ndarray = GRAVITY.one(GRAVITY.coerce(value, 1, "gravity")[0], "gravity")
     return vector
 
 

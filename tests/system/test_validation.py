@@ -420,7 +420,7 @@ def test_the_world_settings_are_checked_where_the_scene_checks_them():
     (once accepted: a negative G, a NaN softening, an infinite gravity), naming the keyword, and
     leave the world as it was."""
     for call, message in [
-        (lambda: World(gravitational_constant=-1), "gravitational_constant: must be >= 0, got -1"),
+        (lambda: World(gravitational_constant=-1), "gravitational_constant: must be >= 0, got -1.0"),
         (lambda: World(softening=math.nan), "softening: must be finite, got nan"),
         (lambda: World(gravity=(0.0, 0.0, -math.inf)), "gravity: must be finite, got [0.0, 0.0, -inf]"),
     ]:  # fmt: skip
