@@ -292,17 +292,21 @@ def test_a_parameter_edit_writes_one_table_entry_and_reaches_the_next_step():
 
 
 @pytest.mark.slow
-def test_a_million_particle_world_builds_and_steps_in_seconds():
-    import time
+def test_a_million_particle_world_is_built_without_a_python_object_a_particle():
+    """A bulk spawn makes no Python object per particle (what made big worlds slow to build and
+    the garbage collector slow to run); counted, not timed (benchmarks/ time it)."""
+    import gc
 
-    started = time.perf_counter()
+    World().spawn_particles(np.zeros((10, 3)), masses=1.0)  # the spawn's kernels, compiled
     world = World()
+    gc.collect()
+    before = len(gc.get_objects())
     world.spawn_particles(np.zeros((1_000_000, 3)), masses=1.0)
+    made = len(gc.get_objects()) - before
+    assert made < 1_000, made  # one a particle would be 1,000,000
     world.step(1 / 60)
-    seconds = time.perf_counter() - started
     assert world.particle_count() == 1_000_000
     assert world.positions[0, 2] == pytest.approx(-9.807 / 3600)
-    assert seconds < 10.0  # a loaded 2-core machine; the benchmark measures it properly
 
 
 def test_advance_takes_the_fixed_steps_real_time_covers_and_keeps_the_rest():
