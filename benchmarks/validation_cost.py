@@ -42,7 +42,7 @@ def main() -> None:
         world = World()
         for _ in range(n // 10):
             world.spawn(Position(row), Velocity(row), Mass(1.0), Drag(0.1, 0.01))
-        world.columns  # noqa: B018  (apply the queue)
+        world.view.columns  # noqa: B018  (apply the queue)
 
     def spawn_bulk() -> None:
         World().spawn_particles(np.zeros((100_000, 3)), masses=np.ones(100_000), radii=0.1)

@@ -1,7 +1,7 @@
 """``motes run SCENE --explain``: the systems a scene activates and what each costs per frame.
 
-The costs are measured by :meth:`motes.ecs.World.profile` on a throwaway copy of the world (built
-from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
+The costs are measured by :meth:`motes.ecs.view.View.profile` on a throwaway copy of the world
+(built from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
 reports how many substeps its steps took, on average, over the measured frames.
 """
 
@@ -12,8 +12,8 @@ from motes.ecs.world import World
 
 def report(name: str, world: World, dt: float, frames: int = 200) -> str:
     """The table ``--explain`` prints, measured over ``frames`` steps of ``world``."""
-    integrator = world.active_integrator()  # profile steps this instance (then rebuilds)
-    costs, total = world.profile(frames, dt)
+    integrator = world.view.active_integrator()  # profile steps this instance (then rebuilds)
+    costs, total = world.view.profile(frames, dt)
     lines = [f"{name}: {world.particle_count()} particles; active systems, cost per frame:"]
     for cost in costs:
         lines.append(

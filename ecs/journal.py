@@ -25,6 +25,7 @@ Ops (arguments in order):
 - ``connect`` ids, a, b, columns (stiffness, rest_length, bungee, one per spring);
 - ``set`` entity, component type, field, value (a write through a component handle);
 - ``setting`` name, value (gravity, integrator, gravitational_constant, softening, contacts);
+- ``assign`` "positions" or "velocities", the (N, 3) values (``world.positions = ...``);
 - ``flush``; ``compact``.
 
 Components are kept as snapshots (:func:`snapshot`): a parameter component as its type and

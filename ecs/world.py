@@ -29,23 +29,22 @@ from motes.components import (
     Rod,
     Spring,
     Velocity,
+    settings,
 )
-from motes.components.base import Parameters, vector3
-from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, gather_singles, merged_springs
+from motes.ecs.changes import Changes, ParticleSpawn, SingleSpawn, merged_springs, subset
 from motes.ecs.columns import Columns, State
 from motes.ecs.compose import Composing
-from motes.ecs.contracts import ForceModel, Integrator
+from motes.ecs.contracts import Integrator
 from motes.ecs.entities import STATE_COLUMNS, BatchEffects, Entities
 from motes.ecs.errors import UnknownEntityError
 from motes.ecs.evaluator import Evaluator
 from motes.ecs.governor import ThreadGovernor
-from motes.ecs.handles import particle_row, spring_slot_of
 from motes.ecs.pages import small_pages
-from motes.ecs.particle_store import GONE, OTHER, PARTICLE, QUEUED, SPRING
+from motes.ecs.particle_store import GONE, PARTICLE, QUEUED, SPRING
 from motes.ecs.profile import SystemCost, Timed, TimedEvaluator
 from motes.ecs.registry import front_end, integrator_class, systems
 from motes.ecs.schedule import Schedule, Stage
-from motes.ecs.tables import RowTable, SpringTable
+from motes.ecs.view import View
 
 DEFAULT_GRAVITY = (0.0, 0.0, -9.807)
 """m/s^2, z up."""
@@ -65,7 +64,9 @@ class World(Composing):
 
     Compose with :meth:`spawn`, :meth:`spawn_particles`, :meth:`connect` and their kin (see
     :mod:`motes.ecs.compose`), advance with :meth:`step`, :meth:`run` or :meth:`advance`, read
-    state through :attr:`positions` / :attr:`velocities` or the components' views.
+    the live particles through :attr:`entity_ids`, :attr:`positions` and :attr:`velocities`
+    (snapshots) or the components' views (:meth:`component`). What systems and tools read
+    (columns, tables, the model in use) is :attr:`view`.
     """
 
     def __init__(
@@ -97,8 +98,7 @@ class World(Composing):
         self._previous: tuple[np.ndarray, np.ndarray] | None = None  # for interpolation
         self._constrain: list[Any] = []  # the constrain stage's systems
         self._start = (np.zeros((0, 3)), np.zeros((0, 3)))  # the step's start state, for them
-        self.version = 0
-        """Counts applied structural changes (see :class:`~motes.ecs.contracts.WorldView`)."""
+        self._version = 0  # counts applied structural changes (WorldView.version)
         self._accumulated = 0.0  # s of real time not yet simulated (advance)
         self.gravity = gravity
         self.integrator = integrator
@@ -109,10 +109,9 @@ class World(Composing):
         """Steps taken since the world was made."""
         self.time = 0.0
         """Simulated time in s: the sum of the dt of every step."""
-        self.last_dt = 0.0
-        """The dt of the latest step, s."""
-        self.state_check: tuple[int, int] | None = None
-        """(row, 0 position / 1 velocity) of the first bad value the integrator saw, (-1, -1)."""
+        self._last_dt = 0.0  # the dt of the latest step, s (world.view.last_dt)
+        self._state_check: tuple[int, int] | None = None  # (WorldView.state_check)
+        self._view = View(self)
         weakref.finalize(self, _forget_esper_world, self._entities.esper_name)
 
     # --- settings that change the model --------------------------------------------------------
@@ -124,7 +123,7 @@ class World(Composing):
 
     @gravity.setter
     def gravity(self, value: Iterable[float]) -> None:
-        vector = vector3(value, "gravity")
+        vector = settings.gravity(value)
         vector.flags.writeable = False  # an in-place edit would go unnoticed by the model
         self._gravity = vector
         self._model_dirty = True
@@ -150,7 +149,7 @@ class World(Composing):
 
     @gravitational_constant.setter
     def gravitational_constant(self, value: float) -> None:
-        self._gravitational_constant = float(value)
+        self._gravitational_constant = settings.gravitational_constant(value)
         self._model_dirty = True
         self._note("setting", "gravitational_constant", self._gravitational_constant)
 
@@ -161,7 +160,7 @@ class World(Composing):
 
     @softening.setter
     def softening(self, value: float) -> None:
-        self._softening = float(value)
+        self._softening = settings.softening(value)
         self._model_dirty = True
         self._note("setting", "softening", self._softening)
 
@@ -185,8 +184,9 @@ class World(Composing):
 
         Stage methods: clear ``clear(force)``, force ``accumulate(position, velocity, force)``,
         integrate ``advance(columns, dt, forces)``, constrain ``constrain(columns, start, dt)``
-        (``start``: the state the step began from), record ``observe(world)``. A system with a
-        ``rebuild(world)`` method gets it called after each rebuild of the model.
+        (``start``: the state the step began from), record ``observe(view)``. A system with a
+        ``rebuild(view)`` method gets it called after each rebuild of the model. ``view`` is
+        the world's :attr:`view` (a :class:`~motes.ecs.contracts.WorldView`).
         """
         Schedule([*self._user_systems, system])  # a taken name fails here
         self._user_systems.append(system)
@@ -204,79 +204,72 @@ class World(Composing):
                 return system
         raise KeyError(name)
 
-    @property
-    def user_systems(self) -> tuple[Any, ...]:
-        """The systems given to :meth:`add_system`, in the order given."""
-        return tuple(self._user_systems)
-
     # --- reading -------------------------------------------------------------------------------
 
     @property
-    def columns(self) -> Columns:
-        """Views of the rows in use (holes included) after the pending changes are applied."""
-        self._ensure_built()
-        return self._entities.store.columns
-
-    @property
-    def state(self) -> State:
-        """Positions and velocities of the rows in use: the store's columns, not a copy."""
-        return self.columns.state
+    def view(self) -> View:
+        """What systems and tools read of this world (:mod:`motes.ecs.view`): its columns and
+        tables, the model in use, counters that move with changes."""
+        return self._view
 
     @property
     def entity_ids(self) -> np.ndarray:
-        """The live particles' ids, int64 (N,), ascending (a copy)."""
-        self._flush()
-        store = self._entities.store
-        return store.row_entity[store.live_rows()].copy()
-
-    particles = entity_ids
+        """The live particles' ids, int64 (N,), ascending: a snapshot, as :attr:`positions`."""
+        return self._snapshot("row_entity")
 
     @property
     def positions(self) -> np.ndarray:
-        """The live particles' positions, float64 (N, 3), m, rows in :attr:`entity_ids` order:
-        a writable view of the store when its rows are exactly those particles in that order
-        (a world that never despawned), else a read-only compacted copy."""
-        return self._in_id_order("position")
+        """The live particles' positions, float64 (N, 3), m, rows in :attr:`entity_ids` order.
+
+        A snapshot: a read-only copy made at each read, which does not follow later steps (a
+        write to it raises). Assign to move the particles: ``world.positions = new`` ((N, 3),
+        or (3,) for all). The columns the systems step are ``world.view.columns``."""
+        return self._snapshot("position")
+
+    @positions.setter
+    def positions(self, values: Any) -> None:
+        self._assign("position", values)
 
     @property
     def velocities(self) -> np.ndarray:
-        """The live particles' velocities, float64 (N, 3), m/s, as :attr:`positions`."""
-        return self._in_id_order("velocity")
+        """The live particles' velocities, float64 (N, 3), m/s, as :attr:`positions` (assign
+        to set them)."""
+        return self._snapshot("velocity")
 
-    def _in_id_order(self, column: str) -> np.ndarray:
+    @velocities.setter
+    def velocities(self, values: Any) -> None:
+        self._assign("velocity", values)
+
+    def _snapshot(self, column: str) -> np.ndarray:
         self._flush()
         store = self._entities.store
         array = getattr(store, column)
-        if store.in_id_order():
-            return array[: store.rows]
-        copy = array[store.live_rows()]
+        ordered = store.in_id_order()
+        copy = array[: store.rows].copy() if ordered else array[store.live_rows()]
         copy.flags.writeable = False
         return copy
 
-    def live_rows(self) -> np.ndarray:
-        """The rows of the live particles in :attr:`entity_ids` order, int64 (N,)."""
+    def _assign(self, column: str, values: Any) -> None:
         self._flush()
-        return self._entities.store.live_rows()
-
-    @property
-    def next_id(self) -> int:
-        """The id the next entity will get (ids only grow)."""
-        return self._entities.store.ids.next_id
-
-    def rows(self, ids: Any) -> np.ndarray:
-        """The store rows of particles ``ids`` (int64, same shape), for indexing
-        :attr:`columns`; :class:`UnknownEntityError` names an id that is no particle."""
-        self._flush()
-        ids = np.asarray(ids, dtype=np.int64)
         store = self._entities.store
-        bad = store.ids.kinds(ids.reshape(-1)) != PARTICLE
-        if bad.any():
-            raise UnknownEntityError(int(ids.reshape(-1)[np.flatnonzero(bad)[0]]), "not a particle")
-        return store.ids.index[ids]
+        shape = (store.live, 3)
+        try:
+            new = np.broadcast_to(np.asarray(values, dtype=np.float64), shape)
+        except ValueError:
+            given = np.shape(values)
+            raise ValueError(
+                f"{column}s: expected {shape[0]} rows of 3 (or one for all), got shape {given}"
+            ) from None
+        array = getattr(store, column)
+        if store.in_id_order():
+            array[: store.rows] = new
+        else:
+            array[store.live_rows()] = new
+        self._note("assign", "positions" if column == "position" else "velocities", np.array(new))
 
-    def positions_of(self, ids: Any) -> np.ndarray:
+    def _positions_of(self, ids: Any) -> np.ndarray:
         """Positions (m) of particles ``ids``, float64 (K, 3), a copy."""
-        return self._entities.store.position[self.rows(ids)]
+        return self._entities.store.position[self._view.rows(ids)]
 
     def particle_count(self) -> int:
         """Number of live particles N."""
@@ -334,21 +327,6 @@ class World(Composing):
         with entities.in_esper():
             return esper.has_component(esper_id, component_type)
 
-    def name(self, entity: int) -> str | None:
-        """The text of ``entity``'s :class:`Name`, or None when it has none."""
-        name = self._entities.names.get(int(entity))
-        if name is None and self._entities.kind(int(entity)) == OTHER:
-            esper_id = self._entities.esper_id(int(entity))
-            with self._entities.in_esper():
-                found = esper.try_component(esper_id, Name) if esper_id is not None else None
-            name = found.text if found is not None else None
-        return name
-
-    def label(self, entity: int) -> str:
-        """How messages name ``entity``: its :class:`Name` quoted, else ``entity N``."""
-        name = self.name(entity)
-        return repr(name) if name is not None else f"entity {entity}"
-
     def query(self, component_type: type[C]) -> list[tuple[int, C]]:
         """(entity, component) pairs for ``component_type``, sorted by entity id."""
         self._flush()
@@ -369,93 +347,18 @@ class World(Composing):
             return sorted(pairs, key=lambda pair: pair[0])
         return [(entity, self.component(entity, component_type)) for entity in ids]
 
-    def parameter_types(self) -> list[type]:
-        """The per-particle parameter component types some live particle has (their tables)."""
-        self._flush()
-        return [kind for kind, table in self._entities.tables.items() if table.count]
-
-    def esper_components(self) -> list[tuple[int, tuple[Any, ...]]]:
-        """(entity, components) of every entity whose components live in esper (entities that
-        are neither particles nor springs, and particles' user components), by id."""
-        self._flush()
-        entities = self._entities
-        with entities.in_esper():
-            found: list[tuple[int, tuple[Any, ...]]] = [
-                (entities.motes_id(e), tuple(esper.components_for_entity(e)))
-                for e in entities.esper_entities()
-            ]
-        return sorted(found, key=lambda pair: pair[0])
-
-    def table(self, component_type: type[Parameters]) -> RowTable:
-        """The table of a per-particle parameter component type (for systems)."""
-        return self._entities.table(component_type)
-
-    @property
-    def springs(self) -> SpringTable:
-        """The springs' table (for systems)."""
-        return self._entities.springs
-
-    @property
-    def mass_version(self) -> int:
-        """A count that moves whenever any particle's mass is written (for models)."""
-        return self._entities.store.mass_version
-
-    @property
-    def constraint_version(self) -> int:
-        """A count that moves whenever a plane, rod or cable is added or removed (for systems
-        that cache what they gather of them)."""
-        self._flush()
-        return self._entities.constraint_version
-
-    @property
-    def born(self) -> np.ndarray:
-        """Per row in use, the simulated time (s) at which its particle was spawned."""
-        store = self._entities.store
-        return store.born[: store.rows]
-
     @property
     def schedule(self) -> Schedule:
         """The systems that a step runs, in order."""
         self._ensure_built()
         return self._schedule
 
-    def force_models(self) -> list[ForceModel]:
-        """The active force models, in run order."""
-        return [s for s in self.schedule.stage(Stage.FORCE) if isinstance(s, ForceModel)]
-
-    def active_integrator(self) -> Integrator:
-        """The integrator instance the next step uses."""
-        self._ensure_built()
-        assert self._integrator is not None
-        return self._integrator
-
-    @property
-    def evaluator(self) -> Evaluator:
-        """The force evaluator of the current model: the clear and force stages on any state."""
-        self._ensure_built()
-        assert isinstance(self._forces, Evaluator)
-        return self._forces
-
-    @property
-    def built_columns(self) -> Columns:
-        """The columns of the structure the step under way began with: for systems that run
-        inside a step; elsewhere use :attr:`columns`."""
-        return self._entities.store.columns
-
     # --- stepping ------------------------------------------------------------------------------
 
-    def evaluate_forces(self, state: State, out: np.ndarray) -> None:
-        """Run the clear and force stages on ``state``, writing the total force (N) into ``out``."""
-        self.evaluator(state, out)
-
-    @property
-    def force_evaluations(self) -> int:
-        """Force-stage evaluations since the model was last built (all stages and integrators)."""
-        return self.evaluator.evaluations
-
     def step(self, dt: float) -> None:
-        """Advance by ``dt`` seconds: clear, force, integrate, then apply the structural changes
-        the step made (lifetimes, emitters, systems), then record."""
+        """Advance by ``dt`` seconds: the clear, force, integrate and constrain stages, then
+        apply the structural changes the step asked for (lifetimes, emitters, systems), then
+        the record stage (see :mod:`motes.ecs.schedule`)."""
         journal = self._entities.store.journal
         if journal is None:
             self._step(dt)
@@ -486,19 +389,19 @@ class World(Composing):
                 check = check if self._constrain_keeps_finite else None
             # What the integrator found scanning the new state (see Integrator.step), trusted
             # only if no later system could have changed it; None makes the guard scan itself.
-            self.state_check = check if self._post_step_keeps_finite else None
+            self._state_check = check if self._post_step_keeps_finite else None
             self.frame += 1
             self.time += dt
-            self.last_dt = dt
+            self._last_dt = dt
         finally:
             self._stepping = False
         if self._changes:
-            self.state_check = None  # rows may have moved: the guard scans the new state
+            self._state_check = None  # rows may have moved: the guard scans the new state
             self._ensure_built()
         self._stepping = True
         try:
             for system in self._record_systems:
-                system.observe(self)
+                system.observe(self._view)
         finally:
             self._stepping = False
         self._flush()
@@ -522,10 +425,10 @@ class World(Composing):
 
     def advance(self, elapsed: float, dt: float | None = None, max_steps: int = 8) -> float:
         """A game loop's fixed steps: add ``elapsed`` s of real time and take as many steps of
-        ``dt`` (default :attr:`last_dt`) as it covers, never more than ``max_steps`` (time a
+        ``dt`` (default: the latest step's) as it covers, never more than ``max_steps`` (time a
         slow frame could not catch up is dropped, so it cannot spiral). Returns the fraction
         of a step left over, in [0, 1), for :meth:`interpolated_positions`."""
-        step = self.last_dt if dt is None else float(dt)
+        step = self._last_dt if dt is None else float(dt)
         if not step > 0.0:
             raise ValueError(f"advance: dt must be > 0 s, got {step} (give dt on the first call)")
         self._accumulated += max(float(elapsed), 0.0)
@@ -563,13 +466,8 @@ class World(Composing):
         now[same] = (1.0 - alpha) * before[rows[same]] + alpha * now[same]
         return now
 
-    def profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
-        """Step ``frames`` times (after one untimed step) timing every system: the cost per step
-        (s) of each, in schedule order with the clear stage first, and of the whole step.
-
-        The world really steps, and a model rebuild during the run ends the timing of the
-        systems it replaces: profile a copy (a world built the same way) before a real run.
-        """
+    def _profile(self, frames: int, dt: float) -> tuple[list[SystemCost], float]:
+        """(``view.profile``: see :meth:`motes.ecs.view.View.profile`.)"""
         self.step(dt)  # build, load the kernels, warm the caches
         clear = SystemCost(
             "clear", "clear-forces", "zero the accumulators, then add the constant forces"
@@ -589,7 +487,7 @@ class World(Composing):
             if system.stage == Stage.INTEGRATE and system is not self._integrator:
                 method = "advance"
             stand_ins[id(system)] = Timed(system, method, cost)
-        evaluator = self.evaluator
+        evaluator = self._view.evaluator
         models = [stand_ins[id(m)] for m in evaluator.models]
         self._forces = TimedEvaluator(evaluator, models, clear)
         self._integrator = stand_ins[id(self._integrator)]
@@ -648,21 +546,6 @@ class World(Composing):
         world: World = front_end("from_scene_text")(text)
         return world
 
-    # --- energy --------------------------------------------------------------------------------
-
-    def kinetic_energy(self, state: State | None = None) -> float:
-        """Sum of m |v|^2 / 2 over movable particles, J."""
-        columns = self.columns
-        velocity = (state or columns.state).velocity
-        finite = columns.inverse_mass > 0
-        speed2 = np.einsum("ij,ij->i", velocity, velocity)
-        return float(0.5 * np.dot(columns.mass[finite], speed2[finite]))
-
-    def potential_energy(self, state: State | None = None) -> float:
-        """Sum of the potential energies of the active force models, J."""
-        position = (state or self.columns.state).position
-        return float(sum(model.potential_energy(position) for model in self.force_models()))
-
     # --- applying changes ----------------------------------------------------------------------
 
     def _flush(self) -> None:
@@ -676,18 +559,9 @@ class World(Composing):
             touched.mass_rows.append(np.array(edits, dtype=np.int64))
             edits.clear()
         changes, entities = self._changes, self._entities
-        batches = None  # the spawns as batches, made once (nothing below changes them then)
-        if not (changes.cancels or changes.edits or changes.springs or changes.others):
-            batches = _batches(changes.spawns)
-            if len(batches) == 1:  # a churning frame's: particles out, particles in, no more
-                out = changes.despawn_arrays
-                if changes.despawns or len(out) > 1:
-                    gone = changes.despawned_ids()
-                else:
-                    gone = out[0] if out else _NONE
-                if entities.churn(gone, batches[0], self.time, touched):
-                    self._applied(touched)
-                    return
+        if entities.churn(changes, self.time, touched):  # particles out, particles in, no more
+            self._applied(touched)
+            return
         despawned = changes.despawned_ids()
         entities.store.ids.marked[despawned] = 0
         if changes.cancels:
@@ -699,7 +573,7 @@ class World(Composing):
         if changes.springs:
             self._drop_springs_to(despawned)
         self._drop_bonds_to(despawned)
-        for batch in _batches(changes.spawns) if batches is None else batches:
+        for batch in changes.batches():
             if isinstance(batch, ParticleSpawn):
                 entities.spawn(batch, self.time, touched)
             else:
@@ -725,7 +599,7 @@ class World(Composing):
         """The end of a batch: empty the queue, compact if holes abound, update the model."""
         entities = self._entities
         self._changes.clear()
-        self.version += 1
+        self._version += 1
         if entities.store.wants_compaction():
             entities.compact(touched)
         if entities.springs.wants_compaction():
@@ -744,10 +618,10 @@ class World(Composing):
                     kept.append(item)
             elif isinstance(item, ParticleSpawn):
                 keep = ~np.isin(item.ids, ids)
-                kept.append(_subset(item, np.flatnonzero(keep)))
+                kept.append(subset(item, np.flatnonzero(keep)))
             elif item[0] not in gone:
                 kept.append(item)
-        self._changes.spawns[:] = kept
+        self._changes.keep_spawns(kept)
         for springs in self._changes.springs:
             keep = ~np.isin(springs.ids, ids)
             springs.ids, springs.a, springs.b = springs.ids[keep], springs.a[keep], springs.b[keep]
@@ -782,10 +656,10 @@ class World(Composing):
                 self._entities.store.ids.kind[item[0]] = GONE
                 continue
             kept.append(item)
-        spawns[:] = kept
+        self._changes.keep_spawns(kept)
 
     def _compact_now(self) -> None:
-        self.version += 1
+        self._version += 1
         touched = BatchEffects()
         self._entities.compact(touched)
         self._touched(touched)
@@ -819,26 +693,26 @@ class World(Composing):
 
     def _wire_now(self) -> None:
         self._layout_dirty = False
-        store = self._entities.store
+        store, view = self._entities.store, self._view
         columns = store.columns
         if self._integrator is None or self._integrator_rows != columns.count:
             self._integrator = integrator_class(self.integrator)(columns.count)
             self._integrator_rows = columns.count
         wanted: dict[str, Any] = {}
         for name, cls in systems().items():
-            if cls.wanted(self):
-                wanted[name] = self._models.get(name) or cls(self)
+            if cls.wanted(view):
+                wanted[name] = self._models.get(name) or cls(view)
         self._models = wanted
         for model in wanted.values():
             if hasattr(model, "sync"):
-                model.sync(self)
+                model.sync(view)
         schedule = Schedule([*wanted.values(), self._integrator])
         for system in self._user_systems:
             schedule.add(system)
         self._schedule = schedule
         for system in self._user_systems:
             if hasattr(system, "rebuild"):
-                system.rebuild(self)
+                system.rebuild(view)
         models = schedule.stage(Stage.FORCE)
         self._constant = [m for m in models if getattr(m, "constant", False)]
         if self._base.shape[0] < store.capacity:
@@ -876,67 +750,6 @@ class World(Composing):
             self._base[rows] = constant[0].constant_force(rows)
         for model in constant[1:]:
             self._base[rows] += model.constant_force(rows)
-
-    # --- esper, for tests and tools ------------------------------------------------------------
-
-    def _esper(self) -> Any:
-        """A context in which esper's current world is this world's (for its other entities)."""
-        return self._entities.in_esper()
-
-    def spring_slot(self, entity: int) -> int:
-        """The slot of spring ``entity`` in :attr:`springs`."""
-        self._flush()
-        return spring_slot_of(self._entities.store, int(entity))
-
-    def particle_row(self, entity: int) -> int:
-        """The row of particle ``entity`` in :attr:`columns`."""
-        self._flush()
-        return particle_row(self._entities.store, int(entity))
-
-
-_NONE = np.zeros(0, dtype=np.int64)  # no despawns (nothing writes it: it has no elements)
-
-
-def _batches(items: list[Any]) -> list[Any]:
-    """Queued spawns as batches: runs of single spawns with the same parameter types become one
-    :class:`ParticleSpawn`; bulk spawns and other entities pass as they are."""
-    out: list[Any] = []
-    run: list[SingleSpawn] = []
-    kinds: set[type] = set()  # the parameter types of the run's singles
-    for item in items:
-        if isinstance(item, SingleSpawn):
-            mine = {type(p) for p in item.parameters}
-            if run and kinds != mine:
-                out.append(gather_singles(run))
-                run = []
-            kinds = mine
-            run.append(item)
-            continue
-        if run:
-            out.append(gather_singles(run))
-            run = []
-        out.append(item)
-    if run:
-        out.append(gather_singles(run))
-    return out
-
-
-def _subset(batch: ParticleSpawn, keep: np.ndarray) -> ParticleSpawn:
-    """The particles ``keep`` (indices) of a queued bulk spawn."""
-    position = np.full(batch.ids.shape[0], -1, dtype=np.int64)
-    position[keep] = np.arange(keep.shape[0])
-    tables: dict[type, tuple[np.ndarray | None, dict[str, np.ndarray]]] = {}
-    for kind, (subset, values) in batch.tables.items():
-        if subset is None:
-            tables[kind] = (None, {k: v[keep] for k, v in values.items()})
-        else:
-            inside = position[subset] >= 0
-            tables[kind] = (position[subset[inside]], {k: v[inside] for k, v in values.items()})
-    names = None if batch.names is None else [batch.names[i] for i in keep.tolist()]
-    return ParticleSpawn(
-        batch.ids[keep], batch.position[keep], batch.velocity[keep], batch.mass[keep], tables,
-        names, batch.others, batch.bind,
-    )  # fmt: skip
 
 
 def _forget_esper_world(name: str) -> None:

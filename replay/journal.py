@@ -86,10 +86,11 @@ def _align(world: World, ids: Any) -> Any:
     """Where a change's recorded ``ids`` come from: the next ids (a restoring world first passes
     over those its emitters took), or, below the world's next id (a change applied after a
     restart), those ids claimed."""
-    first = int(np.asarray(ids).reshape(-1)[0]) if np.size(ids) else world.next_id
-    if first >= world.next_id:
-        if first > world.next_id:
-            world.skip_ids(first)
+    next_id = world.view.next_id
+    first = int(np.asarray(ids).reshape(-1)[0]) if np.size(ids) else next_id
+    if first >= next_id:
+        if first > next_id:
+            world.view.skip_ids(first)
         return nullcontext()
     return given_ids(world, ids)
 
@@ -145,6 +146,12 @@ def _setting(world: World, name: str, value: Any) -> None:
     setattr(world, name, value)
 
 
+def _assign(world: World, name: str, values: np.ndarray) -> None:
+    if name not in ("positions", "velocities"):
+        raise ValueError(f"{name!r} is not a column the world assigns")
+    setattr(world, name, values)
+
+
 SETTINGS = ("gravity", "integrator", "gravitational_constant", "softening", "contacts")
 
 _ACTIONS: dict[str, Callable[..., None]] = {
@@ -159,5 +166,6 @@ _ACTIONS: dict[str, Callable[..., None]] = {
     "set": edit,
     "setting": _setting,
     "flush": lambda world: world.particle_count(),  # (a read: applies the queue)
-    "compact": lambda world: world.compact(),
+    "compact": lambda world: world.view.compact(),
+    "assign": _assign,
 }

@@ -158,8 +158,8 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     if index or int(recording.frames[0]) != 0:
         restore_journal(world, recording, journal, index)
         restart_at(world, recording, index)
-    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.next_id:
-        world.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
+    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.view.next_id:
+        world.view.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
     names = scene.particle_names()
     dt, largest, compared, keyframes = scene.settings.dt, 0.0, 0, 0
     start, changed = int(recording.frames[index]), sorted(journal)
@@ -193,7 +193,7 @@ def restart_at(world: World, recording: Recording, index: int) -> None:
     if recording.dynamic is not None:
         restart(world, recording.dynamic[k], frame)
         return
-    world.positions[:], world.velocities[:] = recording.exact_state(index)
+    world.positions, world.velocities = recording.exact_state(index)
     world.frame = frame
     if recording.state_time is not None:
         world.time = float(recording.state_time[k])
@@ -209,7 +209,7 @@ def compare_frame(
     if recording.ids is not None and not np.array_equal(ids, recording.ids[index]):
         return np.inf, _live_differ(frame, recording.ids[index], ids)
     label = (lambda row: names[row]) if recording.dynamic is None else (
-        lambda row: world.label(int(ids[row]))
+        lambda row: world.view.label(int(ids[row]))
     )  # fmt: skip
     deviation = 0.0
     if len(recording.points):

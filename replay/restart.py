@@ -26,11 +26,11 @@ def restart(world: World, state: DynamicState, frame: int) -> None:
     if gone.size:
         world.despawn_many(gone)
     respawn_sparks(world, state)
-    rows = world.rows(state.ids)
-    columns = world.columns
+    rows = world.view.rows(state.ids)
+    columns = world.view.columns
     columns.state.position[rows] = state.position
     columns.state.velocity[rows] = state.velocity
-    world.born[rows] = state.born
+    world.view.born[rows] = state.born
     world.frame, world.time = frame, state.time
 
 
@@ -38,8 +38,8 @@ def respawn_sparks(world: World, state: DynamicState, emitted_only: bool = False
     """Spawn the particles live in ``state`` that ``world`` lacks (its emitters' sparks), with
     their recorded ids, ids below ``state.next_id`` passed over first. ``emitted_only``: only
     those an emitter made (a restart restoring a journal, which makes the others)."""
-    if world.next_id < state.next_id:
-        world.skip_ids(state.next_id)
+    if world.view.next_id < state.next_id:
+        world.view.skip_ids(state.next_id)
     made = world.entity_ids
     emitters = dict(world.query(Emitter))
     sparks = ~np.isin(state.ids, made)

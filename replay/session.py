@@ -26,6 +26,7 @@ from typing import Any
 import rerun as rr
 
 from motes.ecs import journal
+from motes.ecs.contracts import WorldView
 from motes.ecs.journal import Journal
 from motes.ecs.world import World
 from motes.replay.journal_codec import encode
@@ -44,16 +45,10 @@ class CodeRecorder(RerunRecorder):
         self.dts: set[float] = set()
         self.journal: Journal | None = None
 
-    def begin(self, world: World, scene_text: str | None, settings: dict[str, Any]) -> None:
-        """Begin as a :class:`RerunRecorder`, then journal the world's changes."""
-        self.settings["integrator"] = world.integrator  # the start's: the journal has the rest
-        super().begin(world, scene_text, settings)
-        self.journal = journal.start(world)
-
-    def observe(self, world: World) -> None:
-        self.dts.add(world.last_dt)
-        self.log_journal(world.frame)  # the changes before this step are complete
-        super().observe(world)
+    def observe(self, view: WorldView) -> None:
+        self.dts.add(view.last_dt)
+        self.log_journal(view.frame)  # the changes before this step are complete
+        super().observe(view)
 
     def log_journal(self, before: int | None = None) -> None:
         """Log the journal's entries of the frames below ``before`` (None: all), each at its
@@ -114,7 +109,9 @@ def record(
                             layers=layers, live=bool(live))  # fmt: skip
     world.add_system(recorder)
     try:
-        recorder.begin(world, text, {**settings, "dt": world.last_dt or None})
+        settings["integrator"] = world.integrator  # the start's: the journal has the rest
+        recorder.begin(world.view, text, {**settings, "dt": world.view.last_dt or None})
+        recorder.journal = journal.start(world)
         yield recorder
     finally:
         try:

@@ -20,6 +20,7 @@ import numpy as np
 from motes.cli.main import main
 from motes.components import Anchor, Drag, Emitter, Mass, Name, Radius, Rod, Spring, Velocity
 from motes.ecs import World
+from motes.replay.journal_codec import decode
 from motes.replay.reader import read_recording
 from motes.replay.replay import replay
 
@@ -231,3 +232,19 @@ def test_a_component_of_the_games_own_makes_the_recording_not_replayable(tmp_pat
     assert main(["replay", str(path)]) == 2
     err = capsys.readouterr().err
     assert "cannot be re-simulated" in err and "frame 5: a Loot component" in err, err
+
+
+def test_assigned_positions_and_velocities_replay(tmp_path, capsys):
+    """``world.positions = ...`` (every particle) and a component's value (one), mid-run."""
+
+    def lift(world: World) -> None:
+        world.positions = world.positions + np.array([0.0, 0.0, 0.125])
+        world.velocities = (0.0, 0.0, 0.5)
+
+    def nudge(world: World) -> None:
+        world.component(entity(world, "plank-3"), Velocity).value = (0.0, 1.0, 0.0)
+
+    path = play(tmp_path, bridge(), {17: lift, 52: nudge})
+    ops = [op[0] for op in decode(read_recording(path).journal[17])]
+    assert ops == ["assign", "assign"], ops
+    replays_everywhere(path, capsys, after=52)
