@@ -35,11 +35,12 @@ UNITS = {"position": "m", "velocity": "m/s"}
 
 @dataclass(frozen=True)
 class Mismatch:
-    """The first difference: recorded ``frame``, particle ``row`` and ``name``, which
-    ``quantity`` ("position", "velocity" or "live particles") and, for the points, ``points``
-    (the float32 picture, not the exact state); its ``axis`` (0 x, 1 y, 2 z; -1 none), the
-    ``recorded`` and ``replayed`` values and ``deviation`` = |replayed - recorded| (m or m/s).
-    For "live particles", ``missing`` and ``extra`` ids (int64) say which differ."""
+    """The first difference: recorded ``frame``, particle ``row`` and ``name`` (as messages
+    name it: its Name quoted, else ``entity N``), which ``quantity`` ("position", "velocity" or
+    "live particles") and, for the points, ``points`` (the float32 picture, not the exact
+    state); its ``axis`` (0 x, 1 y, 2 z; -1 none), the ``recorded`` and ``replayed`` values and
+    ``deviation`` = |replayed - recorded| (m or m/s). For "live particles", ``missing`` and
+    ``extra`` ids (int64) say which differ."""
 
     frame: int
     row: int
@@ -68,7 +69,7 @@ class Mismatch:
         recorded, replayed = str(cast(self.recorded)), str(cast(self.replayed))
         unit = UNITS.get(self.quantity, "")
         return (
-            f"{where}: particle {self.name!r} {what}: recorded {recorded}, replayed {replayed} "
+            f"{where}: particle {self.name} {what}: recorded {recorded}, replayed {replayed} "
             f"({self.deviation:.1e} {unit})"
         )
 
@@ -208,7 +209,7 @@ def compare_frame(
     ids = world.entity_ids
     if recording.ids is not None and not np.array_equal(ids, recording.ids[index]):
         return np.inf, _live_differ(frame, recording.ids[index], ids)
-    label = (lambda row: names[row]) if recording.dynamic is None else (
+    label = (lambda row: repr(names[row])) if recording.dynamic is None else (
         lambda row: world.view.label(int(ids[row]))
     )  # fmt: skip
     deviation = 0.0

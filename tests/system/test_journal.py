@@ -95,6 +95,7 @@ def test_a_mass_edit_while_recording_replays(tmp_path, capsys):
     recording.journal.clear()  # the re-simulation without the edit: the issue's failure
     result = replay(recording)
     assert result.mismatch is not None and result.mismatch.frame == 40
+    assert result.mismatch.describe().startswith("differs from frame 40: particle 'plank-")
 
 
 def test_a_despawned_rod_replays(tmp_path, capsys):
