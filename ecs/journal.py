@@ -62,7 +62,9 @@ class Journal:
 
     def __init__(self, world: Any) -> None:
         self._world = weakref.ref(world)
-        self._paused = 0
+        self.depth = 0
+        """Steps under way (0: between steps); nothing is noted inside one (its systems'
+        changes are re-derived by a replay)."""
         self.ops: list[tuple[int, Op]] = []
         self.refused: str | None = None
         """Why the journal cannot be replayed (the first change it could not keep), or None."""
@@ -70,24 +72,15 @@ class Journal:
     def note(self, *op: Any) -> None:
         """Keep ``op`` at the world's frame, unless a step is under way."""
         world = self._world()
-        if self._paused or world is None:
+        if self.depth or world is None:
             return
         self.ops.append((world.frame, op))
 
     def refuse(self, why: str) -> None:
         world = self._world()
-        if self._paused or world is None or self.refused is not None:
+        if self.depth or world is None or self.refused is not None:
             return
         self.refused = f"frame {world.frame}: {why}"
-
-    @contextmanager
-    def paused(self) -> Iterator[None]:
-        """Note nothing inside: a step (its systems' changes are re-derived by a replay)."""
-        self._paused += 1
-        try:
-            yield
-        finally:
-            self._paused -= 1
 
     def take(self, before: int | None = None) -> list[tuple[int, list[Op]]]:
         """The ops of frames below ``before`` (None: all), one (frame, ops) per frame that has

@@ -364,8 +364,11 @@ class World(Composing):
             self._step(dt)
             return
         self._flush()  # the changes made before the step: the journal's, so noted as applied
-        with journal.paused():  # what the systems change, a replay's systems change again
+        journal.depth += 1  # what the systems change, a replay's systems change again
+        try:
             self._step(dt)
+        finally:
+            journal.depth -= 1
 
     def _step(self, dt: float) -> None:
         self._ensure_built()
