@@ -16,12 +16,13 @@ import itertools
 import math
 
 import numpy as np
+import pytest
 
 from motes.cli.main import main
 from motes.components import Anchor, Drag, Emitter, Mass, Name, Radius, Rod, Spring, Velocity
 from motes.ecs import World
 from motes.replay.journal_codec import decode
-from motes.replay.reader import read_recording
+from motes.replay.reader import RecordingError, read_recording
 from motes.replay.replay import replay
 
 DT = 1 / 600
@@ -249,3 +250,28 @@ def test_assigned_positions_and_velocities_replay(tmp_path, capsys):
     ops = [op[0] for op in decode(read_recording(path).journal[17])]
     assert ops == ["assign", "assign"], ops
     replays_everywhere(path, capsys, after=52)
+
+
+@pytest.mark.parametrize(
+    ("text", "said"),
+    [
+        ("not json", "journal at frame 37: Expecting value"),
+        ('{"a": 1}', "journal at frame 37: an entry is a list of ops"),
+        ('[["teleport", 1]]', "journal at frame 37: op 0 is 'teleport'"),
+        ('[["despawn", 999]]', "journal at frame 37: despawn: "),
+        ('[["despawn"]]', "journal at frame 37: despawn: "),
+        ('[["spawn", 20, [{"p": ["os", {}]}]]]', "'os' is no motes component"),
+        ('[["set", 2, {"k": "Mass"}, "kg", -1.0]]', "journal at frame 37: set: Mass.kg"),
+        ('[["despawn_many", {"a": ["<f8", [2], "AAAA"]}]]', "journal at frame 37: "),
+        ('[["setting", "__class__", 1]]', "'__class__' is no world setting"),
+    ],
+)
+def test_a_damaged_journal_is_one_line_naming_its_frame(tmp_path, text, said):
+    path = play(tmp_path, bridge(), {37: lambda w: setattr(w, "gravity", (0.0, 0.0, -1.0))},
+                frames=50)  # fmt: skip
+    recording = read_recording(path)
+    recording.journal[37] = text
+    with pytest.raises(RecordingError) as caught:
+        replay(recording)
+    message = str(caught.value)
+    assert said in message and "\n" not in message, message
