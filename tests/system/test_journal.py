@@ -19,7 +19,18 @@ import numpy as np
 import pytest
 
 from motes.cli.main import main
-from motes.components import Anchor, Drag, Emitter, Mass, Name, Radius, Rod, Spring, Velocity
+from motes.components import (
+    Anchor,
+    ContactSettings,
+    Drag,
+    Emitter,
+    Mass,
+    Name,
+    Radius,
+    Rod,
+    Spring,
+    Velocity,
+)
 from motes.ecs import World
 from motes.replay.journal_codec import decode
 from motes.replay.reader import RecordingError, read_recording
@@ -275,3 +286,24 @@ def test_a_damaged_journal_is_one_line_naming_its_frame(tmp_path, text, said):
         replay(recording)
     message = str(caught.value)
     assert said in message and "\n" not in message, message
+
+
+def test_spheres_thrown_into_a_pile_replay(tmp_path, capsys):
+    """Contacts: spheres spawned from outside onto a ground plane and each other, one of the
+    pile despawned, a plane added and the contact settings changed mid-run."""
+    world = World(contacts=ContactSettings(restitution=0.2, friction=0.3, iterations=2))
+    world.plane((0.0, 0.0, 1.0), 0.0, restitution=0.3, friction=0.5)
+    rng = np.random.default_rng(11)
+    made: list[int] = []
+
+    def throw(world: World) -> None:
+        points = rng.uniform((-0.3, -0.3, 0.2), (0.3, 0.3, 0.8), (12, 3))
+        made.extend(world.spawn_particles(points, None, 0.5, radii=0.08).tolist())
+
+    def change(world: World) -> None:
+        world.despawn(made[3])
+        world.plane((1.0, 0.0, 1.0), -0.5)
+        world.contacts = ContactSettings(restitution=0.5, friction=0.1, iterations=3)
+
+    path = play(tmp_path, world, {5: throw, 30: throw, 61: change}, frames=120)
+    replays_everywhere(path, capsys, after=61)
