@@ -22,7 +22,7 @@ from motes.components.base import Parameters
 from motes.components.contacts import CONSTRAINT_TYPES, Cable, Rod
 from motes.ecs.bookkeeping import particle_rows
 from motes.ecs.changes import Changes, ParticleSpawn, SpringSpawn
-from motes.ecs.handles import ColumnHandle, MassBinding, SpringBinding, TableBinding
+from motes.ecs.handles import ColumnHandle, MassBinding, OwnBinding, SpringBinding, TableBinding
 from motes.ecs.pages import small_pages
 from motes.ecs.particle_store import GONE, OTHER, PARTICLE, SPRING, ParticleStore
 from motes.ecs.tables import RowTable, SpringTable
@@ -370,6 +370,9 @@ class Entities:
             for component in components:
                 esper.add_component(found, component)
         for component in components:
+            if isinstance(component, Parameters) and component._binding is None:
+                kind = type(component)
+                component._bind(OwnBinding(self.store, entity, kind, component._values))
             if isinstance(component, Rod | Cable):
                 for end in component.ends():
                     self.bonds_of.setdefault(end, set()).add(entity)

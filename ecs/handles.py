@@ -102,6 +102,24 @@ class TableBinding:
             self.store.journal.note("set", self.entity, self.table.component, field, value)
 
 
+class OwnBinding:
+    """The values of a parameter component kept in esper (an emitter's, say): its own, where
+    they were, but written through here so that the journal sees the write."""
+
+    __slots__ = ("entity", "kind", "store", "values")
+
+    def __init__(self, store: ParticleStore, entity: int, kind: type, values: dict) -> None:
+        self.store, self.entity, self.kind, self.values = store, entity, kind, values
+
+    def get(self, field: str) -> Any:
+        return self.values[field]
+
+    def set(self, field: str, value: Any) -> None:
+        self.values[field] = value
+        if self.store.journal is not None:
+            self.store.journal.note("set", self.entity, self.kind, field, value)
+
+
 class SpringBinding:
     """A spring's slot of the :class:`SpringTable`; its ends read as particle entities."""
 

@@ -41,10 +41,12 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any, NamedTuple
 
+import esper
 import numpy as np
 
 from motes.components import Name
 from motes.components.base import Parameters, StateVector
+from motes.ecs.particle_store import OTHER
 
 Op = tuple[Any, ...]
 
@@ -146,4 +148,10 @@ def given_ids(world: Any, ids: Any) -> Iterator[None]:
 def edit(world: Any, entity: int, kind: type, field: str, value: Any) -> None:
     """Write ``field`` of ``entity``'s ``kind`` component as a handle would, without applying the
     queued changes first (a replay applies them where the played world did: at its flushes)."""
-    setattr(world._entities.handle(int(entity), kind), field, value)
+    entities = world._entities
+    esper_id = entities.esper_id(int(entity))
+    if esper_id is not None and entities.kind(int(entity)) == OTHER:  # kept in esper
+        with entities.in_esper():
+            setattr(esper.component_for_entity(esper_id, kind), field, value)
+        return
+    setattr(entities.handle(int(entity), kind), field, value)

@@ -307,3 +307,20 @@ def test_spheres_thrown_into_a_pile_replay(tmp_path, capsys):
 
     path = play(tmp_path, world, {5: throw, 30: throw, 61: change}, frames=120)
     replays_everywhere(path, capsys, after=61)
+
+
+def test_an_emitter_aimed_while_recording_replays(tmp_path, capsys):
+    """As examples/fountain.py aims its fountain: the emitter's own component, written."""
+    world = World()
+    jet = world.spawn(Emitter((0.0, 0.0, 1.0), rate=300.0, speed=(1.0, 2.0), spread=0.2,
+                              lifetime=0.3, mass=0.01, seed=4))  # fmt: skip
+
+    def aim(world: World) -> None:
+        world.component(jet, Emitter).direction = (1.0, 0.0, 0.5)
+
+    def faster(world: World) -> None:
+        world.component(jet, Emitter).rate = 900.0
+
+    path = play(tmp_path, world, {20: aim, 41: faster}, frames=90, name="aimed")
+    assert [op[0] for op in decode(read_recording(path).journal[20])] == ["set"]
+    replays_everywhere(path, capsys, after=41)
