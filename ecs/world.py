@@ -544,6 +544,14 @@ class World(Composing):
         return world
 
     @classmethod
+    def from_recording(cls, path: Any, frame: int) -> World:
+        """The world a recording (.rrd) had at ``frame``: a save game. Restarted from the
+        keyframe at or before it and stepped on with the recording's journal (the changes made
+        from outside the steps), bit for bit the recorded world after step ``frame``."""
+        world: World = front_end("from_recording")(path, frame)
+        return world
+
+    @classmethod
     def from_scene_text(cls, text: str) -> World:
         """The world of a scene's TOML ``text``, such as :meth:`to_scene` returns."""
         world: World = front_end("from_scene_text")(text)

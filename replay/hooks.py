@@ -1,7 +1,8 @@
 """What :class:`~motes.ecs.world.World` hands to the front-ends, registered through the
 ``motes.front_ends`` entry point (the core may not import them): ``world.record``
 (:mod:`motes.replay.session`), ``world.to_scene`` (:mod:`motes.scene.write`),
-``World.from_scene`` and ``World.from_scene_text``."""
+``World.from_scene``, ``World.from_scene_text`` and ``World.from_recording``
+(:func:`motes.replay.replay.world_at`)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from pathlib import Path
 from motes.ecs.errors import SceneError
 from motes.ecs.registry import register_front_end
 from motes.ecs.world import World
+from motes.replay.replay import world_at
 from motes.replay.session import record
 from motes.scene import builtin
 from motes.scene.build import build_world
@@ -40,3 +42,4 @@ register_front_end("record", record)
 register_front_end("to_scene", scene_text)
 register_front_end("from_scene", from_scene)
 register_front_end("from_scene_text", from_scene_text)
+register_front_end("from_recording", world_at)

@@ -15,6 +15,7 @@ skipped. Then the keyframe's state: who is live, positions, velocities, birth ti
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from contextlib import nullcontext
 from typing import Any
@@ -73,6 +74,8 @@ def apply(world: World, frame: int, ops: list[list[Any]], skip_missing: bool = F
         action = _ACTIONS.get(name) if isinstance(name, str) else None
         if action is None:
             raise RecordingError(f"journal at frame {frame}: op {number} is {str(name)[:40]!r}")
+        if name in ("spawn", "add"):  # the world binds the components given: a copy is its own
+            arguments = copy.deepcopy(arguments)
         try:
             action(world, *arguments)
         except UnknownEntityError as error:

@@ -152,15 +152,8 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
     state of each keyframe, bit for bit."""
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
-    scene = recorded_scene(recording)
-    world, _ = build_world(scene)
-    journal = entries(recording)
     index = 0 if from_frame is None else recording.keyframe_at_or_before(from_frame)
-    if index or int(recording.frames[0]) != 0:
-        restore_journal(world, recording, journal, index)
-        restart_at(world, recording, index)
-    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.view.next_id:
-        world.view.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
+    world, scene, journal = started(recording, index)
     names = scene.particle_names()
     dt, largest, compared, keyframes = scene.settings.dt, 0.0, 0, 0
     start, changed = int(recording.frames[index]), sorted(journal)
@@ -173,6 +166,31 @@ def replay(recording: Recording | str | Path, from_frame: int | None = None) -> 
             frame = int(recording.frames[i])
             return ReplayResult(compared, start, frame, largest, mismatch, keyframes)
     return ReplayResult(compared, start, int(recording.frames[-1]), largest, None, keyframes)
+
+
+def started(recording: Recording, index: int) -> tuple[World, Scene, Entries]:
+    """The recording's world at recorded frame ``index`` (0: as it began; else restarted from
+    that keyframe, its journal restored), its scene and its journal."""
+    scene = recorded_scene(recording)
+    world, _ = build_world(scene)
+    journal = entries(recording)
+    if index or int(recording.frames[0]) != 0:
+        restore_journal(world, recording, journal, index)
+        restart_at(world, recording, index)
+    elif recording.dynamic is not None and recording.dynamic[0].next_id > world.view.next_id:
+        world.view.skip_ids(recording.dynamic[0].next_id)  # ids the recorded world had passed over
+    return world, scene, journal
+
+
+def world_at(recording: Recording | str | Path, frame: int) -> World:
+    """The world of ``recording`` at ``frame`` (a save game): restarted from the keyframe at or
+    before it, then stepped on with the journal's changes, bit for bit the played world after
+    step ``frame`` (before the changes made at that frame's boundary)."""
+    if not isinstance(recording, Recording):
+        recording = read_recording(recording)
+    world, scene, journal = started(recording, recording.keyframe_at_or_before(frame))
+    run_to(world, journal, sorted(journal), frame, scene.settings.dt)
+    return world
 
 
 def restore_journal(world: World, recording: Recording, journal: Entries, index: int) -> None:

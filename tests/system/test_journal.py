@@ -32,6 +32,7 @@ from motes.components import (
     Velocity,
 )
 from motes.ecs import World
+from motes.replay.journal import entries, run_to
 from motes.replay.journal_codec import decode
 from motes.replay.reader import RecordingError, read_recording
 from motes.replay.replay import replay
@@ -324,3 +325,32 @@ def test_an_emitter_aimed_while_recording_replays(tmp_path, capsys):
     path = play(tmp_path, world, {20: aim, 41: faster}, frames=90, name="aimed")
     assert [op[0] for op in decode(read_recording(path).journal[20])] == ["set"]
     replays_everywhere(path, capsys, after=41)
+
+
+def test_the_world_at_a_frame_of_a_played_session_is_a_save_game(tmp_path):
+    """World.from_recording(path, frame=F) at F = 0, a keyframe, a frame between keyframes and
+    past the changes, the last: the world the unbroken replay has there, bit for bit (ids,
+    positions, velocities), and it goes on stepping as that one does."""
+    made: list[int] = []
+
+    def throw(world: World) -> None:
+        made.append(world.spawn_particle((0.5, 0.0, 3.0), (1.0, 0.0, 2.0), 0.4))
+
+    def cut(world: World) -> None:
+        world.despawn(entity(world, "plank-5"))
+        world.component(made[0], Mass).kg = 3.0
+
+    path = play(tmp_path, bridge(), {12: throw, 47: cut})
+    for frame in (0, 30, 55, 120):
+        saved = World.from_recording(path, frame=frame)
+        reference = World.from_recording(path, frame=0)
+        journal = entries(read_recording(path))
+        run_to(reference, journal, sorted(journal), frame, DT)
+        for name in ("entity_ids", "positions", "velocities"):
+            assert getattr(saved, name).tobytes() == getattr(reference, name).tobytes(), name
+        assert saved.frame == frame and saved.time == reference.time
+    saved, reference = World.from_recording(path, frame=55), World.from_recording(path, frame=0)
+    run_to(reference, journal, sorted(journal), 55, DT)
+    saved.run(20, DT)
+    reference.run(20, DT)
+    assert saved.positions.tobytes() == reference.positions.tobytes()
