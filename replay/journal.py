@@ -59,7 +59,8 @@ def run_to(world: World, journal: Entries, frames: list[int], target: int, dt: f
 def restore(world: World, journal: Entries, before: int) -> None:
     """Apply the ops of frames below ``before`` to ``world`` (built, its keyframe's sparks
     spawned, no step taken), skipping those on entities it does not have (gone by the
-    keyframe: the restart's state says who is live)."""
+    keyframe: the restart's state says who is live) and the assignments of every particle's
+    position or velocity (the keyframe's state supersedes them)."""
     for frame in sorted(journal):
         if frame >= before:
             break
@@ -74,6 +75,8 @@ def apply(world: World, frame: int, ops: list[list[Any]], skip_missing: bool = F
         action = _ACTIONS.get(name) if isinstance(name, str) else None
         if action is None:
             raise RecordingError(f"journal at frame {frame}: op {number} is {str(name)[:40]!r}")
+        if skip_missing and name == "assign":
+            continue  # every particle's state: the keyframe's supersedes it (and it has sparks)
         if name in ("spawn", "add"):  # the world binds the components given: a copy is its own
             arguments = copy.deepcopy(arguments)
         try:

@@ -1,7 +1,8 @@
 """Issue 21: random played sessions replay. A hypothesis state machine plays a recorded world:
 steps, spawns (one and many), despawns (particles and springs), mass, stiffness, position and
 gravity edits, springs and rods connected, components added and removed, the integrator
-switched, in any order and at any boundary, among an emitter's short-lived sparks (which the
+switched, the emitter aimed, every particle moved at once, the rows compacted, in any order
+and at any boundary, among an emitter's short-lived sparks (which the
 rules pick too). At the end the recording must replay identical
 from frame 0 and from a random keyframe (``--from``): a change the journal missed, misplaced
 or rounded, or a restart that rebuilt the structure wrongly, makes the bits differ."""
@@ -37,17 +38,9 @@ class PlayedWorld(RuleBasedStateMachine):
         ids = world.spawn_particles(np.array([[0.0, 0, 1], [0.5, 0, 1], [1.0, 0, 1]]), None, 1.0)
         world.connect_many(ids[:-1], ids[1:], 30.0)
         world.spawn_particle((0.0, 0.0, 2.0), mass=float("inf"))
-        world.spawn(
-            Emitter(
-                (0.0, 0.0, 1.0),
-                rate=150.0,
-                speed=(0.5, 1.0),
-                spread=0.5,
-                lifetime=0.05,
-                mass=0.05,
-                seed=7,
-            )
-        )  # sparks among the game's ids
+        spec = {"rate": 150.0, "speed": (0.5, 1.0), "spread": 0.5, "lifetime": 0.05}
+        self.jet = world.spawn(Emitter((0.0, 0.0, 1.0), mass=0.05, seed=7, **spec))
+        # (its sparks take ids among the game's)
         self.world = world
         self.path = self.folder / "played.rrd"
         self.recording = world.record(self.path, every=3, keyframe_every=2)
@@ -132,6 +125,21 @@ class PlayedWorld(RuleBasedStateMachine):
     def settings(self, gravity, integrator: str) -> None:
         self.world.gravity = gravity
         self.world.integrator = integrator
+
+    @rule(direction=vector, rate=st.floats(0.0, 400.0))
+    def aim(self, direction, rate: float) -> None:
+        emitter = self.world.component(self.jet, Emitter)
+        if any(direction):
+            emitter.direction = direction
+        emitter.rate = rate
+
+    @rule(shift=vector)
+    def move_all(self, shift) -> None:
+        self.world.positions = self.world.positions + np.array(shift) * 0.01
+
+    @rule()
+    def compact(self) -> None:
+        self.world.view.compact()
 
     @invariant()
     def finite(self) -> None:
