@@ -120,7 +120,8 @@ def snapshot(journal: Journal, component: Any) -> Any:
     else is refused (and kept as None)."""
     if isinstance(component, Parameters):
         values = component._values if component._binding is None else component.field_values()
-        return Snapshot(type(component), dict(values))
+        # copies: a bound component's values may be views of a table that later edits write
+        return Snapshot(type(component), {k: np.array(v) for k, v in values.items()})
     if isinstance(component, StateVector):
         return Snapshot(type(component), np.array(component.value))
     if isinstance(component, Name):
