@@ -121,7 +121,11 @@ def snapshot(journal: Journal, component: Any) -> Any:
     if isinstance(component, Parameters):
         values = component._values if component._binding is None else component.field_values()
         # copies: a bound component's values may be views of a table that later edits write
-        return Snapshot(type(component), {k: np.array(v) for k, v in values.items()})
+        kept: dict[str, Any] = {k: np.array(v) for k, v in values.items()}
+        if hasattr(component, "payload"):  # an emitter's payload: a component of its own
+            payload = component.payload
+            kept["payload"] = None if payload is None else snapshot(journal, payload)
+        return Snapshot(type(component), kept)
     if isinstance(component, StateVector):
         return Snapshot(type(component), np.array(component.value))
     if isinstance(component, Name):

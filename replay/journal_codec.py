@@ -127,8 +127,14 @@ def _parameters(body: Any) -> Parameters:
     kind = _kind(name)
     if not issubclass(kind, Parameters) or not isinstance(fields, dict):
         raise ValueError(f"{name} is no parameter component")
+    values = {k: _read(v) for k, v in fields.items()}
+    payload = values.pop("payload", None)
     component = kind.__new__(kind)
-    component._init(**{k: _read(v) for k, v in fields.items()})  # checked by its fields
+    component._init(**values)  # checked by its fields
+    if "payload" in kind.__slots__:  # an emitter's (Payload or None)
+        if payload is not None and not isinstance(payload, components.Payload):
+            raise ValueError(f"{name}.payload is no Payload")
+        object.__setattr__(component, "payload", payload)
     return component
 
 

@@ -37,14 +37,15 @@ def restart(world: World, state: DynamicState, frame: int) -> None:
 def respawn_sparks(world: World, state: DynamicState, emitted_only: bool = False) -> None:
     """Spawn the particles live in ``state`` that ``world`` lacks (its emitters' sparks), with
     their recorded ids, ids below ``state.next_id`` passed over first. ``emitted_only``: only
-    those an emitter made (a restart restoring a journal, which makes the others)."""
+    those of the emitters the world has (a restart restoring a journal, which makes the other
+    particles, and emitters whose sparks :func:`restart` makes after)."""
     if world.view.next_id < state.next_id:
         world.view.skip_ids(state.next_id)
     made = world.entity_ids
     emitters = dict(world.query(Emitter))
     sparks = ~np.isin(state.ids, made)
-    if emitted_only:
-        sparks &= state.emitter > 0
+    if emitted_only:  # the sparks of the emitters the world has (the journal may make more)
+        sparks &= np.isin(state.emitter, np.array(list(emitters), dtype=np.int64))
     kinds = zip(state.emitter[sparks].tolist(), state.generation[sparks].tolist(), strict=True)
     for origin, generation in sorted(set(kinds)):
         chosen = sparks & (state.emitter == origin) & (state.generation == generation)

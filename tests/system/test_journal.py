@@ -354,3 +354,18 @@ def test_the_world_at_a_frame_of_a_played_session_is_a_save_game(tmp_path):
     saved.run(20, DT)
     reference.run(20, DT)
     assert saved.positions.tobytes() == reference.positions.tobytes()
+
+
+def test_an_emitter_spawned_while_recording_replays(tmp_path, capsys):
+    """A level script starts a fountain whose sparks carry a payload (children on expiry)."""
+    from motes.components import Payload
+
+    def fountain(world: World) -> None:
+        world.spawn(Emitter((0.0, 0.0, 0.5), rate=200.0, speed=(1.0, 2.0), spread=0.3,
+                            lifetime=0.05, mass=0.02, seed=9,
+                            payload=Payload(count=3, speed=0.5, lifetime=0.04, mass=0.01)))  # fmt: skip
+
+    path = play(tmp_path, bridge(), {15: fountain}, frames=120)
+    recording = read_recording(path)
+    assert max(len(ids) for ids in recording.ids) > 10 + 5  # sparks and their children
+    replays_everywhere(path, capsys, after=15)
