@@ -73,10 +73,11 @@ class Journal:
 
     def note(self, *op: Any) -> None:
         """Keep ``op`` at the world's frame, unless a step is under way."""
-        world = self._world()
-        if self.depth or world is None:
+        if self.depth:  # (first: the emitters' spawns inside steps pay only this)
             return
-        self.ops.append((world.frame, op))
+        world = self._world()
+        if world is not None:
+            self.ops.append((world.frame, op))
 
     def refuse(self, why: str) -> None:
         world = self._world()
