@@ -33,8 +33,7 @@ import numpy as np
 
 from motes.ecs.world import World
 from motes.replay.reader import Recording, read_recording
-from motes.replay.replay import ReplayResult, recorded_scene, replay
-from motes.replay.restart import restart
+from motes.replay.replay import ReplayResult, recorded_scene, replay, started
 from motes.scene import builtin
 from motes.scene.build import build_world
 from motes.scene.schema import load_scene
@@ -130,11 +129,10 @@ def trace_recording(recording: Recording | str | Path) -> Trace:
     names: dict[int, str] = {}
     snapshots = []
     world, _ = build_world(scene)
-    for at, i in enumerate(recording.keyframes.tolist()):
+    for i in recording.keyframes.tolist():
         frame = int(recording.frames[i])
-        if recording.dynamic is not None:
-            world, _ = build_world(scene)
-            restart(world, recording.dynamic[at], frame)
+        if recording.dynamic is not None:  # (its journal restored up to the keyframe)
+            world = started(recording, i)[0]
         else:
             world.positions, world.velocities = recording.exact_state(i)
             world.frame, world.time = frame, float(recording.sim_time[i])
