@@ -2,7 +2,8 @@
 
 Exit status 0 when the scene's dt is within the prediction, 1 when it is above it, 2 bad input.
 With spheres it also reports the tunnelling limit (:mod:`motes.systems.constraints.tunnelling`)
-and warns on stderr when a sphere can cross another within a step.
+and warns on stderr when a sphere can cross another within a step; with rods or cables it warns
+when one starts off its length (:mod:`motes.systems.constraints.start`).
 ``--json`` prints one strict JSON object (null for a non-finite number) whose ``stable`` is the
 verdict the exit status gives.
 """
@@ -17,6 +18,7 @@ from motes.cli.run import scene_with_overrides
 from motes.cli.status import Exit, one_line
 from motes.ecs.stability import estimate, json_number
 from motes.scene.build import build_world
+from motes.systems.constraints.start import start_violation
 from motes.systems.constraints.tunnelling import tunnelling
 
 
@@ -26,8 +28,13 @@ def check_command(args: argparse.Namespace) -> int:
     world, _ = build_world(scene)
     prediction = estimate(world, scene.settings.dt)
     risk = tunnelling(world, scene.settings.dt)
+    violated = start_violation(world)
     if args.json:
-        extra = {} if risk is None else {"tunnelling_ratio": json_number(risk.ratio)}
+        extra: dict[str, object] = {}
+        if risk is not None:
+            extra["tunnelling_ratio"] = json_number(risk.ratio)
+        if violated is not None:
+            extra["start_violation_m"] = json_number(violated.excess)
         document = {"scene": scene.name, **prediction.as_dict(), **extra}
         print(json.dumps(document, sort_keys=True, allow_nan=False))  # strict JSON or an error
     else:
@@ -43,4 +50,6 @@ def check_command(args: argparse.Namespace) -> int:
     if risk is not None and risk.ratio >= 1.0:
         warning = f"warning: {scene.source}: {risk.sentence()}; use a smaller dt"
         print(one_line(warning), file=sys.stderr)
+    if violated is not None:
+        print(one_line(f"warning: {scene.source}: {violated.sentence()}"), file=sys.stderr)
     return Exit.OK if prediction.stable else Exit.DIFFERS

@@ -1,10 +1,13 @@
-"""Rods and cables: the position sweep (SHAKE along the start-of-step direction) and the velocity
-step (RATTLE; a taut cable's rebound), over the links in entity-id order, serially.
+"""A rod or cable alone in its component (no other bond shares a movable end with it), solved in
+closed form: the position step (SHAKE along the start-of-step direction, its root exact) and the
+velocity step (RATTLE; a taut cable's rebound), over the ``singles`` in entity-id order. Bonds
+that share particles are solved together by :mod:`~motes.systems.constraints.bond_solve`.
 
-Arrays: x, x0, v, v0, v_int float64 (N, 3) (m, m/s); inverse_mass (N,) 1/kg. Links: la, lb int64
+Arrays: x, x0, v, v0, v_int float64 (N, 3) (m, m/s); inverse_mass (N,) 1/kg. Bonds: la, lb int64
 (L,) rows (lb = -1: to the fixed ``point`` (L, 3), m), ``length`` (L,) m, ``is_cable`` bool
-(L,), ``restitution`` (L,); ``active`` uint8 (L,): a rod always, a cable while taut. A link's
-direction u = (x_a - x_b) / |x_a - x_b|, so u . (v_a - v_b) > 0 stretches.
+(L,), ``restitution`` (L,); ``active`` uint8 (L,): a rod always, a cable while taut; singles
+int64 (S,): the bonds solved here. A bond's direction u = (x_a - x_b) / |x_a - x_b|, so
+u . (v_a - v_b) > 0 stretches.
 """
 
 from __future__ import annotations
@@ -16,16 +19,17 @@ from motes.systems.constraints.pairs import rebound_speed
 
 
 @njit(cache=True, nogil=True)
-def _link_ends(x, a, b, point, s):
-    """Position of a link's second end: particle row b, or the fixed point of link s."""
+def _far_end(x, a, b, point, s):
+    """Position of a bond's end b: particle row b, or the fixed point of bond s."""
     if b >= 0:
         return x[b, 0], x[b, 1], x[b, 2]
     return point[s, 0], point[s, 1], point[s, 2]
 
 
 @njit(cache=True, nogil=True)
-def sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, active, corrected, first):
-    """One Gauss-Seidel pass over the links, in table order (SHAKE along the x0 direction).
+def sweep_single_bonds(x, x0, inverse_mass, la, lb, point, length, is_cable, active, corrected,
+                       first, singles):  # fmt: skip
+    """One pass over the single bonds, in table order (SHAKE along the x0 direction).
 
     A rod always, a cable while |d| >= l: solve |d - mu n0| = l for the root nearest 0, with n0
     the direction at the start of the step (x0) and d = x_a - x_b now, and move the ends by
@@ -35,12 +39,13 @@ def sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, active, co
     from d that no root exists (the rod turned by more than 90 degrees in a step), the ends are
     projected along d instead.
     """
-    for s in range(la.shape[0]):
+    for j in range(singles.shape[0]):
+        s = singles[j]
         a = la[s]
         b = lb[s]
         wa = inverse_mass[a]
         wb = inverse_mass[b] if b >= 0 else 0.0
-        bx, by, bz = _link_ends(x, a, b, point, s)
+        bx, by, bz = _far_end(x, a, b, point, s)
         dx = x[a, 0] - bx
         dy = x[a, 1] - by
         dz = x[a, 2] - bz
@@ -54,7 +59,7 @@ def sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, active, co
         total = wa + wb
         if c == 0.0 or total == 0.0:
             continue
-        b0x, b0y, b0z = _link_ends(x0, a, b, point, s)
+        b0x, b0y, b0z = _far_end(x0, a, b, point, s)
         ex = x0[a, 0] - b0x
         ey = x0[a, 1] - b0y
         ez = x0[a, 2] - b0z
@@ -96,12 +101,14 @@ def sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, active, co
 
 
 @njit(cache=True, nogil=True)
-def velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cable, restitution,
-                   threshold, active):  # fmt: skip
-    """Velocity step of the links (RATTLE): a rod's relative velocity along it is removed; a
-    taut cable's is set to -e times its stretching speed (the smaller of after integration and
-    start of step; 0 at or below the threshold)."""
-    for s in range(la.shape[0]):
+def velocity_single_bonds(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cable,
+                          restitution, threshold, active, singles):  # fmt: skip
+    """Velocity step of the single bonds (RATTLE): a rod's relative velocity along it is
+    removed; a taut cable's stretching speed is set to -e times itself (the smaller of after
+    integration and start of step; 0 at or below the threshold), and a cable whose ends
+    approach faster than that is left alone (a cable cannot push)."""
+    for j in range(singles.shape[0]):
+        s = singles[j]
         if not active[s]:
             continue
         a = la[s]
@@ -111,7 +118,7 @@ def velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cabl
         total = wa + wb
         if total == 0.0:
             continue
-        bx, by, bz = _link_ends(x, a, b, point, s)
+        bx, by, bz = _far_end(x, a, b, point, s)
         dx = x[a, 0] - bx
         dy = x[a, 1] - by
         dz = x[a, 2] - bz
@@ -141,6 +148,8 @@ def velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cabl
                 stretch_start = v0[a, 0] * ux + v0[a, 1] * uy + v0[a, 2] * uz
             goal = -rebound_speed(stretch_int, stretch_start, restitution[s], threshold)
         change = goal - along
+        if is_cable[s] and change > 0.0:
+            continue  # the impulse would push: the cable goes slack
         if wa > 0.0:
             ka = wa / total * change
             v[a, 0] += ka * ux

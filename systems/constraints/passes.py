@@ -1,15 +1,15 @@
 """The solver's passes over every constraint kind, in the canonical order, on one or two threads.
 
-Order within a sweep: links (rods and cables, serially, by entity id), the crossing pairs
-(serially), then each side's own pairs and then its plane contacts (walls last), on a thread of
-its own or in turn on one. The sides touch disjoint particles (see
+Order within a sweep: the crossing pairs (serially), then each side's own pairs and then its plane
+contacts (walls last), on a thread of its own or in turn on one. (The rods and cables come before,
+solved exactly by :mod:`~motes.systems.constraints.bond_solve` and
+:mod:`~motes.systems.constraints.bonds`.) The sides touch disjoint particles (see
 :mod:`motes.systems.constraints.grid`), so every particle sees the same corrections in the same
 order either way and the results are the same bits.
 
-Arrays as in :mod:`~motes.systems.constraints.pairs`, :mod:`~motes.systems.constraints.planes`
-and :mod:`~motes.systems.constraints.bonds`; ``sides`` int64 (4,) holds (grid count M, first
-sorted index of side 1, point count P, first point of side 1): side h's particles are
-sorted_row[side's range] and points[side's range].
+Arrays as in :mod:`~motes.systems.constraints.pairs` and :mod:`~motes.systems.constraints.planes`;
+``sides`` int64 (4,) holds (grid count M, first sorted index of side 1, point count P, first
+point of side 1): side h's particles are sorted_row[side's range] and points[side's range].
 
 numba's disk cache keys a compiled function on its own file only: after editing a kind's module,
 touch this one (or clear ``__pycache__``) so that these callers compile again.
@@ -20,7 +20,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motes.systems.constraints.bonds import sweep_links, velocity_links
 from motes.systems.constraints.pairs import sweep_pairs, velocity_pairs
 from motes.systems.constraints.planes import sweep_planes, velocity_planes
 
@@ -70,16 +69,13 @@ def _sweep_side(h, counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, 
 
 @njit(cache=True, nogil=True, parallel=True)
 def sweep_parallel(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
-                 inverse_mass, radius, friction, normal, offset, plane_friction, la, lb, point,
-                 length, is_cable, link_active, pair_active, plane_active, corrected, first,
-                 last, dt):  # fmt: skip
-    """One position sweep: links, crossing pairs, then the sides on two threads.
+                 inverse_mass, radius, friction, normal, offset, plane_friction, pair_active,
+                 plane_active, corrected, first, last, dt):  # fmt: skip
+    """One position sweep of the contacts: crossing pairs, then the sides on two threads.
 
     counts: int64 (2, 5) from the candidate search. With ``last`` the velocity feedback follows
     each side's sweep. ``friction`` is the pairs' mu; planes carry theirs.
     """
-    sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, link_active, corrected,
-                first)  # fmt: skip
     sweep_pairs(2, counts, pa, pb, x, x0, inverse_mass, radius, friction, pair_active,
                 corrected, first)  # fmt: skip
     for h in prange(2):
@@ -90,12 +86,9 @@ def sweep_parallel(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, 
 
 @njit(cache=True, nogil=True)
 def sweep_serial(counts, pa, pb, cp, ci, sides, sorted_row, points, x, x0, v, x_int,
-                  inverse_mass, radius, friction, normal, offset, plane_friction, la, lb, point,
-                  length, is_cable, link_active, pair_active, plane_active, corrected, first,
-                  last, dt):  # fmt: skip
+                 inverse_mass, radius, friction, normal, offset, plane_friction, pair_active,
+                 plane_active, corrected, first, last, dt):  # fmt: skip
     """:func:`sweep_parallel` on one thread, side 0 then side 1: the same bits."""
-    sweep_links(x, x0, inverse_mass, la, lb, point, length, is_cable, link_active, corrected,
-                first)  # fmt: skip
     sweep_pairs(2, counts, pa, pb, x, x0, inverse_mass, radius, friction, pair_active,
                 corrected, first)  # fmt: skip
     for h in range(2):
@@ -124,17 +117,14 @@ def _velocity_side(h, counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass,
 
 @njit(cache=True, nogil=True, parallel=True)
 def velocity_parallel(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
-                    restitution, friction, threshold, normal, offset, plane_restitution,
-                    plane_friction, la, lb, point, length, is_cable, link_restitution,
-                    link_active, pair_active, plane_active, pair_jn, pair_jt, plane_jn, plane_jt,
-                    first, stats):  # fmt: skip
-    """One velocity pass: links, crossing pairs, then the sides on two threads.
+                      restitution, friction, threshold, normal, offset, plane_restitution,
+                      plane_friction, pair_active, plane_active, pair_jn, pair_jt, plane_jn,
+                      plane_jt, first, stats):  # fmt: skip
+    """One velocity pass of the contacts: crossing pairs, then the sides on two threads.
 
     stats: float64 (3, 4) gets per side (row 2: the crossing pairs) the deepest penetration (m)
     of pairs and of planes, and the number of active pair and plane contacts.
     """
-    velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cable,
-                   link_restitution, threshold, link_active)  # fmt: skip
     stats[2, 0], stats[2, 2] = velocity_pairs(2, counts, pa, pb, x, x0, v, v0, v_int,
                                               inverse_mass, radius, restitution, friction,
                                               threshold, pair_active, pair_jn, pair_jt,
@@ -148,13 +138,10 @@ def velocity_parallel(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass,
 
 @njit(cache=True, nogil=True)
 def velocity_serial(counts, pa, pb, cp, ci, x, x0, v, v0, v_int, inverse_mass, radius,
-                     restitution, friction, threshold, normal, offset, plane_restitution,
-                     plane_friction, la, lb, point, length, is_cable, link_restitution,
-                     link_active, pair_active, plane_active, pair_jn, pair_jt, plane_jn,
-                     plane_jt, first, stats):  # fmt: skip
+                    restitution, friction, threshold, normal, offset, plane_restitution,
+                    plane_friction, pair_active, plane_active, pair_jn, pair_jt, plane_jn,
+                    plane_jt, first, stats):  # fmt: skip
     """:func:`velocity_parallel` on one thread, side 0 then side 1: the same bits."""
-    velocity_links(x, v, v0, v_int, inverse_mass, la, lb, point, length, is_cable,
-                   link_restitution, threshold, link_active)  # fmt: skip
     stats[2, 0], stats[2, 2] = velocity_pairs(2, counts, pa, pb, x, x0, v, v0, v_int,
                                               inverse_mass, radius, restitution, friction,
                                               threshold, pair_active, pair_jn, pair_jt,

@@ -1,8 +1,11 @@
-"""One step of contacts and links on plain arrays: :func:`solve` corrects the state in place.
+"""One step of contacts, rods and cables on plain arrays: :func:`solve` corrects the state in
+place.
 
-The kernels are in :mod:`~motes.systems.constraints.grid` (broadphase) and
-:mod:`~motes.systems.constraints.passes` (sweeps); this module sizes the scratch, calls them in
-order and reads their counters. The method and its derivations are in docs/physics.md.
+The kernels are in :mod:`~motes.systems.constraints.grid` (broadphase),
+:mod:`~motes.systems.constraints.bond_solve` and :mod:`~motes.systems.constraints.bonds` (rods
+and cables, exact) and :mod:`~motes.systems.constraints.passes` (the contacts' sweeps); this
+module sizes the scratch, calls them in order and reads their counters. The method and its
+derivations are in docs/physics.md.
 """
 
 from __future__ import annotations
@@ -12,7 +15,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from motes.systems.constraints import grid, neighbours, passes
+from motes.systems.constraints import bond_solve, grid, neighbours, passes
+from motes.systems.constraints.bond_graph import (
+    BondGraph,
+    PackedGraph,
+    build_bond_graph,
+    no_bond_graph,
+    pack,
+)
 
 MARGIN = 1.1
 """A pair is a candidate while |x_a - x_b| < MARGIN (r_a + r_b), a plane candidate while its gap
@@ -31,7 +41,7 @@ class Planes(NamedTuple):
     friction: np.ndarray
 
 
-class Links(NamedTuple):
+class Bonds(NamedTuple):
     """Rods and cables in the solve order (entity id): rows ``a``, ``b`` int64 (L,) (b = -1: to
     ``point`` (L, 3), m), ``length`` (L,) m, ``is_cable`` bool (L,), ``restitution`` (L,)."""
 
@@ -47,9 +57,26 @@ def no_planes() -> Planes:
     return Planes(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
 
 
-def no_links() -> Links:
+def no_bonds() -> Bonds:
     none = np.zeros(0, dtype=np.int64)
-    return Links(none, none.copy(), np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool), np.zeros(0))
+    return Bonds(none, none.copy(), np.zeros((0, 3)), np.zeros(0), np.zeros(0, bool), np.zeros(0))
+
+
+def bond_graph(bonds: Bonds, inverse_mass: np.ndarray) -> PackedGraph:
+    """The components and elimination programs of ``bonds`` (rows) with these inverse masses
+    (float64 (N,), 1/kg), packed for the kernels
+    (:func:`~motes.systems.constraints.bond_graph.build_bond_graph`)."""
+    return pack(unpacked_bond_graph(bonds, inverse_mass))
+
+
+def unpacked_bond_graph(bonds: Bonds, inverse_mass: np.ndarray) -> BondGraph:
+    """:func:`bond_graph` before packing (readable fields, for tests and tools)."""
+    if not bonds.a.shape[0]:
+        return no_bond_graph()
+    joined = bonds.b >= 0
+    movable_b = np.zeros(bonds.b.shape[0], dtype=np.bool_)
+    movable_b[joined] = inverse_mass[bonds.b[joined]] > 0.0
+    return build_bond_graph(bonds.a, bonds.b, inverse_mass[bonds.a] > 0.0, movable_b)
 
 
 class Diagnostics(NamedTuple):
@@ -63,6 +90,17 @@ class Diagnostics(NamedTuple):
     taut_links: int
     max_penetration: float
     """Deepest remaining overlap (m) over all candidates at the end of the step, 0 if none."""
+    link_residual: float = 0.0
+    """Largest |length - l| / l over the rods and taut cables at the end of the step."""
+    capped_components: int = 0
+    """Components of bonds whose solve stopped at a cap this step (above the tolerance)."""
+    fallbacks: int = 0
+    """Components solved by the fallback projection this step (no root along the start
+    directions)."""
+    prestabilised: int = 0
+    """Bonds or components whose start-of-step violation was projected out this step."""
+    bond_iterations: int = 0
+    """Newton (and fallback) iterations of the components' position solves this step."""
 
     @property
     def contacts(self) -> int:
@@ -85,7 +123,8 @@ class Scratch:
         self.cells = -1
         self.pair_cap = 0
         self.plane_cap = 0
-        self.link_cap = -1
+        self.bond_count = -1
+        self.graph: PackedGraph | None = None
         self.bounds = np.zeros(7)
         self.counts = np.zeros((2, 5), dtype=np.int64)
         self.stats = np.zeros((3, 4))
@@ -100,7 +139,7 @@ class Scratch:
         self.ensure_cells(1)
         self.ensure_pairs(64)
         self.ensure_planes(64)
-        self.ensure_links(0)
+        self.ensure_bonds(pack(no_bond_graph()), 0)
         self.kept = VerletList()
         self.grow_events = 0
         """How many times a buffer had to grow (memory is flat once this stops rising)."""
@@ -112,6 +151,7 @@ class Scratch:
         self.x_int = np.zeros((n, 3))
         self.v_int = np.zeros((n, 3))
         self.corrected = np.zeros(n, dtype=np.uint8)
+        self.x0_copy = np.zeros((n, 3))
         self.side = np.zeros(n, dtype=np.uint8)
         self.rows = np.zeros(n, dtype=np.int64)
         self.points = np.zeros(n, dtype=np.int64)
@@ -149,11 +189,15 @@ class Scratch:
         self.plane_jn = np.zeros((2, cap))
         self.plane_jt = np.zeros((2, cap))
 
-    def ensure_links(self, count: int) -> None:
-        if count <= self.link_cap:
+    def ensure_bonds(self, graph: PackedGraph, count: int) -> None:
+        """Working arrays for ``count`` bonds of ``graph`` (sized again when either changes)."""
+        if graph is self.graph and count == self.bond_count:
             return
-        self.link_cap = count
-        self.link_active = np.zeros(count, dtype=np.uint8)
+        self.graph, self.bond_count = graph, count
+        sizes = np.diff(graph.layout)
+        positions, particles = int(sizes[2]), int(sizes[18])
+        slots = int(graph.ints[graph.layout[4] + sizes[4] - 1]) if sizes[4] else 0
+        self.bond = bond_solve.bond_work(count, positions, slots, particles)
 
     def nbytes(self) -> int:
         """Bytes held in the scratch arrays (the kept list's too)."""
@@ -370,8 +414,34 @@ def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, thread
         _keep(x, radius, count, s)
 
 
-PHASES = ("grid", "pairs", "sweep", "velocity")
-"""Keys of the ``timings`` dict :func:`solve` adds seconds to."""
+PHASES = ("grid", "pairs", "bonds", "sweep", "velocity")
+"""Keys of the ``timings`` dict :func:`solve` adds seconds to (``bonds``: the rods' and cables'
+position solves, pre-stabilisation included; their velocity solves count under ``velocity``)."""
+
+
+def _prestabilise(x0, x, inverse_mass, bonds: Bonds, graph: PackedGraph, s: Scratch):
+    """x0, or the scratch's copy of it projected onto the bonds (x moved by as much) when some
+    bond is violated at the start of the step (bond_solve.prestabilise)."""
+    if not bonds.a.shape[0]:
+        return x0
+    copy = s.x0_copy[: x0.shape[0]]
+    if bond_solve.prestabilise(graph, bonds, inverse_mass, s.bond, x0, copy, x):
+        return copy
+    return x0
+
+
+def _bond_positions(x, x0, inverse_mass, bonds: Bonds, graph: PackedGraph, s: Scratch, first):
+    if bonds.a.shape[0]:
+        bond_solve.solve_positions(graph, bonds, inverse_mass, s.bond, x, x0, s.corrected, first)
+
+
+def _bond_velocities(x, v, v0, inverse_mass, bonds: Bonds, graph: PackedGraph, s: Scratch,
+                     threshold) -> float:  # fmt: skip
+    if not bonds.a.shape[0]:
+        return 0.0
+    residual = bond_solve.solve_velocities(graph, bonds, inverse_mass, s.bond, x, v, v0, s.v_int,
+                                           threshold)  # fmt: skip
+    return float(residual)
 
 
 def solve(
@@ -383,14 +453,16 @@ def solve(
     radius: np.ndarray,
     order: np.ndarray,
     planes: Planes,
-    links: Links,
+    bonds: Bonds,
     settings: tuple[float, float, float, int],
     dt: float,
     scratch: Scratch,
     threads: bool = False,
     timings: dict[str, float] | None = None,
+    graph: PackedGraph | None = None,
+    contacts: bool | None = None,
 ) -> Diagnostics:
-    """Solve one step's contacts and links, in place on ``x`` and ``v``.
+    """Solve one step's contacts, rods and cables, in place on ``x`` and ``v``.
 
     x0, v0: float64 (N, 3), positions (m) and velocities (m/s) at the start of the step; x, v:
     the same after the integrate stage, changed in place. inverse_mass: float64 (N,), 1/kg (0:
@@ -398,47 +470,73 @@ def solve(
     entity-id order (the canonical order the grid is filled in). settings: the pairs'
     (restitution, friction, restitution threshold m/s, iterations). dt in s.
     ``threads``: run the sides on two threads (else in turn on one): the same bits either way.
-    ``timings``: if given, seconds per phase (:data:`PHASES`) are added to it.
+    ``timings``: if given, seconds per phase (:data:`PHASES`) are added to it. ``graph``: the
+    bonds' :func:`bond_graph` for these inverse masses, ``contacts``: whether any particle has a
+    radius or any plane exists (each computed here if not given).
     Rows no constraint corrected keep the bits of x and v.
     """
     restitution, friction, threshold, iterations = settings
     clock = time.perf_counter if timings is not None else None
     t0 = clock() if clock else 0.0
     s = scratch
-    s.ensure_links(links.a.shape[0])
-    count, points, c_half = _bin(x, radius, inverse_mass, order, s)
+    graph = bond_graph(bonds, inverse_mass) if graph is None else graph
+    s.ensure_bonds(graph, bonds.a.shape[0])
+    s.ensure_particles(x.shape[0])
+    s.bond.counts[:] = 0
+    if contacts is None:
+        contacts = bool(planes.offset.shape[0]) or bool(np.any(radius > 0.0))
+    if not contacts:
+        copy = s.x0_copy[: x0.shape[0]]
+        residual = bond_solve.step_bonds(
+            graph, bonds, inverse_mass, s.bond, x0, v0, x, v, copy, s.x_int, s.v_int, s.corrected,
+            float(dt), threshold, iterations,
+        )  # fmt: skip
+        s.counts[:] = 0
+        s.stats[:] = 0.0
+        if clock is not None and timings is not None:
+            timings["bonds"] = timings.get("bonds", 0.0) + clock() - t0
+        return _diagnostics(s, bonds.a.shape[0], float(residual))
+    x0 = _prestabilise(x0, x, inverse_mass, bonds, graph, s)
     t1 = clock() if clock else 0.0
-    _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads)
+    count, points, c_half = _bin(x, radius, inverse_mass, order, s)
     t2 = clock() if clock else 0.0
+    _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads)
+    t3 = clock() if clock else 0.0
     sweep = passes.sweep_parallel if threads else passes.sweep_serial
+    in_bonds = t1 - t0
     for it in range(iterations):
+        began = clock() if clock else 0.0
+        _bond_positions(x, x0, inverse_mass, bonds, graph, s, it == 0)
+        in_bonds += (clock() - began) if clock else 0.0
         sweep(
             s.counts, s.pa, s.pb, s.cp, s.ci, s.sides, s.sorted_row, s.points, x, x0, v, s.x_int,
             inverse_mass, radius, friction, planes.normal, planes.offset, planes.friction,
-            links.a, links.b, links.point, links.length, links.is_cable, s.link_active,
             s.pair_active, s.plane_active, s.corrected, it == 0, it == iterations - 1, dt,
         )  # fmt: skip
-    t3 = clock() if clock else 0.0
+    t4 = clock() if clock else 0.0
     velocity = passes.velocity_parallel if threads else passes.velocity_serial
+    residual = 0.0
     for it in range(iterations):
+        residual = _bond_velocities(x, v, v0, inverse_mass, bonds, graph, s, threshold)
         velocity(
             s.counts, s.pa, s.pb, s.cp, s.ci, x, x0, v, v0, s.v_int, inverse_mass, radius,
             restitution, friction, threshold, planes.normal, planes.offset, planes.restitution,
-            planes.friction, links.a, links.b, links.point, links.length, links.is_cable,
-            links.restitution, s.link_active, s.pair_active, s.plane_active, s.pair_jn,
-            s.pair_jt, s.plane_jn, s.plane_jt, it == 0, s.stats,
+            planes.friction, s.pair_active, s.plane_active, s.pair_jn, s.pair_jt, s.plane_jn,
+            s.plane_jt, it == 0, s.stats,
         )  # fmt: skip
     if clock is not None and timings is not None:
-        t4 = clock()
-        for key, seconds in zip(PHASES, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+        sweeps = t4 - t3 - (in_bonds - (t1 - t0))
+        spans = (t2 - t1, t3 - t2, in_bonds, sweeps, clock() - t4)
+        for key, seconds in zip(PHASES, spans, strict=True):
             timings[key] = timings.get(key, 0.0) + seconds
-    return _diagnostics(s, links.a.shape[0])
+    return _diagnostics(s, bonds.a.shape[0], residual)
 
 
-def _diagnostics(s: Scratch, link_count: int) -> Diagnostics:
+def _diagnostics(s: Scratch, bond_count: int, residual: float) -> Diagnostics:
     # As Python numbers: numpy calls on these small arrays cost more than the sums.
     counts, st = s.counts.tolist(), s.stats.tolist()
-    taut = int(np.count_nonzero(s.link_active[:link_count])) if link_count > 0 else 0
+    taut = int(np.count_nonzero(s.bond.active[:bond_count])) if bond_count > 0 else 0
+    fell_back, capped, prestabilised, iterations = s.bond.counts.tolist()
     return Diagnostics(
         pair_candidates=sum(counts[0][:3]) + sum(counts[1][:3]),
         plane_candidates=counts[0][3] + counts[1][3],
@@ -446,6 +544,11 @@ def _diagnostics(s: Scratch, link_count: int) -> Diagnostics:
         plane_contacts=int(st[0][3] + st[1][3]),
         taut_links=taut,
         max_penetration=float(max(st[0][0], st[1][0], st[2][0], st[0][1], st[1][1], 0.0)),
+        link_residual=residual,
+        capped_components=capped,
+        fallbacks=fell_back,
+        prestabilised=prestabilised,
+        bond_iterations=iterations,
     )
 
 

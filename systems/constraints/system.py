@@ -27,13 +27,15 @@ from motes.ecs.contracts import Constraint, WorldView
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.parallel import threads_pay
 from motes.ecs.registry import register_system
+from motes.systems.constraints.bond_graph import PackedGraph, no_bond_graph, pack
 from motes.systems.constraints.solver import (
     NOTHING,
+    Bonds,
     Diagnostics,
-    Links,
     Planes,
     Scratch,
-    no_links,
+    bond_graph,
+    no_bonds,
     no_planes,
     solve,
 )
@@ -81,8 +83,12 @@ class Constraints(Constraint):
         self.radius = np.zeros(0)
         self.id_order = np.zeros(0, dtype=np.int64)
         self.planes: Planes = no_planes()
-        self.links: Links = no_links()
-        self.link_ids = np.zeros(0, dtype=np.int64)
+        self.bonds: Bonds = no_bonds()
+        self.bond_ids = np.zeros(0, dtype=np.int64)
+        self.graph: PackedGraph = pack(no_bond_graph())
+        self.contacts = False
+        """Whether the world has spheres or planes (else only rods and cables are solved)."""
+        self._graph_key: tuple[int, bytes] | None = None
 
     def sync(self, world: WorldView) -> None:
         """Rows moved or the set of systems changed: gather everything again."""
@@ -91,7 +97,10 @@ class Constraints(Constraint):
     # --- the arrays, gathered when the structure changes ----------------------------------------
 
     def _refresh(self, columns: Columns) -> None:
-        key = (self.world.version, self.radii.edits, self.radii.version, columns.count)
+        key = (
+            self.world.version, self.world.mass_version, self.radii.edits, self.radii.version,
+            columns.count,
+        )  # fmt: skip
         if key == self._key:
             return
         self._key = key
@@ -101,14 +110,30 @@ class Constraints(Constraint):
         self.radius = radius
         self.id_order = np.ascontiguousarray(world.live_rows(), dtype=np.int64)
         self.planes = self.gathered.planes(world)
-        self.links, self.link_ids = self.gathered.links(world)
+        self.bonds, self.bond_ids = self.gathered.bonds(world)
+        self._refresh_graph(columns.inverse_mass)
         spheres = int(np.count_nonzero(radius > 0.0))
+        self.contacts = spheres > 0 or self.planes.offset.shape[0] > 0
         if spheres >= PARALLEL_MIN_SPHERES and threads_pay():
             if self.governor is None:
                 self.governor = ThreadGovernor()
                 self.load_kernels()
         else:
             self.governor = None
+
+    def _refresh_graph(self, inverse_mass: np.ndarray) -> None:
+        """The bonds' components and elimination programs, computed again only when the bonds or
+        the movability of their ends change (rows moving changes neither)."""
+        bonds = self.bonds
+        movable = inverse_mass[bonds.a] > 0.0
+        joined = bonds.b >= 0
+        movable_b = np.zeros_like(movable)
+        movable_b[joined] = inverse_mass[bonds.b[joined]] > 0.0
+        ends = np.packbits(np.concatenate([movable, movable_b])).tobytes()
+        key = (self.world.constraint_version, ends)
+        if key != self._graph_key:
+            self._graph_key = key
+            self.graph = bond_graph(bonds, inverse_mass)
 
     # --- the stage ------------------------------------------------------------------------------
 
@@ -126,8 +151,8 @@ class Constraints(Constraint):
         began = perf_counter()
         self.last = solve(
             start.position, start.velocity, columns.state.position, columns.state.velocity,
-            columns.inverse_mass, self.radius, self.id_order, self.planes, self.links, pairs,
-            float(dt), self.scratch, threads, self.timings,
+            columns.inverse_mass, self.radius, self.id_order, self.planes, self.bonds, pairs,
+            float(dt), self.scratch, threads, self.timings, self.graph, self.contacts,
         )  # fmt: skip
         if governor is not None:
             governor.observe(perf_counter() - began)
@@ -140,8 +165,8 @@ class Constraints(Constraint):
 
     def describe(self) -> str:
         spheres = int(np.count_nonzero(self.radius > 0.0))
-        rods = int(np.count_nonzero(~self.links.is_cable))
-        cables = int(self.links.is_cable.shape[0]) - rods
+        rods = int(np.count_nonzero(~self.bonds.is_cable))
+        cables = int(self.bonds.is_cable.shape[0]) - rods
         return (
             f"{spheres} spheres, {self.planes.offset.shape[0]} planes, {rods} rods, {cables} "
             f"cables; {self.settings.iterations} sweep(s); last step {self.last.contacts} contacts"
@@ -162,22 +187,22 @@ def gather_planes(world: WorldView) -> Planes:
     )
 
 
-class Bonds(NamedTuple):
+class BondsById(NamedTuple):
     """The world's rods and cables: their entity ``ids`` (int64 (L,), ascending) and the solver's
     table of them with the ends as entity ids, not rows (rows move, ids stay; b = -1: to a
     point)."""
 
     ids: np.ndarray
-    by_id: Links
+    by_id: Bonds
 
 
-def gather_bonds(world: WorldView) -> Bonds:
+def gather_bonds(world: WorldView) -> BondsById:
     """The world's rods and cables (a Python pass over them: see :class:`Gathered`)."""
     found = sorted([*world.query(Rod), *world.query(Cable)], key=lambda pair: pair[0])
     bonds = [bond for _, bond in found]
-    return Bonds(
+    return BondsById(
         np.array([entity for entity, _ in found], dtype=np.int64),
-        Links(
+        Bonds(
             np.array([bond.a for bond in bonds], dtype=np.int64),
             np.array([-1 if bond.b is None else bond.b for bond in bonds], dtype=np.int64),
             np.array([bond.point or (0.0, 0.0, 0.0) for bond in bonds]).reshape(-1, 3),
@@ -188,10 +213,10 @@ def gather_bonds(world: WorldView) -> Bonds:
     )
 
 
-def bond_rows(world: WorldView, bonds: Bonds) -> Links:
+def bond_rows(world: WorldView, bonds: BondsById) -> Bonds:
     """``bonds`` with their ends as the particles' rows now, in the solver's table."""
     if not bonds.ids.shape[0]:
-        return no_links()
+        return no_bonds()
     by_id = bonds.by_id
     b = np.full(by_id.b.shape[0], -1, dtype=np.int64)
     joined = by_id.b >= 0
@@ -209,9 +234,9 @@ class Gathered:
 
     def __init__(self) -> None:
         self._version = -1
-        self._gathered: tuple[Planes, Bonds] | None = None
+        self._gathered: tuple[Planes, BondsById] | None = None
 
-    def _of(self, world: WorldView) -> tuple[Planes, Bonds]:
+    def _of(self, world: WorldView) -> tuple[Planes, BondsById]:
         version = world.constraint_version
         if self._gathered is None or version != self._version:
             self._gathered, self._version = (gather_planes(world), gather_bonds(world)), version
@@ -221,7 +246,7 @@ class Gathered:
         """The world's planes as arrays, by entity id."""
         return self._of(world)[0]
 
-    def links(self, world: WorldView) -> tuple[Links, np.ndarray]:
+    def bonds(self, world: WorldView) -> tuple[Bonds, np.ndarray]:
         """The world's rods and cables as one table by entity id, ends as rows; and their ids."""
         bonds = self._of(world)[1]
         return bond_rows(world, bonds), bonds.ids

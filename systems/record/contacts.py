@@ -17,7 +17,7 @@ import rerun as rr
 from motes.components import Plane
 from motes.ecs.schedule import Stage
 from motes.ecs.world import World
-from motes.systems.constraints.solver import Links
+from motes.systems.constraints.solver import Bonds
 from motes.systems.constraints.system import Constraints
 from motes.systems.record import layout
 from motes.systems.record.layers import particle_looks, points_array
@@ -101,7 +101,7 @@ class ContactFrame:
 class ContactLayer:
     """The drawing of a world's constraint solver (see the module docstring)."""
 
-    def __init__(self, system: Constraints, links: Links) -> None:
+    def __init__(self, system: Constraints, links: Bonds) -> None:
         self.system = system
         self.links = links
 
@@ -110,7 +110,7 @@ class ContactLayer:
         """The layer of ``world``'s solver, gathered now (the recorder's rebuild calls it after
         every structural change), or None without one."""
         system = constraint_system(world)
-        return None if system is None else cls(system, system.gathered.links(world)[0])
+        return None if system is None else cls(system, system.gathered.bonds(world)[0])
 
     def log_static(self, stream: rr.RecordingStream, world: World) -> np.ndarray | None:
         """The planes' boxes; ``ValueError`` if a plane or the fixed point of a rod or cable is
@@ -121,7 +121,7 @@ class ContactLayer:
         planes = self.system.gathered.planes(world)
         far_bonds = ~(np.abs(self.links.point) <= FLOAT32_MAX).all(axis=1)
         if far_bonds.any():
-            entity = int(self.system.gathered.links(world)[1][far_bonds][0])
+            entity = int(self.system.gathered.bonds(world)[1][far_bonds][0])
             kind = "cable" if self.links.is_cable[far_bonds][0] else "rod"
             what = f"{kind}: point: beyond float32 ({FLOAT32_MAX:.3g} m)"
             raise ValueError(f"cannot record: {world.label(entity)}: {what}")

@@ -1,14 +1,14 @@
-"""Rods (SHAKE/RATTLE) and cables: a pendulum's length, period and energy; chains; cables."""
+"""A rod or cable alone (SHAKE/RATTLE in closed form): a pendulum's length, period and energy;
+cables going slack and taut. Chains and ropes: test_constraints_chains.py."""
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
 import pytest
 
-from motes.components import ContactSettings, Mass, Position, Velocity
+from motes.components import Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.schedule import Stage
 from motes.study.problems import pendulum_period, rod_pendulum
@@ -68,29 +68,6 @@ def test_single_rod_one_sweep_is_exact_after_a_step():
     u = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
     assert abs((v[0] - v[1]) @ u) <= 1e-12  # RATTLE: no relative velocity along the rod
     assert np.abs(v.sum(axis=0)).max() <= 1e-12  # momentum
-
-
-def chain(sweeps: int) -> World:
-    """Ten rods of 0.1 m from a fixed point, released horizontally."""
-    world = World(contacts=ContactSettings(iterations=sweeps))
-    ids = world.spawn_particles([[0.1 * (k + 1), 0.0, 0.0] for k in range(10)])
-    world.rod(int(ids[0]), point=(0.0, 0.0, 0.0))
-    for k in range(1, 10):
-        world.rod(int(ids[k]), int(ids[k - 1]))
-    return world
-
-
-def test_chain_converges_with_sweeps():
-    # Gauss-Seidel over the chain leaves a residual after 0.1 s that falls as sweeps are added
-    # (measured: 1.0e-4 m with one sweep down to 7e-11 with 256).
-    residual = []
-    for sweeps in (1, 4, 16, 64, 256):
-        world = chain(sweeps)
-        world.run(60, DT)
-        ends = np.vstack([np.zeros(3), world.positions])
-        residual.append(np.max(np.abs(np.linalg.norm(np.diff(ends, axis=0), axis=1) - 0.1)))
-    assert all(later < earlier for earlier, later in itertools.pairwise(residual))
-    assert residual[0] > 1e-6 and residual[-1] <= 1e-9  # m
 
 
 def test_slack_cable_changes_nothing_and_taut_cable_never_exceeds_its_length():

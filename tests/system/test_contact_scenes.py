@@ -222,7 +222,7 @@ def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeyp
 
     start, _ = build_world(load_scene(builtin.resolve(name)))  # the state the recorder begins at
     gathered = Gathered()
-    planes, links = gathered.planes(start), gathered.links(start)[0]
+    planes, links = gathered.planes(start), gathered.bonds(start)[0]
     fixed = [links.point[links.b < 0]]
     if planes.offset.shape[0]:
         fixed.append(plane_boxes(planes.normal, planes.offset, start.positions)[1])

@@ -58,4 +58,4 @@ def test_a_churned_world_solves_its_rods_at_the_rows_they_moved_to():
 
 def world_links(world: World):
     (system,) = world.schedule.stage(Stage.CONSTRAIN)
-    return system.gathered.links(world)
+    return system.gathered.bonds(world)

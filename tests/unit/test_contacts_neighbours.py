@@ -117,7 +117,7 @@ def solve_steps(x, v, radius, inverse_mass, scratch_for, steps=12):
         x = x + DT * v
         r = radius(k)
         solver.solve(
-            x0, v0, x, v, inverse_mass, r, order, planes, solver.no_links(), (0.2, 0.3, 0.0, 1),
+            x0, v0, x, v, inverse_mass, r, order, planes, solver.no_bonds(), (0.2, 0.3, 0.0, 1),
             DT, scratch_for(k),
         )  # fmt: skip
         out.append(np.concatenate([x, v]))
@@ -171,7 +171,7 @@ def test_a_particle_faster_than_the_skin_inside_its_cell_is_searched_afresh():
             x0, v0 = xs.copy(), vs.copy()
             xs = xs + DT * vs
             last = solver.solve(
-                x0, v0, xs, vs, np.ones(n), radius, order, solver.no_planes(), solver.no_links(),
+                x0, v0, xs, vs, np.ones(n), radius, order, solver.no_planes(), solver.no_bonds(),
                 (0.0, 0.0, 0.0, 1), DT, scratch_for(),
             )  # fmt: skip
             states.append(np.concatenate([xs, vs]))

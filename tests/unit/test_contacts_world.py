@@ -38,8 +38,9 @@ def box(world: World, half: float = 0.45) -> None:
 
 
 def mixed_world(x: np.ndarray | None = None, v: np.ndarray | None = None) -> World:
-    """A pile with friction and restitution, rods and cables among the particles, a rod to a
-    fixed point and one point particle: every kernel path at once."""
+    """A pile with friction and restitution, rods and cables among the particles (alone, and a
+    chain of two rods and a cable solved as one component), a rod to a fixed point and one point
+    particle: every kernel path at once."""
     world = World(contacts=ContactSettings(restitution=0.3, friction=0.4, iterations=2))
     box(world)
     x = lattice(8, 8) if x is None else x
@@ -51,6 +52,9 @@ def mixed_world(x: np.ndarray | None = None, v: np.ndarray | None = None) -> Wor
     world.rod(int(ids[200]), int(ids[201]))
     world.rod(int(ids[300]), point=x[300] + 0.2)
     world.cable(int(ids[7]), int(ids[-1]))
+    world.rod(int(ids[10]), int(ids[11]))
+    world.rod(int(ids[11]), int(ids[12]))
+    world.cable(int(ids[12]), int(ids[13]), restitution=0.3)
     return world
 
 
@@ -139,10 +143,11 @@ def test_rows_out_of_id_order_step_like_a_world_built_from_scratch():
 
 
 def test_steady_state_grows_nothing():
+    # Once the pile has landed (its plane candidates peak about 0.23 s in), nothing grows.
     world = mixed_world()
-    world.run(50, DT)
+    world.run(200, DT)
     grown = constraint(world).scratch.grow_events
-    world.run(100, DT)
+    world.run(200, DT)
     assert constraint(world).scratch.grow_events == grown
 
 
