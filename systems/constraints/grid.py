@@ -13,7 +13,9 @@ which would put everything in a few cells: instead the longest axes are halved i
 until the product fits, and the cell coordinate on such an axis is taken modulo its count (a
 hash per axis). Counts stay >= 3, so a cell's three neighbours on a wrapped axis are distinct
 cells and no neighbour is aliased onto another; far particles that share a cell cost a distance
-test, never a missed or doubled pair.
+test, never a missed or doubled pair. Cell coordinates are clamped at :data:`CELL_LIMIT` cells
+from the origin, so every finite position has a cell, however far out (two spheres 1e38 m apart
+simply run).
 
 Order. The particles are binned in entity-id order (the caller passes the live rows in that
 order) and the counting sort is stable, so within a cell they stay in id order; the search walks
@@ -103,6 +105,15 @@ def grid_bounds(x, radius, inverse_mass, order, rows, points, side, bounds):
     return count, point_count, finite
 
 
+CELL_LIMIT = 2.0**40
+"""Cell coordinates x / cell beyond +-CELL_LIMIT (1.2e11 m out for cells of 0.11 m) are clamped to
+it. Clamping keeps the order of coordinates and never widens a gap, so two particles within reach
+of each other still land in the same or adjacent cells; the far ones share the outermost slab
+(wrapped modulo the counts like any far cell) and cost a distance test, never a missed pair.
+Below it x / cell is within 2^-12 of a cell of its true value, so a pair that touches (closer
+than 1 / 1.1 of a cell) is never two cells apart."""
+
+
 def grid_layout(
     bounds: np.ndarray, margin: float, count: int, k_lo: np.ndarray, dims: np.ndarray,
     wrap: np.ndarray,
@@ -111,20 +122,14 @@ def grid_layout(
 
     Writes the lowest cell (k_lo, int64 (3,)), the cell counts (dims, int64 (3,)) and which axes
     wrap (wrap, bool (3,)); returns the cell size, m. Plain floats, no temporary arrays: this
-    runs every step. Raises ValueError when a coordinate is so far out (about 2^52 cells) that
-    its cell index would lose integer precision.
+    runs every step. Cell coordinates are clamped to +-CELL_LIMIT (see :func:`cell_coordinate`),
+    so any finite position has a cell.
     """
     cell = margin * 2.0 * float(bounds[6])
-    limit = 2.0**52
     natural = [0, 0, 0]
     for k in range(3):
-        lo = math.floor(float(bounds[k]) / cell) if abs(bounds[k]) / cell < limit else None
-        hi = math.floor(float(bounds[k + 3]) / cell) if abs(bounds[k + 3]) / cell < limit else None
-        if lo is None or hi is None:
-            far = max(abs(float(bounds[k])), abs(float(bounds[k + 3])))
-            raise ValueError(
-                f"particle coordinates up to {far:g} m are too far out for {cell:g} m cells"
-            )
+        lo = math.floor(min(max(float(bounds[k]) / cell, -CELL_LIMIT), CELL_LIMIT))
+        hi = math.floor(min(max(float(bounds[k + 3]) / cell, -CELL_LIMIT), CELL_LIMIT))
         k_lo[k] = lo
         natural[k] = hi - lo + 1
     counts = list(natural)
@@ -138,6 +143,12 @@ def grid_layout(
         dims[k] = counts[k]
         wrap[k] = counts[k] < natural[k]
     return cell
+
+
+@njit(cache=True, nogil=True, inline="always")
+def cell_coordinate(x, cell):
+    """floor(x / cell) with x / cell clamped to +-CELL_LIMIT, as an int64 (see CELL_LIMIT)."""
+    return np.int64(np.floor(min(max(x / cell, -CELL_LIMIT), CELL_LIMIT)))
 
 
 @njit(cache=True, nogil=True)
@@ -165,9 +176,9 @@ def bin_particles(
     for g in range(count):
         i = rows[g]
         # floor, not int(): truncation would send -0.5 cells to cell 0 (see the module docstring).
-        k0 = np.int64(np.floor(x[i, 0] / cell)) - l0
-        k1 = np.int64(np.floor(x[i, 1] / cell)) - l1
-        k2 = np.int64(np.floor(x[i, 2] / cell)) - l2
+        k0 = cell_coordinate(x[i, 0], cell) - l0
+        k1 = cell_coordinate(x[i, 1], cell) - l1
+        k2 = cell_coordinate(x[i, 2], cell) - l2
         if w0:
             k0 %= d0
         if w1:

@@ -285,15 +285,17 @@ class VerletList:
         return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
 
 
-def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int]:
+def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int] | None:
     """Split the rows into spheres and points, lay the grid and counting-sort the spheres;
-    returns (spheres M, points P, first cell of side 1)."""
+    returns (spheres M, points P, first cell of side 1), or None if a sphere's position is not
+    finite (the state has blown up: the contacts are left alone, and the blow-up guard stops the
+    run after the step with its message)."""
     s.ensure_particles(x.shape[0])
     count, point_count, finite = grid.grid_bounds(
         x, radius, inverse_mass, order, s.rows, s.points, s.side, s.bounds
     )
     if not finite:
-        raise FloatingPointError("a particle with a radius has a non-finite position")
+        return None
     c_half = 0
     if count > 0:
         cell = grid.grid_layout(s.bounds, MARGIN, count, s.k_lo, s.dims, s.wrap)
@@ -498,7 +500,10 @@ def solve(
         return _diagnostics(s, bonds.a.shape[0], float(residual))
     x0 = _prestabilise(x0, x, inverse_mass, bonds, graph, s)
     t1 = clock() if clock else 0.0
-    count, points, c_half = _bin(x, radius, inverse_mass, order, s)
+    binned = _bin(x, radius, inverse_mass, order, s)
+    if binned is None:
+        return NOTHING
+    count, points, c_half = binned
     t2 = clock() if clock else 0.0
     _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads)
     t3 = clock() if clock else 0.0
@@ -564,7 +569,10 @@ def pair_candidates(
     then side 0's, then side 1's, each part 0's pairs before part 1's. For tests and tools."""
     s = Scratch()
     rows = np.arange(x.shape[0]) if order is None else order
-    count, points, c_half = _bin(x, radius, inverse_mass, rows, s)
+    binned = _bin(x, radius, inverse_mass, rows, s)
+    if binned is None:
+        raise FloatingPointError("a particle with a radius has a non-finite position")
+    count, points, c_half = binned
     _search(x, np.zeros_like(x), radius, inverse_mass, no_planes(), count, points, c_half, s,
             threads)  # fmt: skip
     out = []

@@ -124,6 +124,60 @@ def test_a_bad_scene_exits_2_and_writes_nothing(tmp_path, capsys):
     assert "bad.toml: planes[0] (ground): normal" in capsys.readouterr().err
 
 
+FAR = textwrap.dedent(
+    """\
+    [world]
+    dt = 1.0
+    frames = 40
+    gravity = [0.0, 0.0, 0.0]
+
+    [[particles]]
+    name = "left"
+    position = [X, 0.0, 0.0]
+    velocity = [-V, 0.0, 0.0]
+    mass = 1.0
+    radius = 0.05
+
+    [[particles]]
+    name = "right"
+    position = [-X, 0.0, 0.0]
+    velocity = [V, 0.0, 0.0]
+    mass = 1.0
+    radius = 0.05
+
+    [[particles]]
+    name = "neighbour"
+    position = [-X, 0.0, 0.09]
+    mass = 1.0
+    radius = 0.05
+    """
+)
+
+
+def test_spheres_1e38_m_apart_simply_run(tmp_path, capsys):
+    # The grid clamps cell coordinates (grid.CELL_LIMIT): it used to raise "particle coordinates
+    # ... too far out for ... cells". The overlapping pair far out is still found and parted.
+    scene, out = tmp_path / "far.toml", tmp_path / "far.rrd"
+    scene.write_text(FAR.replace("-X", "-5e37").replace("X", "5e37").replace("V", "0.0"))
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    world = build_world(parse_scene(scene.read_text(), str(scene)))[0]
+    world.run(3, 1.0)
+    x = world.positions
+    assert np.linalg.norm(x[2] - x[1]) >= 0.1 * (1 - 1e-12)  # the far pair no longer overlaps
+
+
+def test_spheres_flying_apart_blow_up_with_exit_3_and_keep_their_frames(tmp_path, capsys):
+    # 1e37 m/s apart: past float32 (3.4e38 m) after 34 steps. A blow-up (exit 3, one line),
+    # with the frames before it kept; not a traceback from the grid.
+    scene, out = tmp_path / "apart.toml", tmp_path / "apart.rrd"
+    scene.write_text(FAR.replace("X", "0.0").replace("V", "1e37"))
+    assert main(["run", str(scene), "--out", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "blew up" in err[0] and "kept" in err[0]
+    assert out.exists()
+
+
 def test_the_box_scene_file_is_the_generators():
     assert SCENE_FILE.read_text(encoding="utf-8") == scene_text()
 
