@@ -120,6 +120,26 @@ def pack(graph: BondGraph) -> PackedGraph:
     )  # fmt: skip
 
 
+def field(graph: PackedGraph, name: str) -> np.ndarray:
+    """One of a packed graph's arrays by its BondGraph name (a view)."""
+    if name in INT_FIELDS:
+        k = INT_FIELDS.index(name)
+        return graph.ints[graph.layout[k] : graph.layout[k + 1]]
+    k = FLAG_FIELDS.index(name)
+    return graph.flags[graph.flag_layout[k] : graph.flag_layout[k + 1]]
+
+
+def end_rows(graph: PackedGraph, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of the components' particles (int64 (P,)) and of each assembly item's particle
+    (int64 (Q,)) for bonds with ends at rows ``a``, ``b``: what the kernels index, looked up
+    again whenever rows move (the graph itself does not change then)."""
+    bond, end = field(graph, "particle_bond"), field(graph, "particle_end")
+    particle = np.where(end == 0, a[bond], b[bond]).astype(np.int64)
+    bond, end = field(graph, "assembly_s"), field(graph, "assembly_end_s")
+    assembly = np.where(end == 0, a[bond], b[bond]).astype(np.int64)
+    return particle, assembly
+
+
 def _int(values: list[int]) -> np.ndarray:
     return np.array(values, dtype=np.int64)
 

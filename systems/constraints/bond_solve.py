@@ -50,7 +50,6 @@ import numpy as np
 from numba import njit
 
 from motes.systems.constraints.bond_graph import (
-    ASSEMBLY_END_S,
     ASSEMBLY_S,
     ASSEMBLY_SLOT,
     ASSEMBLY_START,
@@ -62,8 +61,6 @@ from motes.systems.constraints.bond_graph import (
     ELIM_START,
     ELIM_UPPER,
     MEMBERS,
-    PARTICLE_BOND,
-    PARTICLE_END,
     PARTICLE_START,
     SINGLES,
     SLOT_START,
@@ -97,8 +94,10 @@ class BondWork(NamedTuple):
     direction now, ``distance`` its length now (m), ``active`` uint8 (a rod always, a cable
     while taut), ``released`` uint8 (a taut cable the velocity step let go slack: its impulse
     would push; it stays taut for the count of taut bonds). Per position (M,): ``rhs``,
-    ``lam_trial``. ``value`` (slots,): the factorised matrix. Per component particle (P, 3):
-    ``saved`` (where its solve began), ``trial`` (where the projection's latest step began).
+    ``lam_trial``, ``lam_best``. ``value`` (slots,): the factorised matrix. Per component
+    particle (P, 3): ``saved`` (where its solve began), ``trial`` (where the projection's
+    latest step began), ``best`` (SHAKE's best iterate), ``particle_row`` int64 (P,) its row;
+    ``assembly_row`` int64 (Q,): the row of each assembly item's particle.
     ``counts`` int64 (4,): this step's components that fell back, that stopped at a cap, bonds
     or components pre-stabilised, and the position solves' iterations (factorisations)."""
 
@@ -114,14 +113,24 @@ class BondWork(NamedTuple):
     distance: np.ndarray
     trial: np.ndarray
     lam_trial: np.ndarray
+    best: np.ndarray
+    lam_best: np.ndarray
+    particle_row: np.ndarray
+    assembly_row: np.ndarray
 
 
-def bond_work(bonds: int, positions: int, slots: int, particles: int) -> BondWork:
+def bond_work(
+    bonds: int, positions: int, slots: int, rows: tuple[np.ndarray, np.ndarray]
+) -> BondWork:
+    """Zeroed working arrays; ``rows``: the particle and assembly rows of
+    :func:`~motes.systems.constraints.bond_graph.end_rows`."""
+    particles = rows[0].shape[0]
     return BondWork(
         np.zeros(bonds), np.zeros((bonds, 3)), np.zeros((bonds, 3)), np.zeros(bonds, np.uint8),
         np.zeros(positions), np.zeros(slots), np.zeros((particles, 3)),
         np.zeros(4, dtype=np.int64), np.zeros(bonds, np.uint8), np.zeros(bonds),
-        np.zeros((particles, 3)), np.zeros(positions),
+        np.zeros((particles, 3)), np.zeros(positions), np.zeros((particles, 3)),
+        np.zeros(positions), *rows,
     )  # fmt: skip
 
 
@@ -129,12 +138,6 @@ def bond_work(bonds: int, positions: int, slots: int, particles: int) -> BondWor
 def _ints(graph, k):
     """Field k of the graph's int64 arrays (bond_graph.INT_FIELDS[k]), a view."""
     return graph.ints[graph.layout[k] : graph.layout[k + 1]]
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _flags(graph, k):
-    """Field k of the graph's uint8 arrays (bond_graph.FLAG_FIELDS[k]), a view."""
-    return graph.flags[graph.flag_layout[k] : graph.flag_layout[k + 1]]
 
 
 @njit(cache=True, nogil=True)
@@ -153,7 +156,8 @@ def _measure(lo, hi, index, bonds, x, unit, distance, fallback):
         dist = np.sqrt(dx * dx + dy * dy + dz * dz)
         distance[s] = dist
         if dist > 0.0:
-            unit[s, 0], unit[s, 1], unit[s, 2] = dx / dist, dy / dist, dz / dist
+            inverse = 1.0 / dist  # one division, not three: the loop is latency-bound
+            unit[s, 0], unit[s, 1], unit[s, 2] = dx * inverse, dy * inverse, dz * inverse
         elif fallback[s, 0] ** 2 + fallback[s, 1] ** 2 + fallback[s, 2] ** 2 > 0.0:
             unit[s, 0], unit[s, 1], unit[s, 2] = fallback[s, 0], fallback[s, 1], fallback[s, 2]
         else:
@@ -161,15 +165,12 @@ def _measure(lo, hi, index, bonds, x, unit, distance, fallback):
 
 
 @njit(cache=True, nogil=True)
-def _copy_particles(c, graph, bonds, source, target, to_saved):
-    """Component c's particles: saved <- x (``to_saved``) or x <- saved."""
+def _copy_particles(c, graph, row, source, target, to_saved):
+    """Component c's particles (at rows ``row``, int64 (P,)): saved <- x (``to_saved``) or
+    x <- saved."""
     particle_start = _ints(graph, PARTICLE_START)
-    particle_bond = _ints(graph, PARTICLE_BOND)
-    particle_end = _flags(graph, PARTICLE_END)
-    a, b = bonds.a, bonds.b
     for q in range(particle_start[c], particle_start[c + 1]):
-        s = particle_bond[q]
-        p = a[s] if particle_end[q] == 0 else b[s]
+        p = row[q]
         for k in range(3):
             if to_saved:
                 target[q, k] = source[p, k]
@@ -219,7 +220,7 @@ def _assemble(c, graph, bonds, inverse_mass, left, right, work, velocity, dampin
     assembly_s = _ints(graph, ASSEMBLY_S)
     assembly_slot = _ints(graph, ASSEMBLY_SLOT)
     assembly_t = _ints(graph, ASSEMBLY_T)
-    assembly_end_s = _flags(graph, ASSEMBLY_END_S)
+    assembly_row = work.assembly_row
     members = _ints(graph, MEMBERS)
     diag = _ints(graph, DIAG)
     slot_start = _ints(graph, SLOT_START)
@@ -235,7 +236,7 @@ def _assemble(c, graph, bonds, inverse_mass, left, right, work, velocity, dampin
             continue
         if velocity and (released[s] or released[t]):
             continue
-        p = a[s] if assembly_end_s[q] == 0 else b[s]
+        p = assembly_row[q]
         dot = left[s, 0] * right[t, 0] + left[s, 1] * right[t, 1] + left[s, 2] * right[t, 2]
         value[assembly_slot[q]] += graph.sign[q] * inverse_mass[p] * dot
     for pos in range(comp_start[c], comp_start[c + 1]):
@@ -323,19 +324,29 @@ def _move(c, graph, bonds, inverse_mass, along, work, x):
 @njit(cache=True, nogil=True)
 def _shake(c, graph, bonds, inverse_mass, work, x):
     """Newton's method on component c along the start directions from x (lam accumulates the
-    multipliers). Returns whether it converged; it gives up when it stops converging
-    quadratically (then no root exists along those directions)."""
+    multipliers). Returns whether it converged. It gives up when an iteration does not halve
+    the residual (no root exists along those directions), leaving its best iterate, and the
+    multipliers there, in work.best and work.lam_best."""
+    yes = np.bool_(True)
     no = np.bool_(False)
     undamped = np.float64(0.0)  # typed, not literal: one compilation
+    comp_start = _ints(graph, COMP_START)
+    members = _ints(graph, MEMBERS)
+    lo, hi = comp_start[c], comp_start[c + 1]
     previous = np.inf
-    cap = SHAKE_CAP
-    for it in range(cap + 1):
+    best = np.inf
+    for it in range(SHAKE_CAP + 1):
         worst = _residual(c, graph, bonds, inverse_mass, x, work)
+        if worst < best:
+            best = worst
+            _copy_particles(c, graph, work.particle_row, x, work.best, yes)
+            for pos in range(lo, hi):
+                work.lam_best[pos] = work.lam[members[pos]]
         if worst <= TOLERANCE:
             return True
-        if it == cap or not worst < np.inf:
+        if it == SHAKE_CAP or not worst < np.inf:
             return False
-        if it >= 2 and not worst < 0.5 * previous:
+        if it >= 1 and not worst < 0.5 * previous:
             return False
         previous = worst
         _assemble(c, graph, bonds, inverse_mass, work.current, work.direction, work, no, undamped)
@@ -370,7 +381,7 @@ def _project(c, graph, bonds, inverse_mass, work, x, careful):
             return True
         if not merit < np.inf:
             return False
-        _copy_particles(c, graph, bonds, x, work.trial, yes)
+        _copy_particles(c, graph, work.particle_row, x, work.trial, yes)
         for pos in range(lo, hi):
             lam_trial[pos] = lam[members[pos]]
         _assemble(c, graph, bonds, inverse_mass, work.current, work.current, work, no, damping)
@@ -384,7 +395,7 @@ def _project(c, graph, bonds, inverse_mass, work, x, careful):
             worst, merit = new_worst, new_merit
             damping = damping * 0.1 if damping > 1e-9 else 0.0
             continue
-        _copy_particles(c, graph, bonds, work.trial, x, no)
+        _copy_particles(c, graph, work.particle_row, work.trial, x, no)
         for pos in range(lo, hi):
             lam[members[pos]] = lam_trial[pos]
         damping = max(10.0 * damping, 1e-6)
@@ -429,7 +440,7 @@ def _solve_component(c, graph, bonds, inverse_mass, work, x, project_only):
         return UNCHANGED
     lo, hi = comp_start[c], comp_start[c + 1]
     lam = work.lam
-    _copy_particles(c, graph, bonds, x, work.saved, yes)
+    _copy_particles(c, graph, work.particle_row, x, work.saved, yes)
     outcome = SOLVED
     for _ in range(ACTIVE_ROUNDS):
         for pos in range(lo, hi):
@@ -438,22 +449,26 @@ def _solve_component(c, graph, bonds, inverse_mass, work, x, project_only):
         if not project_only:
             converged = _shake(c, graph, bonds, inverse_mass, work, x)
         if not converged:
-            _copy_particles(c, graph, bonds, work.saved, x, no)
+            # On from SHAKE's best iterate (x_int itself for a pre-stabilisation): fewer
+            # iterations, and it keeps more of the step's energy than the closest point to x_int
+            # (the 50-rod rope at 60 Hz loses 10 J of the 125 it releases in 2 s, not 16).
+            source = work.saved if project_only else work.best
+            _copy_particles(c, graph, work.particle_row, source, x, no)
             for pos in range(lo, hi):
-                lam[members[pos]] = 0.0
+                lam[members[pos]] = 0.0 if project_only else work.lam_best[pos]
             converged = _project(c, graph, bonds, inverse_mass, work, x, no)
             if not converged:
-                _copy_particles(c, graph, bonds, work.saved, x, no)
+                _copy_particles(c, graph, work.particle_row, work.saved, x, no)
                 for pos in range(lo, hi):
                     lam[members[pos]] = 0.0
                 converged = _project(c, graph, bonds, inverse_mass, work, x, yes)
             outcome = FELL_BACK if converged else CAPPED
             if not converged and not _residual(c, graph, bonds, inverse_mass, x, work) < np.inf:
-                _copy_particles(c, graph, bonds, work.saved, x, no)  # never a NaN: undo
+                _copy_particles(c, graph, work.particle_row, work.saved, x, no)  # never a NaN: undo
                 return CAPPED
         if not _update_cables(c, graph, bonds, work):
             return outcome
-        _copy_particles(c, graph, bonds, work.saved, x, no)
+        _copy_particles(c, graph, work.particle_row, work.saved, x, no)
     return CAPPED
 
 
@@ -478,14 +493,11 @@ def _start_directions(c, graph, bonds, x, x0, work, first, from_x):
 
 
 @njit(cache=True, nogil=True)
-def _mark(c, graph, bonds, corrected):
+def _mark(c, graph, work, corrected):
     particle_start = _ints(graph, PARTICLE_START)
-    particle_bond = _ints(graph, PARTICLE_BOND)
-    particle_end = _flags(graph, PARTICLE_END)
-    a, b = bonds.a, bonds.b
+    row = work.particle_row
     for q in range(particle_start[c], particle_start[c + 1]):
-        s = particle_bond[q]
-        corrected[a[s] if particle_end[q] == 0 else b[s]] = 1
+        corrected[row[q]] = 1
 
 
 @njit(cache=True, nogil=True)
@@ -501,7 +513,7 @@ def _positions(graph, bonds, inverse_mass, work, x, x0, corrected, first):
         outcome = _solve_component(c, graph, bonds, inverse_mass, work, x, no)
         if outcome == UNCHANGED:
             continue
-        _mark(c, graph, bonds, corrected)
+        _mark(c, graph, work, corrected)
         if outcome == FELL_BACK:
             work.counts[0] += 1
         elif outcome == CAPPED:
@@ -556,8 +568,6 @@ def _prestabilise(graph, bonds, inverse_mass, work, x0, x):
     singles = _ints(graph, SINGLES)
     comp_start = _ints(graph, COMP_START)
     particle_start = _ints(graph, PARTICLE_START)
-    particle_bond = _ints(graph, PARTICLE_BOND)
-    particle_end = _flags(graph, PARTICLE_END)
     moved = 0
     a, b, length, is_cable, singles = bonds.a, bonds.b, bonds.length, bonds.is_cable, singles
     count = singles.shape[0]
@@ -589,8 +599,7 @@ def _prestabilise(graph, bonds, inverse_mass, work, x0, x):
         if outcome == CAPPED:
             work.counts[1] += 1
         for q in range(particle_start[c], particle_start[c + 1]):
-            s = particle_bond[q]
-            p = a[s] if particle_end[q] == 0 else b[s]
+            p = work.particle_row[q]
             for e in range(3):
                 x[p, e] += x0[p, e] - work.saved[q, e]
     work.counts[2] += moved

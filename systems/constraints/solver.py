@@ -17,9 +17,13 @@ import numpy as np
 
 from motes.systems.constraints import bond_solve, grid, neighbours, passes
 from motes.systems.constraints.bond_graph import (
+    MEMBERS,
+    SLOT_START,
     BondGraph,
     PackedGraph,
     build_bond_graph,
+    end_rows,
+    field,
     no_bond_graph,
     pack,
 )
@@ -123,8 +127,8 @@ class Scratch:
         self.cells = -1
         self.pair_cap = 0
         self.plane_cap = 0
-        self.bond_count = -1
         self.graph: PackedGraph | None = None
+        self.bonds: Bonds | None = None
         self.bounds = np.zeros(7)
         self.counts = np.zeros((2, 5), dtype=np.int64)
         self.stats = np.zeros((3, 4))
@@ -139,7 +143,7 @@ class Scratch:
         self.ensure_cells(1)
         self.ensure_pairs(64)
         self.ensure_planes(64)
-        self.ensure_bonds(pack(no_bond_graph()), 0)
+        self.ensure_bonds(pack(no_bond_graph()), no_bonds())
         self.kept = VerletList()
         self.grow_events = 0
         """How many times a buffer had to grow (memory is flat once this stops rising)."""
@@ -189,15 +193,16 @@ class Scratch:
         self.plane_jn = np.zeros((2, cap))
         self.plane_jt = np.zeros((2, cap))
 
-    def ensure_bonds(self, graph: PackedGraph, count: int) -> None:
-        """Working arrays for ``count`` bonds of ``graph`` (sized again when either changes)."""
-        if graph is self.graph and count == self.bond_count:
+    def ensure_bonds(self, graph: PackedGraph, bonds: Bonds) -> None:
+        """Working arrays for ``bonds`` (rows) of ``graph``, made again when either changes."""
+        if graph is self.graph and bonds is self.bonds:
             return
-        self.graph, self.bond_count = graph, count
+        self.graph, self.bonds = graph, bonds
         sizes = np.diff(graph.layout)
-        positions, particles = int(sizes[2]), int(sizes[18])
-        slots = int(graph.ints[graph.layout[4] + sizes[4] - 1]) if sizes[4] else 0
-        self.bond = bond_solve.bond_work(count, positions, slots, particles)
+        positions = int(sizes[MEMBERS])
+        slots = int(field(graph, "slot_start")[-1]) if sizes[SLOT_START] else 0
+        rows = end_rows(graph, bonds.a, bonds.b)
+        self.bond = bond_solve.bond_work(bonds.a.shape[0], positions, slots, rows)
 
     def nbytes(self) -> int:
         """Bytes held in the scratch arrays (the kept list's too)."""
@@ -482,7 +487,7 @@ def solve(
     t0 = clock() if clock else 0.0
     s = scratch
     graph = bond_graph(bonds, inverse_mass) if graph is None else graph
-    s.ensure_bonds(graph, bonds.a.shape[0])
+    s.ensure_bonds(graph, bonds)
     s.ensure_particles(x.shape[0])
     s.bond.counts[:] = 0
     if contacts is None:
