@@ -117,6 +117,22 @@ def test_check_prints_a_line_and_json(capsys):
     )  # 2 / sqrt(8 k / m), k = 4000, m = 0.05
 
 
+def test_check_warns_about_a_scene_that_starts_violated_naming_its_first_bond(capsys):
+    # rope-bridge's ten side cables start at 2.0 m for a length of 1.9 m: one warning line on
+    # stderr naming the first (by entity id) and its excess, and the excess in --json. The
+    # cradle's rods start off by the file's rounding only (5e-8 of 1 m, below start.WARN).
+    assert main(["check", "rope-bridge"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("warning: ")
+    assert "cable entity 31 ('p-0' to 'p-2') starts 0.1 m longer than its length 1.9 m" in err[0]
+    assert "(and 9 more)" in err[0]
+    assert main(["check", "rope-bridge", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["start_violation_m"] == pytest.approx(0.1, rel=1e-9)
+    assert main(["check", "cradle"]) == 0
+    assert capsys.readouterr().err == ""
+
+
 def test_check_of_explicit_euler_and_implicit_euler(capsys):
     assert main(["check", "hanging-spring", "--integrator", "explicit-euler"]) == 1
     assert "UNSTABLE" in capsys.readouterr().out

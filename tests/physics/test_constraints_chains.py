@@ -205,3 +205,51 @@ def test_redundant_rods_are_solved():
         assert solver(world).last.capped_components == 0
     assert worst_length_error(world) <= TOLERANCE
     assert np.all(np.isfinite(world.velocities))
+
+
+def state(world: World) -> np.ndarray:
+    return np.concatenate([world.positions, world.velocities])
+
+
+@pytest.mark.parametrize("scene", ["rope", "rope-bridge"])
+def test_a_restart_from_the_state_equals_the_unbroken_run(scene):
+    # The direct solve keeps nothing from one step to the next (no warm start, no remembered
+    # active set of cables): a world given the state of step 60 reproduces step 120 bit for
+    # bit. The rope at 60 Hz takes the fallback projection on some steps; the bridge has loops
+    # (the sparse elimination) and cables going slack and taut.
+    def build() -> World:
+        return rope(50)[0] if scene == "rope" else World.from_scene(scene_path(scene))
+
+    dt = 1 / 60 if scene == "rope" else 0.005
+    world = build()
+    fallbacks = 0
+    for _ in range(60):
+        world.step(dt)
+        fallbacks += solver(world).last.fallbacks
+    x, v = world.positions.copy(), world.velocities.copy()
+    world.run(60, dt)
+    restarted = build()
+    restarted.positions[:], restarted.velocities[:] = x, v
+    restarted.run(60, dt)
+    assert np.array_equal(state(restarted), state(world))
+    if scene == "rope":
+        assert fallbacks > 0, "the test needs steps that take the fallback"
+
+
+def test_contradictory_rods_over_one_pair_end_at_the_least_squares_answer():
+    # Over-constrained and inconsistent: rods of 1.0 m and 1.2 m over the same pair of equal
+    # masses, without gravity. No length satisfies both; the answer is the least of
+    # (d - 1.0)^2 + (d - 1.2)^2, d = 1.1 m, reached without NaN and counted as capped.
+    world = World(gravity=(0.0, 0.0, 0.0))
+    ids = world.spawn_particles([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], None, 1.0)
+    world.rod(int(ids[0]), int(ids[1]), length=1.0)
+    world.rod(int(ids[0]), int(ids[1]), length=1.2)
+    capped = 0
+    for _ in range(60):
+        world.step(1 / 60)
+        capped += solver(world).last.capped_components
+        assert np.all(np.isfinite(state(world)))
+    x = world.positions
+    assert np.linalg.norm(x[1] - x[0]) == pytest.approx(1.1, abs=1e-6)
+    assert capped >= 60
+    assert np.max(np.abs(world.velocities)) <= 1e-3

@@ -55,6 +55,34 @@ def test_rod_pendulum_length_period_energy(integrator, fixed_end):
     assert (1 - math.cos(reached)) / (1 - math.cos(amplitude)) >= 0.999
 
 
+@pytest.mark.parametrize(
+    ("integrator", "bound"),
+    [("semi-implicit-euler", lambda z: z / (2 - z)), ("velocity-verlet", lambda z: z * z / 4)],
+)
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 600])
+def test_an_undamped_rod_pendulum_keeps_its_energy_within_the_integrators_bound(
+    integrator, bound, dt
+):
+    # The integrator's own bound on the oscillator x'' = -omega^2 x (docs: z = omega dt; the
+    # largest relative energy error of semi-implicit Euler is z / (2 - z), of Verlet z^2 / 4).
+    # SHAKE and RATTLE are exact for the rod, so the pendulum (omega = sqrt(g / l)) stays
+    # within it over 20 s and does not drift. The margin of 5 % is the pendulum's nonlinearity
+    # at 0.3 rad (about theta0^2 / 4 = 2.3 % above the linear bound; measured 2.2 % for
+    # Verlet, -0.7 % for semi-implicit Euler). A solver that dissipated (PBD's current-length
+    # direction) or pumped energy in would drift and leave the bound.
+    amplitude = 0.3
+    world = rod_pendulum(integrator, amplitude)
+    start = world.kinetic_energy() + world.potential_energy()
+    energy = []
+    for _ in range(round(20.0 / dt)):
+        world.step(dt)
+        energy.append(world.kinetic_energy() + world.potential_energy() - start)
+    error = np.array(energy) / (1.0 * G * L * (1 - math.cos(amplitude)))  # of the swing's
+    assert np.max(np.abs(error)) <= 1.05 * bound(math.sqrt(G / L) * dt)
+    window = round(2.0 / dt)
+    assert abs(error[-window:].mean() - error[:window].mean()) <= 0.05 * np.max(np.abs(error))
+
+
 def test_single_rod_one_sweep_is_exact_after_a_step():
     # A fast spin: the direction turns by alpha = 0.05 rad in the step, where linear SHAKE
     # would leave C alpha^2 / 2 = 6e-4 m; the quadratic root leaves rounding.

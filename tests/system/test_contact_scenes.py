@@ -95,6 +95,8 @@ BAD = [
      "s.toml: rods[0]: b: give exactly one of b and point"),
     (replace('a = "bob"\nb = "post"', 'a = "bob"\nb = "post"\nlength = 0.0'),
      "s.toml: rods[0]: length: must be > 0, got 0.0"),
+    (replace('a = "bob"\nb = "post"', 'a = "bob"\npoint = [1.0, 0.0, 1.0]'),
+     "s.toml: rods[0]: length: missing, and the rod's ends coincide"),
     (replace('a = "bob"\nb = "post"', 'a = "post"\npoint = [0.0, 0.0, 0.0]'),
      "s.toml: rods[0]: a: the rod joins an immovable particle"),
     (replace("iterations = 2", "iterations = 0"),

@@ -38,9 +38,9 @@ def box(world: World, half: float = 0.45) -> None:
 
 
 def mixed_world(x: np.ndarray | None = None, v: np.ndarray | None = None) -> World:
-    """A pile with friction and restitution, rods and cables among the particles (alone, and a
-    chain of two rods and a cable solved as one component), a rod to a fixed point and one point
-    particle: every kernel path at once."""
+    """A pile with friction and restitution, rods and cables among the particles (alone, a
+    chain of two rods and a cable solved as one component, and a triangle of rods with a tail),
+    a rod to a fixed point and one point particle: every kernel path at once."""
     world = World(contacts=ContactSettings(restitution=0.3, friction=0.4, iterations=2))
     box(world)
     x = lattice(8, 8) if x is None else x
@@ -55,6 +55,8 @@ def mixed_world(x: np.ndarray | None = None, v: np.ndarray | None = None) -> Wor
     world.rod(int(ids[10]), int(ids[11]))
     world.rod(int(ids[11]), int(ids[12]))
     world.cable(int(ids[12]), int(ids[13]), restitution=0.3)
+    for a, b in ((20, 21), (21, 28), (28, 20), (28, 36)):
+        world.rod(int(ids[a]), int(ids[b]))  # a loop with a tail: the sparse elimination
     return world
 
 
