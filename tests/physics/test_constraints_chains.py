@@ -56,11 +56,12 @@ def test_a_50_rod_rope_keeps_every_length_before_and_after_it_is_cut(hz):
     assert capped == 0
 
 
-def test_a_1000_rod_chain_at_60_hz_keeps_every_length():
+@pytest.mark.parametrize("hz", [60, 120, 600])
+def test_a_1000_rod_chain_keeps_every_length(hz):
     world, _ = rope(1000)
     reported = 0.0
-    for _ in range(60):
-        world.step(1 / 60)
+    for _ in range(hz):
+        world.step(1 / hz)
         reported = max(reported, solver(world).last.link_residual)
         assert solver(world).last.capped_components == 0
     assert worst_length_error(world) <= TOLERANCE
