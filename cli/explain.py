@@ -2,17 +2,22 @@
 
 The costs are measured by :meth:`motes.ecs.World.profile` on a throwaway copy of the world (built
 from the same scene), so the run itself is unaffected. An adaptive integrator (dopri5) also
-reports how many substeps its steps took, on average, over the measured frames.
+reports how many substeps its steps took, on average, over the measured frames, and the
+constrain stage what it achieved over them (:mod:`motes.systems.constraints.achieved`; the
+end-of-run line of ``motes run`` reports the same over the run: :func:`achieved_clause`).
 """
 
 from __future__ import annotations
 
+from motes.ecs.schedule import Stage
 from motes.ecs.world import World
+from motes.systems.constraints.achieved import achieved
 
 
 def report(name: str, world: World, dt: float, frames: int = 200) -> str:
     """The table ``--explain`` prints, measured over ``frames`` steps of ``world``."""
     integrator = world.active_integrator()  # profile steps this instance (then rebuilds)
+    solvers = world.schedule.stage(Stage.CONSTRAIN)  # and these
     costs, total = world.profile(frames, dt)
     lines = [f"{name}: {world.particle_count()} particles; active systems, cost per frame:"]
     for cost in costs:
@@ -29,4 +34,13 @@ def report(name: str, world: World, dt: float, frames: int = 200) -> str:
             f"  {integrator.name}: {mean:.3g} substeps a step on average over "
             f"{frames + 1} steps (tolerance {tolerance:g})"
         )
+    for name, solved in achieved(solvers):
+        lines.append(f"  {name}: {solved.sentence()}")
     return "\n".join(lines)
+
+
+def achieved_clause(world: World) -> str:
+    """'; ' and what the constrain stage achieved over the run, for the end-of-run line; '' when
+    the world has no constraints."""
+    found = achieved(world.schedule.stage(Stage.CONSTRAIN))
+    return "".join(f"; {name}: {solved.sentence()}" for name, solved in found)

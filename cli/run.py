@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from motes.cli import live, signals
+from motes.cli.explain import achieved_clause
 from motes.cli.explain import report as explain_report
 from motes.cli.layer_cost import layer_report
 from motes.cli.output import AtomicRecording, OutputError, describe_bytes
@@ -309,7 +310,7 @@ def report(
     frames = scene.settings.frames
     rate = frames / elapsed if elapsed > 0 else float("inf")
     head = f"{scene.name}: {frames} frames of {world.particle_count()} particles in {elapsed:.2f} s"
-    print(one_line(f"{head} ({rate:.0f} frames/s){kept}"))
+    print(one_line(f"{head} ({rate:.0f} frames/s){achieved_clause(world)}{kept}"))
     return Exit.OK
 
 

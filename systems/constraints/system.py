@@ -27,6 +27,7 @@ from motes.ecs.contracts import Constraint, WorldView
 from motes.ecs.governor import ThreadGovernor
 from motes.ecs.parallel import threads_pay
 from motes.ecs.registry import register_system
+from motes.systems.constraints.achieved import Achieved
 from motes.systems.constraints.bond_graph import PackedGraph, no_bond_graph, pack
 from motes.systems.constraints.solver import (
     NOTHING,
@@ -75,6 +76,8 @@ class Constraints(Constraint):
         """The planes, rods and cables, gathered when one comes or goes (the recorder uses it)."""
         self.last: Diagnostics = NOTHING
         """What the latest step did (counts and the deepest overlap)."""
+        self.achieved = Achieved()
+        """The extremes of the steps solved so far (``motes run`` reports them)."""
         self.timings: dict[str, float] | None = None
         """Set to a dict to have each step's phases' seconds added to it (benchmarks)."""
         self.governor: ThreadGovernor | None = None
@@ -156,6 +159,7 @@ class Constraints(Constraint):
         )  # fmt: skip
         if governor is not None:
             governor.observe(perf_counter() - began)
+        self.achieved.add(self.last, self.bonds.a.shape[0] > 0, self.contacts)
 
     def load_kernels(self) -> None:
         """Load both ways' kernels now, not inside the step where the governor first switches."""

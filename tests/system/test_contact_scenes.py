@@ -305,3 +305,39 @@ def test_a_plane_box_corner_lies_on_its_plane():
     centres = centroid - ((normal @ centroid) - offset)[:, None] * normal
     distance = np.linalg.norm(corners - centres[planes], axis=1)
     assert np.allclose(distance, half * np.sqrt(2.0))
+
+
+def test_the_end_of_run_line_and_explain_say_what_the_solver_achieved(tmp_path, capsys):
+    # The rope bridge's links hold 1e-9 on every step; the box reports its deepest overlap; a
+    # triangle of rods that cannot close (3 m against 1 + 1) ends every step at its cap, and
+    # the line says so instead of staying silent.
+    assert main(["run", "rope-bridge", "--no-record", "--frames", "50"]) == 0
+    line = capsys.readouterr().out.strip()
+    residual = float(line.split("largest link residual ")[1].split()[0])
+    assert residual <= 1e-9 and "0 of 50 steps above the residual 1e-09 (0 at the cap)" in line
+    assert main(["run", "box", "--no-record", "--frames", "30", "--explain"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert any(s.startswith("  contacts: deepest overlap ") for s in out)  # --explain's line
+    assert "; contacts: deepest overlap " in out[-1] and "link residual" not in out[-1]
+    loop = tmp_path / "loop.toml"
+    loop.write_text(
+        textwrap.dedent(
+            """\
+            [world]
+            dt = 0.01
+            frames = 20
+            gravity = [0.0, 0.0, 0.0]
+            """
+        )
+        + "".join(
+            f'[[particles]]\nname = "p{k}"\nposition = [{x}, 0.0, 0.0]\nmass = 1.0\n'
+            for k, x in enumerate((0.0, 1.0, 2.0))
+        )
+        + "".join(
+            f'[[rods]]\na = "{a}"\nb = "{b}"\nlength = {length}\n'
+            for a, b, length in (("p0", "p1", 1.0), ("p1", "p2", 1.0), ("p0", "p2", 3.0))
+        )
+    )
+    assert main(["run", str(loop), "--no-record"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert "20 of 20 steps above the residual 1e-09 (20 at the cap)" in line
