@@ -58,10 +58,10 @@ def length_error(world: World) -> Callable[[], float]:
     """A function giving the largest |length - l| / l of ``world``'s rods now (rows gathered
     once: the rope does not change while it runs)."""
     rods = [rod for _, rod in world.query(Rod)]
-    a = world.rows(np.array([rod.a for rod in rods]))
+    a = world.view.rows(np.array([rod.a for rod in rods]))
     joined = np.array([rod.b is not None for rod in rods])
     b = np.zeros(len(rods), dtype=np.int64)
-    b[joined] = world.rows(np.array([rod.b for rod in rods if rod.b is not None]))
+    b[joined] = world.view.rows(np.array([rod.b for rod in rods if rod.b is not None]))
     point = np.array([rod.point if rod.b is None else (0.0, 0.0, 0.0) for rod in rods])
     length = np.array([rod.length for rod in rods])
 
@@ -78,7 +78,7 @@ def quality(rods: int, hz: int, seconds: float) -> dict[str, float]:
     world = rope(rods)
     solver = world.schedule.stage(Stage.CONSTRAIN)[0]
     error = length_error(world)
-    start = world.kinetic_energy() + world.potential_energy()
+    start = world.view.kinetic_energy() + world.view.potential_energy()
     worst, above, capped, fallbacks = 0.0, 0, 0, 0
     for _ in range(round(hz * seconds)):
         world.step(1.0 / hz)
@@ -87,7 +87,7 @@ def quality(rods: int, hz: int, seconds: float) -> dict[str, float]:
         above += int(last.capped_components > 0 or last.link_residual > TOLERANCE)
         capped += int(last.capped_components > 0)
         fallbacks += int(last.fallbacks > 0)
-    energy = world.kinetic_energy() + world.potential_energy() - start
+    energy = world.view.kinetic_energy() + world.view.potential_energy() - start
     return {"error": worst, "above": above, "capped": capped, "fallbacks": fallbacks,
             "energy": energy}  # fmt: skip
 

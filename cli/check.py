@@ -26,9 +26,9 @@ def check_command(args: argparse.Namespace) -> int:
     args.frames = args.record_every = None
     scene, _ = scene_with_overrides(args)
     world, _ = build_world(scene)
-    prediction = estimate(world, scene.settings.dt)
-    risk = tunnelling(world, scene.settings.dt)
-    violated = start_violation(world)
+    prediction = estimate(world.view, scene.settings.dt)
+    risk = tunnelling(world.view, scene.settings.dt)
+    violated = start_violation(world.view)
     if args.json:
         extra: dict[str, object] = {}
         if risk is not None:

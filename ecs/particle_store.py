@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from motes.ecs.bookkeeping import churn_rows, fill_rows, free_rows, kinds_of
+from motes.ecs.bookkeeping import kinds_of, replace_rows
 from motes.ecs.columns import Columns, State
 from motes.ecs.pages import small_pages
 
@@ -28,6 +28,10 @@ spawned but not yet applied (see :mod:`motes.ecs.changes`; a particle so has a k
 own, which springs may join), or passed over by :meth:`Ids.skip_to` and so still free to be
 claimed once, by a restart."""
 QUEUED = (PENDING, PENDING_PARTICLE)
+
+_NO_IDS = np.zeros(0, dtype=np.int64)  # (nothing writes these: they have no elements)
+_NO_PARTICLES = (_NO_IDS, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0), np.zeros(1))
+"""(ids, position, velocity, mass, born) of no particle: what a despawn alone spawns."""
 
 MIN_COMPACT_ROWS = 64
 """Below this many rows in use a world never compacts by itself (holes cost nothing there)."""
@@ -199,67 +203,76 @@ class ParticleStore:
 
         Holes are filled first, most recently freed first, then new rows at the end.
         """
-        n = ids.shape[0]
-        reused = min(n, self._free_count)
-        fresh = n - reused
-        if self.rows + fresh > self.capacity:
-            self._allocate(max(self.rows + fresh, 2 * self.capacity))
-        born_column = np.asarray(born, dtype=np.float64).reshape(-1)  # (n,) or (1,) for all
-        rows: np.ndarray = fill_rows(
-            ids, position, velocity, mass, born_column, self.ids.kind, self.ids.index,
-            self.row_entity, self.position, self.velocity, self.force, self.born, self.mass,
-            self.inverse_mass, self.inverse_mass_xyz, self._free, self._free_count, self.rows,
-        )  # fmt: skip
-        self._free_count -= reused
-        self.live += n
-        self._filled(ids, reused, fresh)
+        rows = self.replace(_NO_IDS, ids, position, velocity, mass, born)
+        assert rows is not None  # (nothing despawned: nothing to refuse)
         return rows
 
-    def remove(self, rows: np.ndarray) -> None:
-        """Make ``rows`` holes: inert (inverse mass 0, zero state) and free for reuse."""
-        count = rows.shape[0]
-        self._reserve_free(count)
-        free_rows(
-            rows, self.ids.kind, self.ids.index, self.row_entity, self.position, self.velocity,
-            self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
-            self._free, self._free_count,
-        )  # fmt: skip
-        self._free_count += count
-        self.live -= count
+    def remove(self, ids: np.ndarray) -> None:
+        """Despawn the particles ``ids`` (int64 (k,), unique, all particles: the caller knows):
+        their rows become holes, inert (inverse mass 0, zero state) and free for reuse."""
+        done = self._replace(ids, *_NO_PARTICLES)
+        assert done is not None, "remove: some id is no particle"
 
-    def churn(
+    def replace(
         self,
-        removed: np.ndarray,
+        gone: np.ndarray,
         ids: np.ndarray,
         position: np.ndarray,
         velocity: np.ndarray,
         mass: np.ndarray,
-        born: float,
+        born: float | np.ndarray,
     ) -> np.ndarray | None:
-        """:meth:`remove` the particles ``removed`` (ids, int64 (k,), unique, in any order;
-        their despawn marks cleared), then :meth:`add` ``ids``, in one kernel call; return the
-        rows changed: the k freed, then the n filled (int64 (k + n,)). None, with nothing
-        changed but perhaps the capacity, if some id of ``removed`` is not a particle."""
-        k, n = removed.shape[0], ids.shape[0]
+        """:meth:`remove` the particles ``gone`` (ids, int64 (k,), unique, in any order; their
+        despawn marks cleared), then :meth:`add` ``ids`` (``born``: s, one for all or (n,)), in
+        one kernel call (:func:`~motes.ecs.bookkeeping.replace_rows`); return the rows changed:
+        those of ``gone``, then those given to ``ids`` (int64 (k + n,)). None, having changed
+        nothing but perhaps the capacity, if some id of ``gone`` is no particle."""
+        done = self._replace(gone, ids, position, velocity, mass, born)
+        if done is None:
+            return None
+        changed, reused, fresh = done
+        self._filled(ids, reused, fresh)
+        return changed
+
+    def _replace(
+        self,
+        gone: np.ndarray,
+        ids: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        mass: np.ndarray,
+        born: float | np.ndarray,
+    ) -> tuple[np.ndarray, int, int] | None:
+        """:meth:`replace` but for the mass version and order: (rows changed, how many took
+        holes, how many new rows), or None. A despawn alone (:meth:`remove`) leaves the mass
+        version where it was, as it always has (what reads masses also watches its table's
+        version and the counts, which a despawn moves)."""
+        k, n = gone.shape[0], ids.shape[0]
         self._reserve_free(k)
         reused = min(n, self._free_count + k)
         fresh = n - reused
         if self.rows + fresh > self.capacity:
             self._allocate(max(self.rows + fresh, 2 * self.capacity))
+        if isinstance(born, float):
+            self._born[0] = born  # (one for all, as the kernel takes it: no array made)
+            column = self._born
+        else:
+            column = np.asarray(born, dtype=np.float64).reshape(-1)
         table = self.ids
-        self._born[0] = born  # (a birth time for all, as the kernel takes it)
-        done, changed = churn_rows(
-            removed, ids, position, velocity, mass, self._born,
-            table.kind, table.index, table.next_id, table.marked, self.row_entity,
-            self.position, self.velocity, self.force, self.born, self.mass, self.inverse_mass,
-            self.inverse_mass_xyz, self._free, self._free_count, self.rows,
+        store = (
+            table.kind, table.index, table.marked, self.row_entity, self.position, self.velocity,
+            self.force, self.born, self.mass, self.inverse_mass, self.inverse_mass_xyz,
+            self._free,
+        )  # fmt: skip
+        done, changed = replace_rows(
+            gone, (ids, position, velocity, mass, column), store, table.next_id,
+            self._free_count, self.rows,
         )  # fmt: skip
         if not done:
             return None
         self._free_count += k - reused
         self.live += n - k
-        self._filled(ids, reused, fresh)
-        return changed
+        return changed, reused, fresh
 
     def _reserve_free(self, count: int) -> None:
         """Room in the free list for ``count`` more rows."""

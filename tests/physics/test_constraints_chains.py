@@ -29,8 +29,8 @@ def worst_length_error(world: World) -> float:
     """The largest |length - l| / l over the world's rods, from the positions."""
     out = 0.0
     for _, rod in world.query(Rod):
-        a = world.positions_of([rod.a])[0]
-        b = np.array(rod.point) if rod.b is None else world.positions_of([rod.b])[0]
+        a = world.positions[world.view.rows([rod.a])][0]
+        b = np.array(rod.point) if rod.b is None else world.positions[world.view.rows([rod.b])][0]
         out = max(out, abs(np.linalg.norm(a - b) - rod.length) / rod.length)
     return out
 
@@ -81,11 +81,11 @@ def swinging_chain(integrator: str, dt: float, seconds: float = 10.0) -> np.ndar
     world.rod(int(ids[0]), point=(0.0, 0.0, 0.0))
     for k in range(1, 5):
         world.rod(int(ids[k]), int(ids[k - 1]))
-    start = world.kinetic_energy() + world.potential_energy()
+    start = world.view.kinetic_energy() + world.view.potential_energy()
     energy = []
     for _ in range(round(seconds / dt)):
         world.step(dt)
-        energy.append(world.kinetic_energy() + world.potential_energy() - start)
+        energy.append(world.view.kinetic_energy() + world.view.potential_energy() - start)
     return np.array(energy)
 
 
@@ -111,14 +111,14 @@ def test_the_rope_bridge_starts_stretched_and_gains_no_energy():
     # feeding the 0.1 m into velocity gained 457 J in 0.01 s; pre-stabilisation corrects the
     # start without velocity, and with damping the energy only falls.
     world = World.from_scene(scene_path("rope-bridge"))
-    start = world.kinetic_energy() + world.potential_energy()
+    start = world.view.kinetic_energy() + world.view.potential_energy()
     world.step(0.005)
     assert solver(world).last.prestabilised > 0
     assert solver(world).last.link_residual <= TOLERANCE
     highest = start
     for _ in range(400):
         world.step(0.005)
-        highest = max(highest, world.kinetic_energy() + world.potential_energy())
+        highest = max(highest, world.view.kinetic_energy() + world.view.potential_energy())
         assert solver(world).last.prestabilised == 0  # the first step corrected it all
     assert highest <= start
 
@@ -127,11 +127,11 @@ def test_a_teleported_particle_is_pulled_back_without_velocity():
     # A chain hanging at rest; a game moves its middle particle 5 cm aside between steps. The
     # next step restores the lengths by moving the start positions, not by a 5 cm / dt kick.
     world, _ = rope(10)
-    world.positions[:] = [[0.0, 0.0, -0.1 * (k + 1)] for k in range(10)]
+    world.positions = [[0.0, 0.0, -0.1 * (k + 1)] for k in range(10)]
     world.step(1 / 60)
     moved = world.positions.copy()
     moved[4, 0] += 0.05
-    world.positions[:] = moved
+    world.positions = moved
     world.step(1 / 60)
     assert solver(world).last.prestabilised == 1
     assert worst_length_error(world) <= TOLERANCE
@@ -230,7 +230,7 @@ def test_a_restart_from_the_state_equals_the_unbroken_run(scene):
     x, v = world.positions.copy(), world.velocities.copy()
     world.run(60, dt)
     restarted = build()
-    restarted.positions[:], restarted.velocities[:] = x, v
+    restarted.positions, restarted.velocities = x, v
     restarted.run(60, dt)
     assert np.array_equal(state(restarted), state(world))
     if scene == "rope":

@@ -72,11 +72,11 @@ def test_an_undamped_rod_pendulum_keeps_its_energy_within_the_integrators_bound(
     # direction) or pumped energy in would drift and leave the bound.
     amplitude = 0.3
     world = rod_pendulum(integrator, amplitude)
-    start = world.kinetic_energy() + world.potential_energy()
+    start = world.view.kinetic_energy() + world.view.potential_energy()
     energy = []
     for _ in range(round(20.0 / dt)):
         world.step(dt)
-        energy.append(world.kinetic_energy() + world.potential_energy() - start)
+        energy.append(world.view.kinetic_energy() + world.view.potential_energy() - start)
     error = np.array(energy) / (1.0 * G * L * (1 - math.cos(amplitude)))  # of the swing's
     assert np.max(np.abs(error)) <= 1.05 * bound(math.sqrt(G / L) * dt)
     window = round(2.0 / dt)

@@ -157,7 +157,7 @@ def moderate_worlds(draw: st.DrawFn) -> World:
     world.add_component(int(ids[-1]), Anchor((0.0, 0.0, 1.0), draw(moderate(0.0, 50.0))))
     world.connect(int(ids[0]), int(ids[1]), draw(moderate(0.0, 50.0)))
     world.plane((0.0, 0.0, 1.0), -2.0, draw(FRACTIONS), draw(moderate(0.0, 1.0)))
-    free = [int(e) for e, m in zip(ids, world.columns.mass, strict=True) if m < math.inf]
+    free = [int(e) for e, m in zip(ids, world.view.columns.mass, strict=True) if m < math.inf]
     if free:
         world.rod(free[0], point=(0.0, 0.0, 2.0))
     return world
