@@ -102,7 +102,10 @@ def assert_bad_input(status: int, err: list[str], *expected: str) -> None:
 @pytest.mark.parametrize("scene", BUILT_IN)
 def test_check_json_is_strict_json_with_the_verdict_of_the_exit_status(scene, integrator, capsys):
     status, out, err = motes(["check", scene, "--integrator", integrator, "--json"], capsys)
-    assert err == [] and len(out) == 1
+    # stdout is the one JSON line; stderr holds warnings only: rope-bridge's side cables start
+    # stretched, which check warns about (and --json gives as start_violation_m).
+    assert len(err) == (1 if scene == "rope-bridge" else 0) and len(out) == 1
+    assert all(line.startswith("warning: ") for line in err)
     document = strict_json(out[0])
     assert status == (0 if document["stable"] else 1)
     text_status, text, _ = motes(["check", scene, "--integrator", integrator], capsys)
