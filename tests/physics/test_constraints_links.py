@@ -1,14 +1,14 @@
-"""Rods (SHAKE/RATTLE) and cables: a pendulum's length, period and energy; chains; cables."""
+"""A rod or cable alone (SHAKE/RATTLE in closed form): a pendulum's length, period and energy;
+cables going slack and taut. Chains and ropes: test_constraints_chains.py."""
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
 import pytest
 
-from motes.components import ContactSettings, Mass, Position, Velocity
+from motes.components import Mass, Position, Velocity
 from motes.ecs import World
 from motes.ecs.schedule import Stage
 from motes.study.problems import pendulum_period, rod_pendulum
@@ -55,6 +55,34 @@ def test_rod_pendulum_length_period_energy(integrator, fixed_end):
     assert (1 - math.cos(reached)) / (1 - math.cos(amplitude)) >= 0.999
 
 
+@pytest.mark.parametrize(
+    ("integrator", "bound"),
+    [("semi-implicit-euler", lambda z: z / (2 - z)), ("velocity-verlet", lambda z: z * z / 4)],
+)
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 600])
+def test_an_undamped_rod_pendulum_keeps_its_energy_within_the_integrators_bound(
+    integrator, bound, dt
+):
+    # The integrator's own bound on the oscillator x'' = -omega^2 x (docs: z = omega dt; the
+    # largest relative energy error of semi-implicit Euler is z / (2 - z), of Verlet z^2 / 4).
+    # SHAKE and RATTLE are exact for the rod, so the pendulum (omega = sqrt(g / l)) stays
+    # within it over 20 s and does not drift. The margin of 5 % is the pendulum's nonlinearity
+    # at 0.3 rad (about theta0^2 / 4 = 2.3 % above the linear bound; measured 2.2 % for
+    # Verlet, -0.7 % for semi-implicit Euler). A solver that dissipated (PBD's current-length
+    # direction) or pumped energy in would drift and leave the bound.
+    amplitude = 0.3
+    world = rod_pendulum(integrator, amplitude)
+    start = world.view.kinetic_energy() + world.view.potential_energy()
+    energy = []
+    for _ in range(round(20.0 / dt)):
+        world.step(dt)
+        energy.append(world.view.kinetic_energy() + world.view.potential_energy() - start)
+    error = np.array(energy) / (1.0 * G * L * (1 - math.cos(amplitude)))  # of the swing's
+    assert np.max(np.abs(error)) <= 1.05 * bound(math.sqrt(G / L) * dt)
+    window = round(2.0 / dt)
+    assert abs(error[-window:].mean() - error[:window].mean()) <= 0.05 * np.max(np.abs(error))
+
+
 def test_single_rod_one_sweep_is_exact_after_a_step():
     # A fast spin: the direction turns by alpha = 0.05 rad in the step, where linear SHAKE
     # would leave C alpha^2 / 2 = 6e-4 m; the quadratic root leaves rounding.
@@ -68,29 +96,6 @@ def test_single_rod_one_sweep_is_exact_after_a_step():
     u = (x[0] - x[1]) / np.linalg.norm(x[0] - x[1])
     assert abs((v[0] - v[1]) @ u) <= 1e-12  # RATTLE: no relative velocity along the rod
     assert np.abs(v.sum(axis=0)).max() <= 1e-12  # momentum
-
-
-def chain(sweeps: int) -> World:
-    """Ten rods of 0.1 m from a fixed point, released horizontally."""
-    world = World(contacts=ContactSettings(iterations=sweeps))
-    ids = world.spawn_particles([[0.1 * (k + 1), 0.0, 0.0] for k in range(10)])
-    world.rod(int(ids[0]), point=(0.0, 0.0, 0.0))
-    for k in range(1, 10):
-        world.rod(int(ids[k]), int(ids[k - 1]))
-    return world
-
-
-def test_chain_converges_with_sweeps():
-    # Gauss-Seidel over the chain leaves a residual after 0.1 s that falls as sweeps are added
-    # (measured: 1.0e-4 m with one sweep down to 7e-11 with 256).
-    residual = []
-    for sweeps in (1, 4, 16, 64, 256):
-        world = chain(sweeps)
-        world.run(60, DT)
-        ends = np.vstack([np.zeros(3), world.positions])
-        residual.append(np.max(np.abs(np.linalg.norm(np.diff(ends, axis=0), axis=1) - 0.1)))
-    assert all(later < earlier for earlier, later in itertools.pairwise(residual))
-    assert residual[0] > 1e-6 and residual[-1] <= 1e-9  # m
 
 
 def test_slack_cable_changes_nothing_and_taut_cable_never_exceeds_its_length():
