@@ -1,6 +1,6 @@
 """Issue 21: random played sessions replay. A hypothesis state machine plays a recorded world:
 steps, spawns (one and many), despawns (particles and springs), mass, stiffness, position and
-gravity edits, springs and rods connected, components added and removed, the integrator
+gravity edits, springs, rods and cables connected and cut, components added and removed, the integrator
 switched, the emitter aimed, every particle moved at once, the rows compacted, in any order
 and at any boundary, among an emitter's short-lived sparks (which the
 rules pick too). At the end the recording must replay identical
@@ -18,7 +18,17 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
 
-from motes.components import Drag, Emitter, Mass, Position, Radius, Spring, Velocity
+from motes.components import (
+    Cable,
+    Drag,
+    Emitter,
+    Mass,
+    Position,
+    Radius,
+    Rod,
+    Spring,
+    Velocity,
+)
 from motes.components.base import FieldError
 from motes.ecs import World
 from motes.replay.reader import read_recording
@@ -48,6 +58,9 @@ class PlayedWorld(RuleBasedStateMachine):
 
     def live(self) -> list[int]:
         return self.world.entity_ids.tolist()
+
+    def bonds(self) -> list[int]:
+        return [e for kind in (Rod, Cable) for e, _ in self.world.query(kind)]
 
     def springs(self) -> list[int]:
         return [e for e, _ in self.world.query(Spring)]
@@ -111,6 +124,23 @@ class PlayedWorld(RuleBasedStateMachine):
                 self.world.connect(a, b, stiffness=20.0)
         except FieldError:  # the ends at one point: no length to keep (the world is unchanged)
             pass
+
+    @rule(which=pick, point=vector, slack=st.floats(1.0, 1.5))
+    def hang(self, which: int, point, slack: float) -> None:
+        live = self.live()
+        particle = live[which % len(live)]
+        if self.world.component(particle, Mass).kg == float("inf"):
+            return
+        here = self.world.component(particle, Position).value
+        length = float(np.linalg.norm(here - np.array(point))) * slack
+        if length > 1e-3:
+            self.world.cable(particle, point=point, length=length, restitution=0.3)
+
+    @precondition(lambda self: bool(self.bonds()))
+    @rule(which=pick)
+    def cut_bond(self, which: int) -> None:
+        bonds = self.bonds()
+        self.world.despawn(bonds[which % len(bonds)])
 
     @rule(which=pick, add=st.booleans())
     def drag_component(self, which: int, add: bool) -> None:
