@@ -137,6 +137,14 @@ def build_parser() -> argparse.ArgumentParser:
     replay = commands.add_parser("replay", help="re-simulate a recording and compare every frame")
     replay.add_argument("file", nargs="+", help="recordings made by motes run")
     replay.add_argument("--from", dest="from_frame", type=int, help="restart from this frame")
+    replay.add_argument(
+        "--to-scene",
+        dest="to_scene",
+        type=int,
+        metavar="FRAME",
+        help="write the world at FRAME as a scene (--out), instead of comparing",
+    )
+    replay.add_argument("--out", help="the scene file --to-scene writes")  # fmt: skip
     add_pool_options(replay)
 
     view = commands.add_parser("view", help="open a recording in the Rerun viewer")

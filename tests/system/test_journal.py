@@ -369,3 +369,29 @@ def test_an_emitter_spawned_while_recording_replays(tmp_path, capsys):
     recording = read_recording(path)
     assert max(len(ids) for ids in recording.ids) > 10 + 5  # sparks and their children
     replays_everywhere(path, capsys, after=15)
+
+
+def test_replay_to_scene_writes_the_played_world_at_a_frame(tmp_path, capsys):
+    """``motes replay FILE --to-scene 60 --out SCENE``: after the session's changes (a ball, a
+    heavier plank, one despawned), the scene's world steps on as the recording did: 60 steps
+    of it equal the recorded world at 120, bit for bit. Without --out: one line, exit 2."""
+
+    def throw(world: World) -> None:
+        world.spawn_particle((0.5, 0.0, 3.0), (1.0, 0.0, 2.0), 0.4)
+        world.component(entity(world, "plank-2"), Mass).kg = 6.5
+
+    def cut(world: World) -> None:
+        world.despawn(entity(world, "plank-5"))
+
+    path = play(tmp_path, bridge(), {12: throw, 47: cut})
+    scene = tmp_path / "saved.toml"
+    capsys.readouterr()
+    assert main(["replay", str(path), "--to-scene", "60", "--out", str(scene)]) == 0
+    assert "at frame 60" in capsys.readouterr().out
+    world = World.from_scene(scene)
+    world.run(60, DT)
+    recorded = World.from_recording(path, frame=120)
+    for name in ("entity_ids", "positions", "velocities"):
+        assert getattr(world, name).tobytes() == getattr(recorded, name).tobytes(), name
+    assert main(["replay", str(path), "--to-scene", "60"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
