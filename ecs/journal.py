@@ -116,9 +116,9 @@ def stop(world: Any) -> None:
 
 
 def snapshot(journal: Journal, component: Any) -> Any:
-    """What the journal keeps of ``component``: a parameter component or a
-    state vector as a :class:`Snapshot`, a :class:`Name` or a frozen dataclass as it is; anything
-    else is refused (and kept as None)."""
+    """What the journal keeps of ``component``: a parameter component or a state vector as a
+    :class:`Snapshot` (an emitter's with its payload's), a :class:`Name` or a frozen dataclass as
+    it is; anything else is refused (and kept as None)."""
     if isinstance(component, Parameters):
         values = component._values if component._binding is None else component.field_values()
         # copies: a bound component's values may be views of a table that later edits write
