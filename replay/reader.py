@@ -365,7 +365,7 @@ def _journal(path: Path, batches: list[pa.RecordBatch] | None) -> dict[int, str]
     found: dict[int, str] = {}
     for frame, text in zip(frames, texts, strict=True):
         text = text[0] if isinstance(text, list) and len(text) == 1 else text
-        if not isinstance(text, str) or frame in found:
+        if not isinstance(text, str) or frame in found or frame < 0:
             raise RecordingError(f"{path}: {JOURNAL} at frame {frame} is not one text")
         found[frame] = text
     return found
