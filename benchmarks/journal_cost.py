@@ -50,7 +50,7 @@ def recorded(folder: Path, frames: int, game: bool, journaled: bool) -> float:
     rng = np.random.default_rng(2)
     with world.record(folder / "run.rrd", every=1) as recorder:
         if not journaled:
-            journal.stop(world)
+            journal.stop(world, recorder.journal)  # type: ignore[attr-defined]
             recorder.journal = None  # type: ignore[attr-defined]
         started = time.perf_counter()
         for _ in range(frames):

@@ -110,9 +110,11 @@ def start(world: Any) -> Journal:
     return journal
 
 
-def stop(world: Any) -> None:
-    """Detach ``world``'s journal."""
-    world._entities.store.journal = None
+def stop(world: Any, journal: Journal) -> None:
+    """Detach ``journal`` from ``world`` (if it is the one attached)."""
+    store = world._entities.store
+    if store.journal is journal:
+        store.journal = None
 
 
 def snapshot(journal: Journal, component: Any) -> Any:

@@ -118,7 +118,8 @@ def record(
             recorder.close()
             recorder.log_settings(recorder.finished(world))
         finally:
-            journal.stop(world)
+            if recorder.journal is not None:
+                journal.stop(world, recorder.journal)
             world.remove_system(recorder.name)
             stream.flush()
             stream.disconnect()
