@@ -10,7 +10,8 @@ A restart from keyframe K (``motes replay --from``) first *restores* the structu
 world gets the sparks of its emitters live at K (with their ids), then every op of the frames
 before K (no step taken), each change given its recorded ids (claimed: the world has passed
 them), so that springs and tables hold their entries in the order the played world did; ops on
-entities gone by K are skipped. Then the keyframe's state: who is live, positions, velocities, birth times.
+entities gone by K are skipped. Then the keyframe's state: who is live, positions, velocities,
+birth times.
 """
 
 from __future__ import annotations
