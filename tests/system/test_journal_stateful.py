@@ -1,5 +1,5 @@
 """Issue 21: random played sessions replay. A hypothesis state machine plays a recorded world:
-steps, spawns (one and many), despawns (particles and springs), mass, stiffness, position and
+steps, spawns (one and many, some with lifetimes), despawns (particles and springs), mass, stiffness, position and
 gravity edits, springs, rods and cables connected and cut, components added and removed, the
 integrator switched, the emitter aimed, every particle moved at once, the rows compacted, in
 any order and at any boundary, among an emitter's short-lived sparks (which the rules pick
@@ -77,8 +77,9 @@ class PlayedWorld(RuleBasedStateMachine):
     @rule(count=st.integers(1, 4), seed=pick)
     def spawn_many(self, count: int, seed: int) -> None:
         rng = np.random.default_rng(seed)
+        lifetimes = rng.uniform(0.005, 0.05, count) if seed % 2 else None  # some expire soon
         self.world.spawn_particles(rng.uniform(-2, 2, (count, 3)), rng.normal(size=(count, 3)),
-                                   rng.uniform(0.2, 2.0, count))  # fmt: skip
+                                   rng.uniform(0.2, 2.0, count), lifetimes=lifetimes)  # fmt: skip
 
     @precondition(lambda self: len(self.live()) > 2)
     @rule(which=pick)
