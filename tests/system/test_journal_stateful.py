@@ -1,11 +1,11 @@
 """Issue 21: random played sessions replay. A hypothesis state machine plays a recorded world:
-steps, spawns (one and many, some with lifetimes), despawns (particles and springs), mass, stiffness, position and
-gravity edits, springs, rods and cables connected and cut, components added and removed, the
-integrator switched, the emitter aimed, every particle moved at once, the rows compacted, in
-any order and at any boundary, among an emitter's short-lived sparks (which the rules pick
-too). At the end the recording must replay identical from frame 0 and from a random keyframe
-(``--from``): a change the journal missed, misplaced or rounded, or a restart that rebuilt the
-structure wrongly, makes the bits differ."""
+steps, spawns (one and many, some with lifetimes), despawns (particles and springs), mass,
+stiffness, position and gravity edits, springs, rods and cables connected and cut, components
+added and removed, the integrator switched, the emitter aimed, every particle moved at once, the
+rows compacted, in any order and at any boundary, among an emitter's short-lived sparks (which
+the rules pick too). At the end the recording must replay identical from frame 0 and from a
+random keyframe (``--from``): a change the journal missed, misplaced or rounded, or a restart
+that rebuilt the structure wrongly, makes the bits differ."""
 
 from __future__ import annotations
 
