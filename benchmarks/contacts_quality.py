@@ -8,6 +8,10 @@ Scenes (semi-implicit Euler, one step a frame, defaults: no ``iterations`` set):
   released horizontally, 60 Hz for 2 s (the swing from release, where a step moves the tail
   farthest against its links).
 - ``chain``: the same with 1,000 rods, 60 Hz for 2 s.
+- ``column``: 40 spheres of r = 0.05 m and 1 kg stacked touching on a floor (restitution 0.1,
+  friction 0.4, the pairs' too), 60 Hz frames of 4 substeps for 3 s: the overlaps at the end
+  (the deepest, the bottom pair's and the median, as fractions of r) and the RMS and largest
+  speed; timed per 60 Hz frame.
 
 Each scene is run ``--repeats`` times from its start after one untimed run (kernels loaded,
 caches warm), every step but the first timed; the time per step is the median over the runs
@@ -31,7 +35,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from motes.components import Rod
+from motes.components import ContactSettings, Rod
 from motes.ecs import World
 from motes.ecs.schedule import Stage
 from motes.systems.constraints.bond_solve import TOLERANCE
@@ -42,6 +46,10 @@ MASS = 0.1
 """Particle mass, kg."""
 SCENES = {"rope": (50, 60, 2.0), "chain": (1000, 60, 2.0)}
 """name: (rods, frames per second, seconds)."""
+RADIUS = 0.05
+"""The column's spheres, m."""
+COLUMN = (40, 4, 3.0)
+"""The column's spheres, substeps of a 60 Hz frame, seconds."""
 
 
 def rope(rods: int) -> World:
@@ -106,22 +114,60 @@ def timed(rods: int, hz: int, seconds: float, repeats: int) -> list[float]:
     return out
 
 
+def column(count: int) -> World:
+    """``count`` spheres of RADIUS and 1 kg stacked touching on a floor at z = 0."""
+    settings = ContactSettings(restitution=0.1, friction=0.4)
+    world = World(integrator="semi-implicit-euler", contacts=settings)
+    world.plane((0.0, 0.0, 1.0), 0.0, restitution=0.1, friction=0.4)
+    z = RADIUS + 2 * RADIUS * np.arange(count)
+    world.spawn_particles(np.column_stack([0 * z, 0 * z, z]), None, 1.0, radii=RADIUS)
+    return world
+
+
+def column_line(repeats: int) -> str:
+    """The column's quality at the end of its run and its time per 60 Hz frame."""
+    count, substeps, seconds = COLUMN
+    dt, frames = 1.0 / (60 * substeps), round(60 * seconds)
+    times = []
+    for k in range(repeats + 1):  # the first run loads the kernels and is not timed
+        world = column(count)
+        began = time.perf_counter()
+        world.run(frames * substeps, dt)
+        if k:
+            times.append((time.perf_counter() - began) / frames)
+    z = np.sort(world.positions[:, 2])
+    pair = (2 * RADIUS - np.diff(z)) / RADIUS  # a straight column: neighbours by height
+    floor = (RADIUS - z[0]) / RADIUS
+    speed = np.linalg.norm(world.velocities, axis=1)
+    return (
+        f"column ({count} spheres, 60 Hz x {substeps}, {seconds:g} s): "
+        f"{1e3 * statistics.median(times):.4f} ms a frame ({repeats} runs); overlap deepest "
+        f"{max(pair.max(), floor):.3g} r (bottom pair {pair[0]:.3g} r, floor {floor:.3g} r), "
+        f"median {np.median(pair):.3g} r; RMS speed {np.sqrt(np.mean(speed**2)):.2g} m/s, "
+        f"largest {speed.max():.2g} m/s"
+    )
+
+
 def warp_line() -> str:
     try:
         import warp  # noqa: F401
     except ImportError:
         return "warp: not installed (pip install warp-lang==1.9.1), its XPBD is not compared"
-    return "warp: installed, but its rope and chain are not written yet: not compared"
+    return "warp: installed, but this script has no Warp version of these scenes: not compared"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--only", nargs="+", choices=list(SCENES), default=list(SCENES))
+    names = [*SCENES, "column"]
+    parser.add_argument("--only", nargs="+", choices=names, default=names)
     args = parser.parse_args(argv)
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
     for name in args.only:
+        if name == "column":
+            print(column_line(args.repeats))
+            continue
         rods, hz, seconds = SCENES[name]
         q = quality(rods, hz, seconds)  # also loads the kernels before the timing
         t = timed(rods, hz, seconds, args.repeats)
