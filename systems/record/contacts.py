@@ -21,7 +21,7 @@ from motes.ecs.schedule import Stage
 from motes.systems.constraints.solver import Links
 from motes.systems.constraints.system import Constraints
 from motes.systems.record import layout
-from motes.systems.record.layers import particle_looks, points_array
+from motes.systems.record.layers import marker_radius, particle_looks, points_array
 
 PLANE_COLOUR = [150, 150, 160, 70]
 ROD_COLOUR = 0xB4B4B4FF
@@ -132,8 +132,7 @@ class ContactLayer:
             raise ValueError(f"cannot record: {world.label(entity)}: {what}")
         fixed = [self.links.point[self.links.b < 0]]
         if fixed[0].shape[0]:
-            radii = particle_looks(world)[0]
-            radius = float(np.median(radii)) * 1.2 if radii.size else 0.01
+            radius = marker_radius(particle_looks(world)[0])  # smaller than what they hold
             ends = rr.Points3D(points_array(fixed[0]), colors=[ROD_COLOUR], radii=radius)
             stream.log(layout.FIXED_ENDS, ends, static=True)
         if planes.offset.shape[0]:

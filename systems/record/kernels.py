@@ -23,8 +23,8 @@ def draw_segments(position, segments, per_full, pairs, colours):
     model is not a Hooke spring: drawn, no energy); ``bungee``: bool (L,); ``per_full``: 1 over
     the strain drawn in full colour. Writes ``pairs`` (float32 (L, 2, 3), m) and ``colours``
     (uint32 RGBA (L,)): grey at rest, towards red stretched and blue compressed, full from
-    that strain on. Returns the energy sum k (|d| - l)^2 / 2 (J), a bungee counting only while
-    stretched, as the force models do.
+    that strain on; a bungee shorter than its rest length is slack, grey. Returns the energy
+    sum k (|d| - l)^2 / 2 (J), a bungee counting only while stretched, as the force models do.
     """
     start, end, point, rest, inverse_rest, stiffness, bungee = segments
     energy = 0.0
@@ -40,7 +40,8 @@ def draw_segments(position, segments, per_full, pairs, colours):
         pairs[s, 1, 0], pairs[s, 1, 1], pairs[s, 1, 2] = bx, by, bz
         dx, dy, dz = ax - bx, ay - by, az - bz
         stretch = np.sqrt(dx * dx + dy * dy + dz * dz) - rest[s]
-        t = min(max(stretch * inverse_rest[s] * per_full, -1.0), 1.0)
+        slack = bungee[s] and stretch < 0.0  # a slack cord pushes nothing: grey, not blue
+        t = 0.0 if slack else min(max(stretch * inverse_rest[s] * per_full, -1.0), 1.0)
         grey = 200.0 - 200.0 * abs(t)
         red, blue = grey, grey
         if t > 0:
@@ -53,7 +54,7 @@ def draw_segments(position, segments, per_full, pairs, colours):
             | (np.uint32(blue) << 8)
             | np.uint32(255)
         )
-        if not (bungee[s] and stretch < 0.0):
+        if not slack:
             energy += 0.5 * stiffness[s] * stretch * stretch
     return energy
 

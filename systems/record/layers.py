@@ -1,8 +1,15 @@
 """What a recording shows that does not change every frame: particle sizes and colours, anchor
 points, liquid surfaces, the strain scale of the link colours, the legend.
 
+Sizes: a sphere (:class:`~motes.components.Radius`) and a buoy (the sphere of its volume) are
+drawn true to size, in metres; a point particle has no size, so it is drawn a few points of the
+screen across, whatever the scene's extent or the camera's distance (Rerun reads a negative
+radius as UI points), larger with its mass. Markers of fixed points (anchors, the ends rods and
+cables hold to) are drawn smaller than the particles they hold.
+
 Colours (packed RGBA): movable particles light blue, immovable ones slate grey and larger,
-gravitating ones orange, anchor points green; links grey at rest, red stretched, blue
+gravitating ones each a colour of its own (:data:`BODY_COLOURS`, orange first), anchor points
+green, liquid surfaces translucent blue; links grey at rest, red stretched, blue
 compressed, fully so from the strain :func:`strain_scale` picks for the world.
 """
 
@@ -23,12 +30,28 @@ from motes.systems.record.figure import Figure, SegmentSet
 
 MOVABLE = 0x8CC8FFFF
 IMMOVABLE = 0x5A5F6EFF
-GRAVITATING = 0xFFA030FF
 ANCHOR = (60, 220, 110)
+BODY_COLOURS = np.array(
+    [0xFFA030FF, 0x56B4E9FF, 0xF0E442FF, 0xE0509CFF, 0x40D0A0FF, 0xB07CFFFF, 0xFF6040FF,
+     0xC8C8C8FF],
+    dtype=np.uint32,
+)  # fmt: skip
+"""Gravitating particles (bodies: a star, planets, moons) in entity-id order, each its own
+colour; the eight repeat beyond eight bodies."""
+LIQUID_COLOUR = [40, 110, 220, 70]
+"""The liquid surface: blue, translucent enough to see the buoys beneath it."""
 IMMOVABLE_SCALE = 1.6
 """Immovable particles are drawn this much larger than their mass alone would make them."""
-STRAIN_RANGE = (0.01, 0.5)
-"""The strain of full colour is kept within these bounds (1 % to 50 %)."""
+POINT_SIZE = 4.0
+"""A point particle of the median mass is drawn with this radius in UI points (about 1/100 of a
+400-point-tall view); others from 0.75 to 2 times it, by the cube root of their mass ratio."""
+MARKER_SIZE = 2.0
+"""Radius (UI points) of a fixed-point marker among point particles: below the smallest
+particle's (0.75 * :data:`POINT_SIZE`), so a marker never reads as one more particle."""
+MARKER_FRACTION = 0.4
+"""Among spheres, a fixed-point marker's radius is this fraction of the smallest sphere's."""
+STRAIN_RANGE = (0.01, 1.0)
+"""The strain of full colour is kept within these bounds (1 % to 100 %)."""
 
 
 def points_array(position: np.ndarray) -> pa.Array:
@@ -69,11 +92,12 @@ def log_static(stream: rr.RecordingStream, world: WorldView, figure: Figure, dyn
     stream.log(layout.WORLD, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     radii, colours = particle_looks(world)
     if dynamic:
-        radii, colours = radii[:1] if radii.size else np.array([0.01], np.float32), colours[:1]
+        none = np.array([-POINT_SIZE], np.float32)  # an emitter's sparks: point particles
+        radii, colours = radii[:1] if radii.size else none, colours[:1]
     stream.log(layout.PARTICLES, rr.Points3D.from_fields(radii=radii, colors=colours), static=True)
     anchors = figure.anchors
     if anchors.count:
-        radius = float(np.median(radii)) * 1.2 if radii.size else 0.01
+        radius = marker_radius(radii)
         stream.log(
             layout.ANCHOR_POINTS,
             rr.Points3D(points_array(anchors.point), colors=[ANCHOR], radii=radius),
@@ -84,33 +108,34 @@ def log_static(stream: rr.RecordingStream, world: WorldView, figure: Figure, dyn
         centres, half_sizes = surfaces
         stream.log(
             layout.LIQUID,
-            rr.Boxes3D(centers=centres, half_sizes=half_sizes, colors=[40, 110, 220, 90]),
+            rr.Boxes3D(
+                centers=centres, half_sizes=half_sizes, colors=[LIQUID_COLOUR], fill_mode="solid"
+            ),
             static=True,
         )
 
 
 def particle_looks(world: WorldView, exact: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Radii (m, float32 (N,); float64 with ``exact``) and packed colours (uint32 (N,)) of the
+    """Radii (float32 (N,); float64 with ``exact``) and packed colours (uint32 (N,)) of the
     live particles, in entity-id order.
 
     A sphere (:class:`~motes.components.Radius`) is drawn true to size, a buoyant particle as
-    the sphere of its volume; others scale with the cube root of their mass relative to the
-    median, from a base of 1% of the scene's extent; immovable ones are :data:`IMMOVABLE_SCALE`
-    times the base. Colours: see the module docstring.
+    the sphere of its volume (positive radii, m); a point particle as a dot of a fixed size on
+    the screen (negative radii, UI points): :data:`POINT_SIZE` times the cube root of its mass
+    relative to the median, within 0.75 to 2; immovable ones :data:`IMMOVABLE_SCALE` times it.
+    Colours: see the module docstring.
     """
     columns = world.columns
     rows = world.live_rows()
     order = np.full(columns.count, -1, dtype=np.int64)  # row -> index in id order
     order[rows] = np.arange(rows.shape[0])
-    position = columns.state.position[rows]
-    extent = float(np.ptp(position, axis=0).max()) if rows.shape[0] > 1 else 1.0
-    base = 0.01 * max(extent, 0.1)
+    base = -POINT_SIZE  # negative: UI points
     mass = columns.mass[rows]
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
     with np.errstate(over="ignore", under="ignore"):  # a mass ratio beyond float64 is clipped
         scale = np.cbrt(np.where(finite, mass, median) / median)
-    radii = np.where(finite, base * np.clip(scale, 0.5, 2.0), base * IMMOVABLE_SCALE)
+    radii = np.where(finite, base * np.clip(scale, 0.75, 2.0), base * IMMOVABLE_SCALE)
     buoys = world.table(Buoyancy)
     volume = buoys.field("volume")
     radii[order[buoys.rows]] = np.cbrt(volume * (3.0 / (4.0 * np.pi)))  # 3 V could overflow
@@ -121,8 +146,18 @@ def particle_looks(world: WorldView, exact: bool = False) -> tuple[np.ndarray, n
         return radii, np.zeros(0, dtype=np.uint32)
     colours = np.full(rows.shape[0], MOVABLE, dtype=np.uint32)
     colours[~finite] = IMMOVABLE
-    colours[order[world.table(Gravitating).rows]] = GRAVITATING
+    bodies = np.sort(order[world.table(Gravitating).rows])  # in entity-id order
+    colours[bodies] = BODY_COLOURS[np.arange(bodies.shape[0]) % BODY_COLOURS.shape[0]]
     return radii.astype(np.float32), colours
+
+
+def marker_radius(radii: np.ndarray) -> float:
+    """The radius to draw fixed-point markers with beside particles of ``radii`` (as
+    :func:`particle_looks` gives them): :data:`MARKER_FRACTION` of the smallest sphere's (m)
+    when every particle is one, else :data:`MARKER_SIZE` UI points (negative)."""
+    if radii.size and bool(np.all(radii > 0.0)):
+        return MARKER_FRACTION * float(radii.min())
+    return -MARKER_SIZE
 
 
 def liquid_surfaces(world: WorldView) -> tuple[np.ndarray, np.ndarray] | None:
@@ -165,25 +200,28 @@ def strains(links: SegmentSet, position: np.ndarray) -> np.ndarray:
 
 
 def strain_scale(world: WorldView, figure: Figure) -> float:
-    """The relative strain drawn in full colour, from the world's own strains, at the nearest
-    1-2-5 step.
+    """The relative strain drawn in full colour, from the world's own strains: twice the strain
+    the world holds at rest, so that a structure at rest is drawn in half colour and what
+    stretches it further shows, rounded up to a 1-2-5 step.
 
-    The larger of twice the 95th percentile of the strains now (a loaded structure starts
-    stretched) and the strain the links tied to fixed things would take holding every movable
-    particle's weight (a structure at rest length sags to about that), within
-    :data:`STRAIN_RANGE`; 5 % for a world without either.
+    The strain at rest is the larger of the 95th percentile of the strains now (a loaded
+    structure starts stretched; slack bungee cords hold none) and the strain the links tied to
+    fixed things would take holding every movable particle's weight (a structure at rest length
+    sags to about that); within :data:`STRAIN_RANGE`; 5 % for a world without either.
     """
     links = [s for s in (figure.springs, figure.anchors) if s.count]
     if not links:
         return 0.05
     position = world.columns.state.position
-    now = np.abs(np.concatenate([strains(s, position) for s in links]))
-    candidates = [2.0 * float(np.percentile(now, 95))] if now.size else []
+    now = np.concatenate([strains(s, position) for s in links])
+    bungee = np.concatenate([s.bungee for s in links])
+    held = np.abs(now[~(bungee & (now < 0.0))])
+    candidates = [float(np.percentile(held, 95))] if held.size else []
     load = _load_strain(world, figure)
     if load is not None:
         candidates.append(load)
-    chosen = max(candidates) if candidates and max(candidates) > 0 else 0.05
-    return _nice(float(np.clip(chosen, *STRAIN_RANGE)))
+    chosen = 2.0 * max(candidates) if candidates and max(candidates) > 0 else 0.05
+    return _nice_up(float(np.clip(chosen, *STRAIN_RANGE)))
 
 
 def _load_strain(world: WorldView, figure: Figure) -> float | None:
@@ -205,11 +243,12 @@ def _load_strain(world: WorldView, figure: Figure) -> float | None:
     return weight / (k_l.size * float(np.median(k_l)))
 
 
-def _nice(value: float) -> float:
-    """The nearest (on a log scale) of 1, 2 and 5 times a power of ten to ``value`` (> 0)."""
+def _nice_up(value: float) -> float:
+    """The smallest of 1, 2 and 5 times a power of ten at or above ``value`` (> 0), to a
+    rounding's margin (0.1 stays 0.1)."""
     power = 10.0 ** math.floor(math.log10(value))
     steps = np.array([1.0, 2.0, 5.0, 10.0]) * power
-    return float(steps[np.argmin(np.abs(np.log(steps / value)))])
+    return float(steps[np.argmax(steps >= value * (1.0 - 1e-9))])
 
 
 def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) -> str:
@@ -219,14 +258,17 @@ def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) 
     if figure.springs.count or figure.anchors.count:
         lines.append(
             f"- **springs**: grey at rest length; **red** stretched, **blue** compressed, in full "
-            f"colour from a strain (L - l) / l of **±{percent}** on."
+            f"colour from a strain (L - l) / l of **±{percent}** on (twice the strain the scene "
+            f"holds at rest)."
         )
+    if np.any(figure.springs.bungee) or np.any(figure.anchors.bungee):
+        lines.append("- **bungee cords**: grey while slack (shorter than their rest length).")
     immovable = not np.all(np.isfinite(figure.mass[figure.order]))
     kinds = ["light blue: movable"]
     if immovable:
         kinds.append("**slate grey and larger**: immovable (mass inf)")
     if world.table(Gravitating).count:
-        kinds.append("orange: gravitating (pairwise gravity)")
+        kinds.append("gravitating (pairwise gravity): a colour each, orange first")
     lines.append("- **particles**: " + "; ".join(kinds) + ".")
     if figure.anchors.count:
         lines.append("- **green points**: the fixed ends of anchors.")

@@ -85,7 +85,8 @@ def test_springs_are_coloured_by_strain(recorded):
     colours = table.column("LineStrips3D:colors")[0].as_py()  # frame 0, springs in id order
     (r1, _, b1), (r2, _, b2) = unpack(colours[0]), unpack(colours[1])
     assert r1 > 200 and b1 < 100  # stretched by 100 %: red
-    assert b2 > 200 and r2 < 100  # compressed by 50 %: blue
+    # compressed by 50 %: blue, half of full colour (the scale's cap, 100 %, here)
+    assert b2 > 200 and r2 <= 100
     strips = table.column("LineStrips3D:strips")[0].as_py()
     assert np.allclose(strips[0], [[0, 0, 0], [2, 0, 0]])
 
@@ -173,7 +174,8 @@ def test_energy_series_have_names_and_distinct_colours(recorded):
 
 def test_the_legend_says_what_full_colour_means(recorded):
     text = read_recording(recorded).static_text["/legend"]
-    assert "±50 %" in text  # the scene's own strains: 100 % and -50 % at frame 0
+    # the scene's own strains, 100 % and -50 % at frame 0: twice them, capped at 100 %
+    assert "±100 %" in text
     assert "green points" in text and "immovable" in text and "liquid" in text
 
 

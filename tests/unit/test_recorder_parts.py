@@ -88,12 +88,14 @@ def test_the_ring_makes_the_simulation_wait_for_a_free_slot():
 
 
 def test_the_strain_scale_comes_from_the_world_s_own_strains():
-    # The bridge starts loaded at 5.3 % strain: twice that, at the nearest 1-2-5 step.
+    # The bridge starts loaded at 5.3 % strain: twice that (10.5 %), rounded up to a 1-2-5 step
+    # (the bridge settles at 9-10 %, which a scale of 10 % drew in full red).
     bridge = scene_world("bridge")
-    assert strain_scale(bridge.view, Figure.of(bridge.view)) == pytest.approx(0.1)
-    # The cloth starts at rest length: the strain its pinned springs take holding its weight.
+    assert strain_scale(bridge.view, Figure.of(bridge.view)) == pytest.approx(0.2)
+    # The cloth starts at rest length: twice the strain its pinned springs take holding its
+    # weight (4.4 %), rounded up.
     cloth = scene_world("cloth")
-    assert strain_scale(cloth.view, Figure.of(cloth.view)) == pytest.approx(0.05)
+    assert strain_scale(cloth.view, Figure.of(cloth.view)) == pytest.approx(0.1)
     plain = World()
     plain.spawn(Position(0.0, 0.0, 0.0), Mass(1.0))
     assert strain_scale(plain.view, Figure.of(plain.view)) == 0.05  # nothing to scale by
