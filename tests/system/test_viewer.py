@@ -1,0 +1,247 @@
+"""Every built-in scene reads at a glance in the viewer (issue 24), checked on what the recording
+holds, without a browser: each scene is recorded briefly through ``motes run``, then its
+blueprint's camera, the particles' drawn sizes and positions, the planes, anchors and fixed ends
+are read back from the file and projected as Rerun's viewer would project them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow as pa
+import pytest
+import rerun as rr
+import rerun.chunk as rrc
+
+from motes.cli.main import main
+from motes.components import Radius
+from motes.scene import builtin
+from motes.scene.build import build_world
+from motes.scene.builtin import list_scenes
+from motes.scene.schema import load_scene
+
+SCENES = [name for name, _ in list_scenes()]
+BRIEF = 120
+"""Steps each scene is recorded for: long enough that the projectile's shots and the bungee
+jumper have moved metres and the fireworks' first rocket has burst (1.4 s at 60 Hz)."""
+VIEWER_FIELD_OF_VIEW = np.radians(55.0)
+"""Rerun's vertical view angle (its views are wider than tall, so this is the narrower one)."""
+VIEW_HEIGHT_PX = 400.0
+"""A small 3D view: a laptop's viewer window gives the 3D view about this many pixels high."""
+MIN_RADIUS_PX = 2.0
+"""The smallest radius, in pixels or UI points, a particle may be drawn with and still be seen."""
+
+
+def read(path, entity: str, static: bool | None = None) -> pa.Table | None:
+    """Every chunk of ``entity`` (only the static or temporal ones if told) as one table."""
+    chunks = [
+        c
+        for c in rrc.RrdReader(path).stream()
+        if c.entity_path == entity and static in (None, c.is_static)
+    ]
+    if not chunks:
+        return None
+    tables = [pa.Table.from_batches([c.to_record_batch()]) for c in chunks]
+    return pa.concat_tables(tables, promote_options="default")
+
+
+def camera(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The eye position, look target and up direction (m, (3,) each) of the 3D view in the last
+    blueprint the recording holds."""
+    reader = rrc.RrdReader(path)
+    (store,) = reader.blueprints()
+    rows = []
+    for chunk in reader.stream(store=store):
+        if chunk.entity_path.endswith("/EyeControls3D"):
+            table = pa.Table.from_batches([chunk.to_record_batch()])
+            rows += list(
+                zip(
+                    table.column("blueprint").to_pylist(),
+                    table.column("EyeControls3D:position").to_pylist(),
+                    table.column("EyeControls3D:look_target").to_pylist(),
+                    table.column("EyeControls3D:eye_up").to_pylist(),
+                    strict=True,
+                )
+            )
+    assert rows, "the blueprint sets no camera"
+    _, position, target, up = max(rows, key=lambda row: row[0])
+    return np.array(position[0]), np.array(target[0]), np.array(up[0])
+
+
+def project(points: np.ndarray, eye: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Depth along the view (m, (N,)) and the larger of the horizontal and vertical tangents of
+    each point's angle off the view's axis, (N,)."""
+    position, target, up = eye
+    forward = (target - position) / np.linalg.norm(target - position)
+    right = np.cross(forward, up)
+    right /= np.linalg.norm(right)
+    upward = np.cross(right, forward)
+    offsets = points - position
+    depth = offsets @ forward
+    off_axis = np.maximum(np.abs(offsets @ right), np.abs(offsets @ upward))
+    return depth, off_axis / np.maximum(depth, 1e-12)
+
+
+def positions_at(table: pa.Table, column: str) -> dict[int, np.ndarray]:
+    """The positions (float (N, 3)) logged at each frame, by frame."""
+    frames = table.column("frame").to_pylist()
+    values = table.column(column).to_pylist()
+    return {f: np.array(v, dtype=float).reshape(-1, 3) for f, v in zip(frames, values, strict=True)
+            if f is not None and v is not None}  # fmt: skip
+
+
+def box_corners(table: pa.Table) -> np.ndarray:
+    """The eight corners of every logged ``Boxes3D`` box (m, (8 B, 3))."""
+    centres = np.array(table.column("Boxes3D:centers")[0].as_py(), dtype=float)
+    halves = np.array(table.column("Boxes3D:half_sizes")[0].as_py(), dtype=float)
+    if "Boxes3D:quaternions" in table.column_names:
+        quaternions = np.array(table.column("Boxes3D:quaternions")[0].as_py(), dtype=float)
+    else:
+        quaternions = np.tile([0.0, 0.0, 0.0, 1.0], (centres.shape[0], 1))
+    corners = []
+    for sign in np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]):
+        local = sign * halves
+        q, w = quaternions[:, :3], quaternions[:, 3:]
+        turn = np.cross(q, local)
+        corners.append(centres + local + 2.0 * w * turn + 2.0 * np.cross(q, turn))
+    return np.concatenate(corners)
+
+
+@pytest.fixture(scope="module")
+def recordings(tmp_path_factory):
+    """Each built-in scene recorded for :data:`BRIEF` steps, by name."""
+    folder = tmp_path_factory.mktemp("viewer")
+    paths = {}
+    for name in SCENES:
+        paths[name] = folder / f"{name}.rrd"
+        assert main(["run", name, "--frames", str(BRIEF), "--out", str(paths[name])]) == 0
+    return paths
+
+
+def fixed_points(path) -> np.ndarray:
+    """What is drawn and fixed: plane boxes' corners, anchor points and fixed ends (m, (K, 3))."""
+    parts = [np.zeros((0, 3))]
+    planes = read(path, "/world/planes", static=True)
+    if planes is not None:
+        parts.append(box_corners(planes))
+    for entity in ("/world/anchors/points", "/world/fixed_ends"):
+        table = read(path, entity, static=True)
+        if table is not None:
+            parts.append(np.array(table.column("Points3D:positions")[0].as_py(), dtype=float))
+    return np.concatenate(parts)
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_the_camera_frames_every_particle_plane_and_anchor(name, recordings):
+    """At frames 0 and the last, every particle, every plane box's corner, every anchor point and
+    every fixed end lies in front of the blueprint's eye and inside the viewer's view angle."""
+    path = recordings[name]
+    eye = camera(path)
+    frames = positions_at(read(path, "/world/particles", static=False), "Points3D:positions")
+    assert frames, "no particle positions recorded"
+    first, last = min(frames), max(frames)
+    points = np.concatenate([frames[first], frames[last], fixed_points(path)])
+    if name not in ("fountain", "fireworks"):  # a changing world starts empty
+        assert first == 0 and frames[0].shape[0] > 0
+    depth, tangent = project(points, eye)
+    assert np.all(depth > 0.0), "something drawn is behind the camera"
+    assert tangent.max() <= np.tan(0.5 * VIEWER_FIELD_OF_VIEW), "something drawn is out of view"
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_every_particle_is_drawn_with_a_size_that_shows(name, recordings):
+    """A point particle a few UI points across (a negative radius), a sphere true to its
+    ``radius``; whichever, at least :data:`MIN_RADIUS_PX` on the screen at the eye's distance
+    from the target, in a view :data:`VIEW_HEIGHT_PX` high."""
+    path = recordings[name]
+    radii = np.array(
+        read(path, "/world/particles", static=True).column("Points3D:radii")[0].as_py()
+    )
+    assert radii.size > 0 and np.all(np.isfinite(radii)) and np.all(radii != 0.0)
+    position, target, _ = camera(path)
+    pixels_per_metre = 0.5 * VIEW_HEIGHT_PX / np.tan(0.5 * VIEWER_FIELD_OF_VIEW)
+    on_screen = np.where(
+        radii < 0.0, -radii, radii / np.linalg.norm(target - position) * pixels_per_metre
+    )
+    assert on_screen.min() >= MIN_RADIUS_PX, f"a particle drawn {on_screen.min():.2g} px in radius"
+    world, _ = build_world(load_scene(builtin.resolve(name)))
+    view = world.view
+    if view.particle_count() and name not in ("fountain", "fireworks"):
+        rows = view.live_rows()
+        ids = view.columns.entity_ids[rows]
+        index = {int(i): k for k, i in enumerate(np.sort(ids))}  # entity id -> drawing order
+        spheres = view.table(Radius)
+        metres = spheres.field("metres")
+        for row, radius in zip(spheres.rows, metres, strict=True):
+            if radius > 0.0:
+                drawn = radii[index[int(view.columns.entity_ids[row])]]
+                assert drawn == pytest.approx(radius, rel=1e-6)  # true to size
+
+
+def unpack(colour: int) -> tuple[int, int, int, int]:
+    """A packed RGBA colour's four channels."""
+    return (colour >> 24) & 255, (colour >> 16) & 255, (colour >> 8) & 255, colour & 255
+
+
+def test_cradle_s_pivots_are_drawn_smaller_than_its_balls(recordings):
+    """The rods' fixed ends read as pivots, not as a second row of balls."""
+    path = recordings["cradle"]
+    balls = read(path, "/world/particles", static=True).column("Points3D:radii")[0].as_py()
+    pivots = read(path, "/world/fixed_ends", static=True)
+    (pivot,) = pivots.column("Points3D:radii")[0].as_py()
+    assert 0.0 < pivot < 0.5 * min(balls)  # both in metres: 2 cm against 5 cm
+
+
+def test_bungee_s_slack_cord_is_not_drawn_compressed(recordings):
+    """The jumper starts 0.5 m from the bridge on a 20 m cord: slack, so grey (no force), where
+    a spring that short would be full blue."""
+    cords = read(recordings["bungee"], "/world/anchors/springs", static=False)
+    frames = cords.column("frame").to_pylist()
+    colours = cords.column("LineStrips3D:colors").to_pylist()
+    (first,) = colours[frames.index(0)]
+    red, green, blue, _ = unpack(first)
+    assert red == green == blue  # grey
+
+
+def test_bungee_s_taut_cord_is_drawn_stretched(tmp_path):
+    """After 3 s the jumper is past the cord's 20 m (taut from about 2.2 s): towards red."""
+    out = tmp_path / "bungee.rrd"
+    assert main(["run", "bungee", "--frames", "300", "--out", str(out)]) == 0  # 3 s: taut
+    cords = read(out, "/world/anchors/springs", static=False)
+    frames = cords.column("frame").to_pylist()
+    (last,) = cords.column("LineStrips3D:colors").to_pylist()[int(np.argmax(frames))]
+    red, green, blue, _ = unpack(last)
+    assert red > green and red > blue
+
+
+def test_bridge_s_springs_are_not_full_red_at_rest(tmp_path):
+    """Over its 5 s the bridge settles at 9-10 % strain: drawn stretched (red above blue) but in
+    part colour (the grey channel left above 50 of 200), so a load that stretches it further
+    would show; full colour is twice the strain at rest."""
+    out = tmp_path / "bridge.rrd"
+    assert main(["run", "bridge", "--out", str(out)]) == 0
+    springs = read(out, "/world/springs", static=False)
+    frames = springs.column("frame").to_pylist()
+    colours = springs.column("LineStrips3D:colors").to_pylist()[int(np.argmax(frames))]
+    for colour in colours:
+        red, green, blue, _ = unpack(colour)
+        assert red > blue and green > 50
+
+
+def test_buoys_surface_is_translucent_blue(recordings):
+    """Blue as the legend says, filled and translucent enough to see the buoys under it."""
+    path = recordings["buoys"]
+    liquid = read(path, "/world/liquid", static=True)
+    (colour,) = liquid.column("Boxes3D:colors")[0].as_py()
+    red, green, blue, alpha = unpack(colour)
+    assert blue > max(red, green) and alpha <= 128
+    assert liquid.column("Boxes3D:fill_mode")[0].as_py() == [
+        int(rr.components.FillMode.Solid.value)
+    ]
+    legend = read(path, "/legend", static=True).column("TextDocument:text")[0].as_py()[0]
+    assert "translucent blue" in legend
+
+
+def test_orbits_draws_each_body_in_a_colour_of_its_own(recordings):
+    colours = read(recordings["orbits"], "/world/particles", static=True)
+    colours = colours.column("Points3D:colors")[0].as_py()
+    assert len(colours) == 4 and len(set(colours)) == 4
