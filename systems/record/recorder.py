@@ -9,6 +9,12 @@ runs, the kernels of the thread that began it use one thread fewer (results do n
 thread count), so that the simulation and the logging do not fight over the cores;
 :meth:`RerunRecorder.close` gives the thread count back.
 
+A live viewer is sent the blueprint at :meth:`~RerunRecorder.begin`, framing the first frame and
+what is fixed (planes, anchors, emitters), and again whenever the particles drawn leave the box
+framed last, then framing a box :data:`REFRAME_MARGIN` wider, so a scene that grows (fireworks
+from an empty sky, a falling cloth) stays in view while it runs; a file is sent its blueprint at
+:meth:`~RerunRecorder.close`, framing every frame drawn.
+
 Keyframes carry the exact float64 state: frame 0, every ``keyframe_every``-th recorded frame
 after it, and the last frame recorded before :meth:`~RerunRecorder.close` (the run's end, a
 blow-up or an interruption alike), so a replay can check and restart from the end.
@@ -38,6 +44,11 @@ from motes.systems.record.layers import legend, log_static, scene_bounds, strain
 from motes.systems.record.snapshot import Live, Ring, Snapshot
 from motes.systems.record.writer import LAYERS, FrameWriter, Strain
 
+REFRAME_MARGIN = 0.25
+"""When the particles leave the framed box, a live viewer's camera frames their bounds widened
+by this fraction of their extent on each side (at least :data:`REFRAME_MIN` m), so that a scene
+growing steadily is framed again a few times (geometrically wider), not every frame."""
+REFRAME_MIN = 0.1
 DEFAULT_KEYFRAME_EVERY = 10
 """Exact state on every 10th recorded frame: the state of a frame costs about as much to log as
 its picture, so this adds a tenth (docs/recording.md has the measurement)."""
@@ -103,6 +114,8 @@ class RerunRecorder:
         self._threads: int | None = None  # the thread count to give back on close
         self._fixed_bounds: np.ndarray | None = None  # of anchor points, emitters, planes...
         self._drawn: np.ndarray | None = None  # of the planes and fixed ends of rods, cables
+        self._framed: np.ndarray | None = None  # what a live viewer's camera frames now
+        self.reframed = 0  # blueprints sent to a live viewer after the first, as it grew
 
     def __enter__(self) -> RerunRecorder:
         return self
@@ -140,7 +153,8 @@ class RerunRecorder:
         self._worker.start()
         self.log_frame(world)
         if self.live:  # a file gets its blueprint at close(), framing every frame drawn
-            self._send_blueprint(scene_bounds(world, figure), self._fixed_bounds)
+            self._framed = union(scene_bounds(world, figure), self._fixed_bounds)
+            self._send_blueprint(self._framed)
 
     def log_settings(self, settings: dict[str, Any]) -> None:
         """Log (again: the last one logged counts) the settings, with the recording's format."""
@@ -253,6 +267,8 @@ class RerunRecorder:
                     pass  # drain: the simulation thread re-raises the error
                 elif isinstance(job, Snapshot):
                     writer.write(job)
+                    if self.live:
+                        self._follow(writer.bounds)
                 else:
                     writer.flush()  # a text line goes after the frames before it
                     job()
@@ -269,6 +285,21 @@ class RerunRecorder:
                 writer.flush()
         except BaseException as error:
             self._error = error
+
+    def _follow(self, drawn: np.ndarray) -> None:
+        """Frame a live viewer's camera again (wider) when the particles ``drawn`` so far (lower
+        and upper corner, m) have left the box it frames."""
+        framed = self._framed
+        if not np.all(np.isfinite(drawn)):
+            return  # nothing drawn yet
+        if framed is not None and np.all(drawn[0] >= framed[0]) and np.all(drawn[1] <= framed[1]):
+            return
+        grown = union(drawn, framed, self._fixed_bounds)
+        assert grown is not None
+        margin = np.maximum(REFRAME_MARGIN * (grown[1] - grown[0]), REFRAME_MIN)
+        self._framed = np.array([grown[0] - margin, grown[1] + margin])
+        self._send_blueprint(self._framed)
+        self.reframed += 1
 
     def _log_text(self, text: str, level: str, frame: int | None) -> None:
         if frame is not None:

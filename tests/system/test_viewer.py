@@ -245,3 +245,40 @@ def test_orbits_draws_each_body_in_a_colour_of_its_own(recordings):
     colours = read(recordings["orbits"], "/world/particles", static=True)
     colours = colours.column("Points3D:colors")[0].as_py()
     assert len(colours) == 4 and len(set(colours)) == 4
+
+
+@pytest.mark.parametrize(("name", "steps"), [("fireworks", 240), ("cloth", 1500)])
+def test_a_live_camera_follows_a_scene_that_grows(name, steps, tmp_path, monkeypatch):
+    """Watched live, every recorded frame's particles lie in the box the latest blueprint sent
+    after it frames (fireworks start with an empty sky, the cloth falls out of its first
+    framing), and the camera is framed again a few times, not every frame."""
+    from motes.systems.record import blueprint
+    from motes.systems.record.recorder import RerunRecorder
+
+    world, _ = build_world(load_scene(builtin.resolve(name)))
+    stream = rr.RecordingStream("motes-test")
+    out = tmp_path / f"{name}.rrd"
+    stream.save(out)
+    recorder = RerunRecorder(stream, every=4, live=True)
+    sent: list[tuple[int, np.ndarray]] = []  # (frames written before it, bounds framed)
+    original = blueprint.default_blueprint
+
+    def spy(bounds=None, energy=True, contacts=False):
+        written = 0 if recorder.writer is None else recorder.writer.frames_written
+        sent.append((written, bounds))
+        return original(bounds, energy, contacts)
+
+    monkeypatch.setattr(blueprint, "default_blueprint", spy)
+    world.add_system(recorder)
+    recorder.begin(world.view, None, {})
+    world.run(steps, float(load_scene(builtin.resolve(name)).settings.dt))
+    recorder.close()
+    stream.disconnect()
+    live = sent[:-1]  # the last one is the file's, sent at close
+    frames = positions_at(read(out, "/world/particles", static=False), "Points3D:positions")
+    assert 2 <= len(live) <= 30
+    for k, frame in enumerate(sorted(frames)):
+        bounds = [b for written, b in live if written <= k + 1][-1]
+        points = frames[frame]
+        slack = 1e-6 * (1.0 + np.abs(bounds).max())  # the points are float32, the bounds not
+        assert np.all(points >= bounds[0] - slack) and np.all(points <= bounds[1] + slack), frame
