@@ -17,6 +17,13 @@ from motes.systems.record import layout
 
 LOOK_FROM = np.array([0.3, -1.0, 0.4]) / np.linalg.norm([0.3, -1.0, 0.4])
 """Direction from the target to the eye: in front (-y), a little right (+x) and above (+z)."""
+LOOK_DOWN = np.array([0.3, -1.0, 2.0]) / np.linalg.norm([0.3, -1.0, 2.0])
+"""The same from 62 degrees above: for a scene without up (no uniform gravity) that lies flat in
+the x-y plane, as orbits do, which :data:`LOOK_FROM`'s 21 degrees would squash."""
+FLAT = 0.1
+"""A scene is flat when its z extent is at most this fraction of its larger x-y extent."""
+TRAIL_FRAMES = 40
+"""The trails of gravitating bodies show the last this many recorded frames."""
 FIELD_OF_VIEW = np.radians(50.0)
 """The view angle the eye is placed for, narrower than the viewer's own (about 55 degrees
 vertically, more across), so every corner of the bounds shows with a margin."""
@@ -32,14 +39,15 @@ LEGEND = "/legend"
 """Static ``TextDocument`` (markdown): what the colours mean."""
 
 
-def eye(bounds: np.ndarray) -> rrb.EyeControls3D | None:
+def eye(bounds: np.ndarray, down: bool = False) -> rrb.EyeControls3D | None:
     """An orbital eye framing ``bounds`` (float64 (2, 3): lower and upper corner, m): looking at
-    their centre along :data:`LOOK_FROM`, from the distance at which all eight corners fit
-    :data:`FIELD_OF_VIEW`, times :data:`MARGIN`. None (the viewer's own camera) when the eye
-    would stand beyond what the blueprint's float32 holds."""
+    their centre along :data:`LOOK_FROM` (:data:`LOOK_DOWN` if ``down``), from the distance at
+    which all eight corners fit :data:`FIELD_OF_VIEW`, times :data:`MARGIN`. None (the viewer's
+    own camera) when the eye would stand beyond what the blueprint's float32 holds."""
     lower, upper = bounds
     target = 0.5 * lower + 0.5 * upper
-    position = target + distance(bounds) * LOOK_FROM
+    look = LOOK_DOWN if down else LOOK_FROM
+    position = target + distance(bounds, look) * look
     if not np.all(np.abs(position) <= FLOAT32_MAX):
         return None
     return rrb.EyeControls3D(
@@ -48,26 +56,56 @@ def eye(bounds: np.ndarray) -> rrb.EyeControls3D | None:
     )  # fmt: skip
 
 
-def distance(bounds: np.ndarray) -> float:
-    """How far (m) from the centre of ``bounds`` along :data:`LOOK_FROM` the eye must stand."""
+def distance(bounds: np.ndarray, look: np.ndarray = LOOK_FROM) -> float:
+    """How far (m) from the centre of ``bounds`` along ``look`` (unit (3,), from the target to
+    the eye) the eye must stand."""
     lower, upper = bounds
     corners = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
     offsets = lower + corners * (upper - lower) - 0.5 * (lower + upper)
-    right = np.cross(-LOOK_FROM, [0.0, 0.0, 1.0])
+    right = np.cross(-look, [0.0, 0.0, 1.0])
     right /= np.linalg.norm(right)
-    up = np.cross(right, -LOOK_FROM)
+    up = np.cross(right, -look)
     spread = np.maximum(np.abs(offsets @ right), np.abs(offsets @ up))
-    needed = offsets @ LOOK_FROM + spread / np.tan(0.5 * FIELD_OF_VIEW)
+    needed = offsets @ look + spread / np.tan(0.5 * FIELD_OF_VIEW)
     return MARGIN * max(float(needed.max()), 0.1)
 
 
+def flat(bounds: np.ndarray) -> bool:
+    """Whether ``bounds`` ((2, 3), m) lie flat in the x-y plane (see :data:`FLAT`)."""
+    extent = bounds[1] - bounds[0]
+    return bool(extent[2] <= FLAT * max(extent[0], extent[1]) and max(extent[:2]) > 0.0)
+
+
+def trail_ranges(steps: int, seconds: float | None) -> rrb.VisibleTimeRanges:
+    """What the 3D view shows of the trails: the last ``steps`` steps on the ``frame`` timeline
+    and (if known) the last ``seconds`` s on ``sim_time``, up to the time cursor."""
+    now = rrb.TimeRangeBoundary.cursor_relative()
+    ranges = [
+        rrb.VisibleTimeRange(
+            layout.FRAME, start=rrb.TimeRangeBoundary.cursor_relative(seq=-steps), end=now
+        )
+    ]
+    if seconds is not None and np.isfinite(seconds):
+        start = rrb.TimeRangeBoundary.cursor_relative(seconds=-seconds)
+        ranges.append(rrb.VisibleTimeRange(layout.SIM_TIME, start=start, end=now))
+    return rrb.VisibleTimeRanges(ranges)
+
+
 def default_blueprint(
-    bounds: np.ndarray | None = None, energy: bool = True, contacts: bool = False
+    bounds: np.ndarray | None = None,
+    energy: bool = True,
+    contacts: bool = False,
+    trail: rrb.VisibleTimeRanges | None = None,
+    upless: bool = False,
 ) -> rrb.Blueprint:
-    """The 3D world (framing ``bounds`` if given) beside the energy plot, the contact plot (with
-    ``contacts``: the count, and the deepest overlap) and the legend."""
+    """The 3D world (framing ``bounds`` if given; from above if the world is ``upless``, without
+    uniform gravity, and lies :func:`flat`) beside the energy plot, the contact plot (with
+    ``contacts``: the count, and the deepest overlap) and the legend; ``trail``: how much of the
+    trails the 3D view shows (:func:`trail_ranges`)."""
+    controls = None if bounds is None else eye(bounds, down=upless and flat(bounds))
+    overrides = {} if trail is None else {layout.TRAILS: trail}
     world = rrb.Spatial3DView(
-        origin=layout.WORLD, name="world", eye_controls=None if bounds is None else eye(bounds)
+        origin=layout.WORLD, name="world", eye_controls=controls, overrides=overrides
     )
     side: list[rrb.View] = []
     if energy:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from motes.components import Anchor
+from motes.components import Anchor, Gravitating
 from motes.ecs.contracts import ForceModel, Segments, WorldView
 from motes.systems.forces.anchors import Anchors
 from motes.systems.forces.springs import Springs
@@ -89,7 +89,8 @@ class Figure:
     ``springs``: segments between two particles; ``anchors``: segments to fixed points; ``mass``
     (kg, float64 (rows,)) and ``order`` (the live rows in entity-id order, int64 (N,)) of the
     rows as they were; ``gravity`` (m/s^2, (3,), zeros without the uniform-gravity model);
-    ``others``: the force models whose energy the kernels do not compute.
+    ``others``: the force models whose energy the kernels do not compute; ``bodies``: the rows
+    of the gravitating particles in entity-id order, int64 (B,) (what trails follow).
     """
 
     springs: SegmentSet
@@ -98,6 +99,7 @@ class Figure:
     order: np.ndarray
     gravity: np.ndarray
     others: tuple[ForceModel, ...]
+    bodies: np.ndarray
 
     @classmethod
     def of(cls, world: WorldView) -> Figure:
@@ -119,9 +121,11 @@ class Figure:
                 (segments, stiffness, bungee)
             )
         columns = world.columns
+        rows = world.table(Gravitating).rows
+        bodies = rows[np.argsort(columns.entity_ids[rows], kind="stable")].astype(np.int64)
         return cls(
             SegmentSet.joined(pairs), SegmentSet.joined(fixed), columns.mass.copy(),
-            world.live_rows().copy(), gravity, tuple(others),
+            world.live_rows().copy(), gravity, tuple(others), bodies,
         )  # fmt: skip
 
     def other_energy(self, position: np.ndarray) -> float:

@@ -147,8 +147,14 @@ def particle_looks(world: WorldView, exact: bool = False) -> tuple[np.ndarray, n
     colours = np.full(rows.shape[0], MOVABLE, dtype=np.uint32)
     colours[~finite] = IMMOVABLE
     bodies = np.sort(order[world.table(Gravitating).rows])  # in entity-id order
-    colours[bodies] = BODY_COLOURS[np.arange(bodies.shape[0]) % BODY_COLOURS.shape[0]]
+    colours[bodies] = body_colours(bodies.shape[0])
     return radii.astype(np.float32), colours
+
+
+def body_colours(count: int) -> np.ndarray:
+    """The colours (packed RGBA, uint32 (count,)) of ``count`` gravitating bodies in entity-id
+    order: :data:`BODY_COLOURS`, repeating."""
+    return BODY_COLOURS[np.arange(count) % BODY_COLOURS.shape[0]]
 
 
 def marker_radius(radii: np.ndarray) -> float:
@@ -270,6 +276,9 @@ def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) 
     if world.table(Gravitating).count:
         kinds.append("gravitating (pairwise gravity): a colour each, orange first")
     lines.append("- **particles**: " + "; ".join(kinds) + ".")
+    if world.table(Gravitating).count and not dynamic:
+        lines.append("- **trails**: where each gravitating body was over the last 40 recorded "
+                     "frames, in its colour.")  # fmt: skip
     if figure.anchors.count:
         lines.append("- **green points**: the fixed ends of anchors.")
     if world.table(Buoyancy).count:

@@ -60,6 +60,10 @@ PLANES = "/world/planes"
 RODS = "/world/rods"
 CABLES = "/world/cables"
 """``LineStrips3D``: one segment per rod (grey) or cable (green slack, orange taut)."""
+TRAILS = "/world/trails"
+"""``LineStrips3D``: worlds of gravitating bodies, per recorded frame one segment per body from
+its previous recorded position, in its colour; the blueprint shows the last
+:data:`~motes.systems.record.blueprint.TRAIL_FRAMES` recorded frames of them."""
 FIXED_ENDS = "/world/fixed_ends"
 """Static ``Points3D``: the fixed points that rods and cables hold particles to."""
 CONTACT_COUNT = "/contacts/count"

@@ -116,6 +116,8 @@ class RerunRecorder:
         self._drawn: np.ndarray | None = None  # of the planes and fixed ends of rods, cables
         self._framed: np.ndarray | None = None  # what a live viewer's camera frames now
         self.reframed = 0  # blueprints sent to a live viewer after the first, as it grew
+        self._trail: tuple[int, float | None] | None = None  # (steps, s) trails show
+        self._upless = False  # no uniform gravity: a flat scene is looked at from above
 
     def __enter__(self) -> RerunRecorder:
         return self
@@ -137,6 +139,11 @@ class RerunRecorder:
         if self._changing is None:
             self.dynamic = Emit.wanted(world)  # emitters or lifetimes: particles come and go
         figure = self._refresh(world)
+        self._upless = not np.any(figure.gravity)
+        if figure.bodies.size and not self.dynamic and "points" in self.layers:
+            dt = settings.get("dt")
+            seconds = dt * self.every * blueprint.TRAIL_FRAMES if isinstance(dt, float) else None
+            self._trail = (self.every * blueprint.TRAIL_FRAMES, seconds)
         strain = strain_scale(world, figure)
         self.writer = FrameWriter(stream, self.layers, Strain(strain))
         log_static(stream, world, figure, self.dynamic)
@@ -312,7 +319,9 @@ class RerunRecorder:
         framed = union(bounds, also)
         # contact plots for a world where contacts can happen (rods and cables alone: none)
         energy, contacts = "energy" in self.layers, self._contacts is not None and self._collides
-        blueprint.send(self.stream, blueprint.default_blueprint(framed, energy, contacts))
+        trail = None if self._trail is None else blueprint.trail_ranges(*self._trail)
+        chosen = blueprint.default_blueprint(framed, energy, contacts, trail, self._upless)
+        blueprint.send(self.stream, chosen)
 
 
 def union(*bounds: np.ndarray | None) -> np.ndarray | None:

@@ -35,6 +35,7 @@ from motes.systems.record.columns import (
 from motes.systems.record.contacts import ContactFrame
 from motes.systems.record.figure import SegmentSet
 from motes.systems.record.kernels import draw_particles, draw_segments
+from motes.systems.record.layers import body_colours
 from motes.systems.record.snapshot import Snapshot
 
 CHUNK_FRAMES = 256
@@ -71,6 +72,7 @@ class FrameWriter:
         self.bounds = np.array([[np.inf] * 3, [-np.inf] * 3])
         """Lower and upper corner (m) of every particle drawn so far, float64 (2, 3)."""
         self._scratch: dict[str, np.ndarray] = {}  # for layers drawn but not logged
+        self._bodies: np.ndarray | None = None  # the bodies' last recorded positions, (B, 3)
 
     def scratch(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
         """A reused buffer for values computed but not logged (never handed to Rerun)."""
@@ -125,6 +127,8 @@ class FrameWriter:
             ids = any_value(layout.IDS_FIELD)
             row = self.chunk.row(layout.IDS, frame, ns, {ids: (INTEGERS, count, expect)})
             row[ids][:] = live.ids
+        if live is None and "points" in self.layers and figure.bodies.size:
+            self._trails(position[figure.bodies], frame, ns)
         potential += self._segments(layout.SPRINGS, figure.springs, position, frame, ns)
         potential += self._segments(layout.ANCHOR_SPRINGS, figure.anchors, position, frame, ns)
         potential += snapshot.other_energy
@@ -132,6 +136,21 @@ class FrameWriter:
             self._energies(frame, ns, kinetic, potential)
         if snapshot.contacts is not None:
             self._contacts(snapshot.contacts, frame, ns)
+
+    def _trails(self, bodies: np.ndarray, frame: int, ns: int) -> None:
+        """One segment per body (float64 (B, 3) positions, m) from where it was at the previous
+        recorded frame, in its colour; none on the first frame or after the bodies changed."""
+        last = self._bodies
+        self._bodies = bodies.copy()
+        count = bodies.shape[0]
+        if last is None or last.shape[0] != count:
+            return
+        parts = {STRIPS_DESCRIPTOR: (STRIPS, count, CHUNK_FRAMES * count),
+                 STRIP_COLOURS: (COLOURS, count, CHUNK_FRAMES * count)}  # fmt: skip
+        row = self.chunk.row(layout.TRAILS, frame, ns, parts)
+        pairs = row[STRIPS_DESCRIPTOR].reshape(count, 2, 3)
+        pairs[:, 0], pairs[:, 1] = last, bodies
+        row[STRIP_COLOURS][:] = body_colours(count)
 
     def _contacts(self, contacts: ContactFrame, frame: int, ns: int) -> None:
         """Log the constraint solver's figures and links (a few small rows a frame, so logged

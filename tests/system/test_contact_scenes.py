@@ -184,9 +184,9 @@ def blueprints_asked(name, tmp_path, monkeypatch):
     asked: list[tuple[np.ndarray | None, bool]] = []
     original = blueprint.default_blueprint
 
-    def spy(bounds=None, energy=True, contacts=False):
+    def spy(bounds=None, energy=True, contacts=False, *rest):
         asked.append((bounds, contacts))
-        return original(bounds, energy, contacts)
+        return original(bounds, energy, contacts, *rest)
 
     monkeypatch.setattr(blueprint, "default_blueprint", spy)
     world, _ = build_world(load_scene(builtin.resolve(name)))

@@ -263,10 +263,10 @@ def test_a_live_camera_follows_a_scene_that_grows(name, steps, tmp_path, monkeyp
     sent: list[tuple[int, np.ndarray]] = []  # (frames written before it, bounds framed)
     original = blueprint.default_blueprint
 
-    def spy(bounds=None, energy=True, contacts=False):
+    def spy(bounds=None, energy=True, contacts=False, *rest):
         written = 0 if recorder.writer is None else recorder.writer.frames_written
         sent.append((written, bounds))
-        return original(bounds, energy, contacts)
+        return original(bounds, energy, contacts, *rest)
 
     monkeypatch.setattr(blueprint, "default_blueprint", spy)
     world.add_system(recorder)
@@ -282,3 +282,47 @@ def test_a_live_camera_follows_a_scene_that_grows(name, steps, tmp_path, monkeyp
         points = frames[frame]
         slack = 1e-6 * (1.0 + np.abs(bounds).max())  # the points are float32, the bounds not
         assert np.all(points >= bounds[0] - slack) and np.all(points <= bounds[1] + slack), frame
+
+
+def test_orbits_draws_trails_in_each_body_s_colour(recordings):
+    """Per recorded frame after the first, one segment per body from where it was at the previous
+    recorded frame to where it is, in its colour; the blueprint shows the last 40 recorded
+    frames of them (1,000 steps of the 25 a recorded frame, 2 s)."""
+    path = recordings["orbits"]
+    points = read(path, "/world/particles")
+    colours = next(c for c in points.column("Points3D:colors").to_pylist() if c is not None)
+    frames = positions_at(points, "Points3D:positions")
+    trails = read(path, "/world/trails", static=False)
+    strips = trails.column("LineStrips3D:strips").to_pylist()
+    ordered = sorted(frames)
+    assert len(strips) == len(ordered) - 1 > 0
+    for frame, segments, drawn in zip(
+        trails.column("frame").to_pylist(),
+        strips,
+        trails.column("LineStrips3D:colors").to_pylist(),
+        strict=True,
+    ):
+        before = ordered[ordered.index(frame) - 1]
+        segments = np.array(segments)  # (bodies, 2, 3)
+        assert np.array_equal(segments[:, 0], frames[before])
+        assert np.array_equal(segments[:, 1], frames[frame])
+        assert drawn == colours
+    reader = rrc.RrdReader(path)
+    (store,) = reader.blueprints()
+    ranges = [
+        pa.Table.from_batches([c.to_record_batch()]).column("VisibleTimeRanges:ranges")[0].as_py()
+        for c in reader.stream(store=store)
+        if "overrides/world/trails" in c.entity_path
+    ]
+    assert ranges and {"timeline": "frame", "range": {"start": -1000, "end": 0}} in ranges[-1]
+
+
+def test_orbits_is_seen_from_above(recordings):
+    """A scene without gravity's up lying in the x-y plane is looked at from well above (62
+    degrees), not squashed into a line at 21 degrees; scenes with gravity keep 21 degrees."""
+    position, target, _ = camera(recordings["orbits"])
+    look = (position - target) / np.linalg.norm(position - target)
+    assert np.degrees(np.arcsin(look[2])) > 45.0
+    position, target, _ = camera(recordings["bridge"])
+    look = (position - target) / np.linalg.norm(position - target)
+    assert np.degrees(np.arcsin(look[2])) < 30.0
