@@ -103,10 +103,10 @@ def default_blueprint(
     ``contacts``: the count, and the deepest overlap) and the legend; ``trail``: how much of the
     trails the 3D view shows (:func:`trail_ranges`)."""
     controls = None if bounds is None else eye(bounds, down=upless and flat(bounds))
-    overrides = {} if trail is None else {layout.TRAILS: trail}
     world = rrb.Spatial3DView(
-        origin=layout.WORLD, name="world", eye_controls=controls, overrides=overrides
-    )
+        origin=layout.WORLD, name="world", eye_controls=controls,
+        overrides=None if trail is None else {layout.TRAILS: trail},
+    )  # fmt: skip
     side: list[rrb.View] = []
     if energy:
         side.append(
