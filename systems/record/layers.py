@@ -38,13 +38,20 @@ BODY_COLOURS = np.array(
 )  # fmt: skip
 """Gravitating particles (bodies: a star, planets, moons) in entity-id order, each its own
 colour; the eight repeat beyond eight bodies."""
+EMITTER = (230, 80, 60)
+"""Emitters: red-orange dots, :data:`EMITTER_SIZE` UI points, where their particles are born."""
+EMITTER_SIZE = 5.0
 LIQUID_COLOUR = [40, 110, 220, 70]
 """The liquid surface: blue, translucent enough to see the buoys beneath it."""
 IMMOVABLE_SCALE = 1.6
 """Immovable particles are drawn this much larger than their mass alone would make them."""
 POINT_SIZE = 4.0
 """A point particle of the median mass is drawn with this radius in UI points (about 1/100 of a
-400-point-tall view); others from 0.75 to 2 times it, by the cube root of their mass ratio."""
+400-point-tall view) in a world of up to :data:`CROWD` particles; others from 0.75 to 2 times
+it, by the cube root of their mass ratio."""
+CROWD = 100
+"""Beyond this many particles the dots shrink as the cube root of the count, to half size at
+800 and no smaller, so that a cloth's springs show between them."""
 MARKER_SIZE = 2.0
 """Radius (UI points) of a fixed-point marker among point particles: below the smallest
 particle's (0.75 * :data:`POINT_SIZE`), so a marker never reads as one more particle."""
@@ -103,6 +110,13 @@ def log_static(stream: rr.RecordingStream, world: WorldView, figure: Figure, dyn
             rr.Points3D(points_array(anchors.point), colors=[ANCHOR], radii=radius),
             static=True,
         )
+    emitters = [e.position for _, e in world.query(Emitter)]
+    if emitters:
+        stream.log(
+            layout.EMITTERS,
+            rr.Points3D(points_array(np.array(emitters)), colors=[EMITTER], radii=-EMITTER_SIZE),
+            static=True,
+        )
     surfaces = liquid_surfaces(world)
     if surfaces is not None:
         centres, half_sizes = surfaces
@@ -121,15 +135,17 @@ def particle_looks(world: WorldView, exact: bool = False) -> tuple[np.ndarray, n
 
     A sphere (:class:`~motes.components.Radius`) is drawn true to size, a buoyant particle as
     the sphere of its volume (positive radii, m); a point particle as a dot of a fixed size on
-    the screen (negative radii, UI points): :data:`POINT_SIZE` times the cube root of its mass
-    relative to the median, within 0.75 to 2; immovable ones :data:`IMMOVABLE_SCALE` times it.
+    the screen (negative radii, UI points): :data:`POINT_SIZE` (less in a world of more than
+    :data:`CROWD`) times the cube root of its mass relative to the median, within 0.75 to 2;
+    immovable ones :data:`IMMOVABLE_SCALE` times it.
     Colours: see the module docstring.
     """
     columns = world.columns
     rows = world.live_rows()
     order = np.full(columns.count, -1, dtype=np.int64)  # row -> index in id order
     order[rows] = np.arange(rows.shape[0])
-    base = -POINT_SIZE  # negative: UI points
+    crowd = max(0.5, min(1.0, float(np.cbrt(CROWD / max(rows.shape[0], 1)))))
+    base = -POINT_SIZE * crowd  # negative: UI points
     mass = columns.mass[rows]
     finite = np.isfinite(mass)
     median = float(np.median(mass[finite])) if finite.any() else 1.0
@@ -281,6 +297,8 @@ def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) 
                      "frames, in its colour.")  # fmt: skip
     if figure.anchors.count:
         lines.append("- **green points**: the fixed ends of anchors.")
+    if world.query(Emitter):
+        lines.append("- **red-orange points**: emitters, where particles are born.")
     if world.table(Buoyancy).count:
         lines.append("- **translucent blue boxes**: liquid surfaces.")
     if world.query(Plane):

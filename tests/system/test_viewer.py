@@ -118,12 +118,13 @@ def recordings(tmp_path_factory):
 
 
 def fixed_points(path) -> np.ndarray:
-    """What is drawn and fixed: plane boxes' corners, anchor points and fixed ends (m, (K, 3))."""
+    """What is drawn and fixed: plane boxes' corners, anchor points, fixed ends and emitters
+    (m, (K, 3))."""
     parts = [np.zeros((0, 3))]
     planes = read(path, "/world/planes", static=True)
     if planes is not None:
         parts.append(box_corners(planes))
-    for entity in ("/world/anchors/points", "/world/fixed_ends"):
+    for entity in ("/world/anchors/points", "/world/fixed_ends", "/world/emitters"):
         table = read(path, entity, static=True)
         if table is not None:
             parts.append(np.array(table.column("Points3D:positions")[0].as_py(), dtype=float))
@@ -132,8 +133,9 @@ def fixed_points(path) -> np.ndarray:
 
 @pytest.mark.parametrize("name", SCENES)
 def test_the_camera_frames_every_particle_plane_and_anchor(name, recordings):
-    """At frames 0 and the last, every particle, every plane box's corner, every anchor point and
-    every fixed end lies in front of the blueprint's eye and inside the viewer's view angle."""
+    """At frames 0 and the last, every particle, every plane box's corner, every anchor point,
+    fixed end and emitter lies in front of the blueprint's eye and inside the viewer's view
+    angle."""
     path = recordings[name]
     eye = camera(path)
     frames = positions_at(read(path, "/world/particles", static=False), "Points3D:positions")
@@ -326,3 +328,23 @@ def test_orbits_is_seen_from_above(recordings):
     position, target, _ = camera(recordings["bridge"])
     look = (position - target) / np.linalg.norm(position - target)
     assert np.degrees(np.arcsin(look[2])) < 30.0
+
+
+@pytest.mark.parametrize("name", ["fountain", "fireworks"])
+def test_emitters_are_drawn_where_their_particles_are_born(name, recordings):
+    scene = load_scene(builtin.resolve(name))
+    emitters = read(recordings[name], "/world/emitters", static=True)
+    drawn = np.array(emitters.column("Points3D:positions")[0].as_py())
+    assert np.array_equal(drawn, [list(e.position) for e in scene.emitters])
+    (radius,) = emitters.column("Points3D:radii")[0].as_py()
+    assert radius <= -MIN_RADIUS_PX  # UI points: seen at any distance
+
+
+def test_a_crowd_of_point_particles_is_drawn_smaller_but_seen(recordings):
+    """The 144-particle cloth: dots below the few-particle size, so its springs show, and still
+    at least :data:`MIN_RADIUS_PX` points."""
+    cloth = read(recordings["cloth"], "/world/particles", static=True)
+    few = read(recordings["bridge"], "/world/particles", static=True)
+    cloth_radii = -np.array(cloth.column("Points3D:radii")[0].as_py())
+    movable = -np.array(few.column("Points3D:radii")[0].as_py())[1:-1]  # between the posts
+    assert cloth_radii.min() >= MIN_RADIUS_PX and np.median(cloth_radii) < movable.min()
