@@ -2,18 +2,22 @@
 
     python benchmarks/screenshots.py projectile bungee cradle   # -> docs/images/NAME-viewer.png
     python benchmarks/screenshots.py --wait 40 --out /tmp/shots orbits
+    python benchmarks/screenshots.py --live fountain   # -> docs/images/fountain-live.png
 
 Each scene is run with its defaults (``motes run NAME --out TMP.rrd``), served with
 ``motes view TMP.rrd --web`` (loopback only), opened in headless Chromium through Playwright
 with software WebGL (``--use-angle=swiftshader``), given ``--wait`` seconds to load and draw,
-and captured; the PNG is reduced to 256 colours (Pillow) to stay small. Needs, besides motes:
-``apt-get install -y chromium`` and ``pip install playwright`` (neither is a motes dependency;
-the test suite never opens a browser: ``tests/system/test_viewer.py`` checks the recording).
+and captured; with ``--live``, the scene is run with ``motes run NAME --serve --no-record`` and
+the browser opened on the address it prints while it runs. The PNG is reduced to 256 colours
+(Pillow) to stay small. Needs, besides motes: ``apt-get install -y chromium`` and
+``pip install playwright`` (neither is a motes dependency; the test suite never opens a
+browser: ``tests/system/test_viewer.py`` checks the recording).
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import subprocess
 import sys
 import tempfile
@@ -60,6 +64,37 @@ def capture(name: str, out: Path, wait: float, port: int, web_port: int) -> Path
     return target
 
 
+def capture_live(name: str, out: Path, wait: float, port: int, web_port: int) -> Path:
+    """Run built-in scene ``name`` served live, screenshot the web viewer into
+    ``out``/NAME-live.png ``wait`` seconds after opening it."""
+    from playwright.sync_api import sync_playwright  # not a motes dependency
+
+    run = subprocess.Popen(
+        ["motes", "run", name, "--serve", "--no-record", "--grpc-port", str(port),
+         "--web-port", str(web_port)],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    target = out / f"{name}-live.png"
+    try:
+        assert run.stdout is not None
+        address = next(line for line in run.stdout if "watch live at" in line)
+        address = address.split("watch live at ", 1)[1].strip()
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path=CHROMIUM, args=["--use-angle=swiftshader"]
+            )
+            page = browser.new_page(viewport=VIEWPORT)
+            page.goto(address)
+            page.wait_for_timeout(1000 * wait)
+            page.screenshot(path=str(target))
+            browser.close()
+    finally:
+        run.send_signal(signal.SIGINT)  # the server keeps serving after the run until Ctrl-C
+        run.wait(timeout=30)
+    shrink(target)
+    return target
+
+
 def shrink(path: Path) -> None:
     """Reduce a PNG to 256 colours (the viewer's flat panels lose nothing to see)."""
     try:
@@ -78,10 +113,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wait", type=float, default=30.0, help="seconds to let the viewer draw")
     parser.add_argument("--port", type=int, default=9877, help="gRPC port of the server")
     parser.add_argument("--web-port", type=int, default=9091, help="HTTP port of the viewer")
+    parser.add_argument("--live", action="store_true", help="watch a run served live instead")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     for name in args.scenes:
-        path = capture(name, args.out, args.wait, args.port, args.web_port)
+        shoot = capture_live if args.live else capture
+        path = shoot(name, args.out, args.wait, args.port, args.web_port)
         print(f"{path} ({path.stat().st_size // 1024} KB)", flush=True)
     return 0
 
