@@ -24,6 +24,9 @@ FLAT = 0.1
 """A scene is flat when its z extent is at most this fraction of its larger x-y extent."""
 TRAIL_FRAMES = 40
 """The trails of gravitating bodies show the last this many recorded frames."""
+TRAIL_BODIES = 64
+"""Worlds of more gravitating bodies than this (a galaxy) get no trails: a crowd of trails hides
+the bodies, and would cost more than the points themselves."""
 FIELD_OF_VIEW = np.radians(50.0)
 """The view angle the eye is placed for, narrower than the viewer's own (about 55 degrees
 vertically, more across), so every corner of the bounds shows with a margin."""

@@ -25,6 +25,7 @@ from motes.components import Anchor, Buoyancy, Cable, Emitter, Gravitating, Plan
 from motes.components.fields import FLOAT32_MAX
 from motes.ecs.contracts import WorldView
 from motes.systems.record import layout
+from motes.systems.record.blueprint import TRAIL_BODIES, TRAIL_FRAMES
 from motes.systems.record.columns import POINT
 from motes.systems.record.figure import Figure, SegmentSet
 
@@ -292,9 +293,9 @@ def legend(world: WorldView, figure: Figure, full_strain: float, dynamic: bool) 
     if world.table(Gravitating).count:
         kinds.append("gravitating (pairwise gravity): a colour each, orange first")
     lines.append("- **particles**: " + "; ".join(kinds) + ".")
-    if world.table(Gravitating).count and not dynamic:
-        lines.append("- **trails**: where each gravitating body was over the last 40 recorded "
-                     "frames, in its colour.")  # fmt: skip
+    if 0 < world.table(Gravitating).count <= TRAIL_BODIES and not dynamic:
+        lines.append(f"- **trails**: where each gravitating body was over the last {TRAIL_FRAMES} "
+                     "recorded frames, in its colour.")  # fmt: skip
     if figure.anchors.count:
         lines.append("- **green points**: the fixed ends of anchors.")
     if world.query(Emitter):

@@ -140,12 +140,12 @@ class RerunRecorder:
             self.dynamic = Emit.wanted(world)  # emitters or lifetimes: particles come and go
         figure = self._refresh(world)
         self._upless = not np.any(figure.gravity)
-        if figure.bodies.size and not self.dynamic and "points" in self.layers:
+        if trails_wanted(figure, self.dynamic, self.layers):
             dt = settings.get("dt")
             seconds = dt * self.every * blueprint.TRAIL_FRAMES if isinstance(dt, float) else None
             self._trail = (self.every * blueprint.TRAIL_FRAMES, seconds)
         strain = strain_scale(world, figure)
-        self.writer = FrameWriter(stream, self.layers, Strain(strain))
+        self.writer = FrameWriter(stream, self.layers, Strain(strain), self._trail is not None)
         log_static(stream, world, figure, self.dynamic)
         self._refresh_contacts(world, static=True)
         self._fixed_bounds = union(scene_bounds(world, figure, particles=False), self._drawn)
@@ -324,6 +324,13 @@ class RerunRecorder:
         blueprint.send(self.stream, chosen)
 
 
+def trails_wanted(figure: Figure, dynamic: bool, layers: Iterable[str]) -> bool:
+    """Whether bodies get trails: a world that never changes, with points recorded, of 1 to
+    :data:`~motes.systems.record.blueprint.TRAIL_BODIES` gravitating bodies."""
+    bodies = figure.bodies.size
+    return 0 < bodies <= blueprint.TRAIL_BODIES and not dynamic and "points" in layers
+
+
 def union(*bounds: np.ndarray | None) -> np.ndarray | None:
     """The lower and upper corner (float64 (2, 3), m) holding every finite one of ``bounds``
     (each (2, 3) or None); None when there is none."""
@@ -343,7 +350,8 @@ def estimated_frame_bytes(
 ) -> int:
     """About how many bytes one recorded frame of ``world`` adds to a recording.
 
-    From the layout: float32 points (12 B a particle) and, in a changing world, int64 ids (8 B);
+    From the layout: float32 points (12 B a particle) and, in a changing world, int64 ids (8 B),
+    with a trail segment a body (28 B) where bodies get trails;
     a float32 segment and a colour per spring and anchor (28 B); the float64 exact state (48 B a
     particle, 80 B in a changing world) on one frame in ``keyframe_every``; the energies; plus
     Rerun's framing, shared by the frames of a chunk. Rerun's LZ4 compresses some of it
@@ -357,6 +365,8 @@ def estimated_frame_bytes(
     size = 64  # the energies and the chunk framing a frame shares
     if "points" in chosen:
         size += (20 if changing else 12) * particles
+        if trails_wanted(figure, changing, chosen):
+            size += 28 * figure.bodies.size  # a float32 segment and a colour a body
     if "springs" in chosen:
         size += 28 * (figure.springs.count + figure.anchors.count)
     size += ((80 if changing else 48) * particles + 8) // max(keyframe_every, 1)

@@ -60,10 +60,15 @@ class Strain:
 
 
 class FrameWriter:
-    """Draws and logs snapshots on ``stream``: the ``layers`` of :data:`LAYERS` asked for."""
+    """Draws and logs snapshots on ``stream``: the ``layers`` of :data:`LAYERS` asked for, and
+    with ``trails`` the gravitating bodies' trails."""
 
-    def __init__(self, stream: rr.RecordingStream, layers: frozenset[str], strain: Strain) -> None:
+    def __init__(
+        self, stream: rr.RecordingStream, layers: frozenset[str], strain: Strain,
+        trails: bool = False,
+    ) -> None:  # fmt: skip
         self.stream = stream
+        self.trails = trails  # draw the gravitating bodies' trails (the recorder decides)
         self.layers = layers
         self.strain = strain
         self.chunk = Chunk()
@@ -127,7 +132,7 @@ class FrameWriter:
             ids = any_value(layout.IDS_FIELD)
             row = self.chunk.row(layout.IDS, frame, ns, {ids: (INTEGERS, count, expect)})
             row[ids][:] = live.ids
-        if live is None and "points" in self.layers and figure.bodies.size:
+        if self.trails and live is None and figure.bodies.size:
             self._trails(position[figure.bodies], frame, ns)
         potential += self._segments(layout.SPRINGS, figure.springs, position, frame, ns)
         potential += self._segments(layout.ANCHOR_SPRINGS, figure.anchors, position, frame, ns)

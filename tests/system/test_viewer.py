@@ -348,3 +348,24 @@ def test_a_crowd_of_point_particles_is_drawn_smaller_but_seen(recordings):
     cloth_radii = -np.array(cloth.column("Points3D:radii")[0].as_py())
     movable = -np.array(few.column("Points3D:radii")[0].as_py())[1:-1]  # between the posts
     assert cloth_radii.min() >= MIN_RADIUS_PX and np.median(cloth_radii) < movable.min()
+
+
+def test_a_galaxy_gets_no_trails(tmp_path):
+    """Beyond 64 bodies trails would hide them: none are logged, nor asked of the blueprint."""
+    from motes.systems.record.blueprint import TRAIL_BODIES
+
+    bodies = "\n".join(
+        f'[[particles]]\nname = "b{i}"\nposition = [{i}.0, {i % 7}.0, 0.0]\nmass = 1.0\n'
+        "gravitating = true\n"
+        for i in range(TRAIL_BODIES + 1)
+    )
+    scene = tmp_path / "galaxy.toml"
+    scene.write_text(
+        "[world]\ndt = 0.001\nframes = 4\ngravity = [0.0, 0.0, 0.0]\n\n"
+        "[pairwise_gravity]\nG = 1.0\nsoftening = 0.1\n\n" + bodies
+    )
+    out = tmp_path / "galaxy.rrd"
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    assert read(out, "/world/trails") is None
+    legend = read(out, "/legend", static=True).column("TextDocument:text")[0].as_py()[0]
+    assert "trails" not in legend
