@@ -94,6 +94,13 @@ def trail_ranges(steps: int, seconds: float | None) -> rrb.VisibleTimeRanges:
     return rrb.VisibleTimeRanges(ranges)
 
 
+def whole_timeline() -> rrb.TimeAxis:
+    """A plot's time axis spanning everything logged (the viewer's own default, watched live,
+    is a window of about a minute around the time cursor)."""
+    everything = rrb.TimeRangeBoundary.infinite()
+    return rrb.TimeAxis(view_range=rr.TimeRange(start=everything, end=everything))
+
+
 def default_blueprint(
     bounds: np.ndarray | None = None,
     energy: bool = True,
@@ -114,12 +121,23 @@ def default_blueprint(
     if energy:
         side.append(
             rrb.TimeSeriesView(
-                origin=layout.ENERGY, name="energy (J)", plot_legend=rrb.PlotLegend(visible=True)
+                origin=layout.ENERGY,
+                name="energy (J)",
+                plot_legend=rrb.PlotLegend(visible=True),
+                axis_x=whole_timeline(),
             )
         )
     if contacts:  # two plots: a count and a length do not share an axis
-        side.append(rrb.TimeSeriesView(origin=layout.CONTACT_COUNT, name="contacts"))
-        side.append(rrb.TimeSeriesView(origin=layout.MAX_PENETRATION, name="deepest overlap (m)"))
+        side.append(
+            rrb.TimeSeriesView(
+                origin=layout.CONTACT_COUNT, name="contacts", axis_x=whole_timeline()
+            )
+        )
+        side.append(
+            rrb.TimeSeriesView(
+                origin=layout.MAX_PENETRATION, name="deepest overlap (m)", axis_x=whole_timeline()
+            )
+        )
     side.append(rrb.TextDocumentView(origin=LEGEND, name="legend"))
     # the energy plot tallest, the contact plots small, the legend tall enough to read
     shares = ([3] if energy else []) + ([1, 1] if contacts else []) + [2 if contacts else 1]

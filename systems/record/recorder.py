@@ -301,7 +301,7 @@ class RerunRecorder:
             return  # nothing drawn yet
         if framed is not None and np.all(drawn[0] >= framed[0]) and np.all(drawn[1] <= framed[1]):
             return
-        grown = union(drawn, framed, self._fixed_bounds)
+        grown = union(drawn, self._fixed_bounds)  # not the framed box: margins would compound
         assert grown is not None
         margin = np.maximum(REFRAME_MARGIN * (grown[1] - grown[0]), REFRAME_MIN)
         self._framed = np.array([grown[0] - margin, grown[1] + margin])

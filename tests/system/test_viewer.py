@@ -253,7 +253,7 @@ def test_orbits_draws_each_body_in_a_colour_of_its_own(recordings):
 def test_a_live_camera_follows_a_scene_that_grows(name, steps, tmp_path, monkeypatch):
     """Watched live, every recorded frame's particles lie in the box the latest blueprint sent
     after it frames (fireworks start with an empty sky, the cloth falls out of its first
-    framing), and the camera is framed again a few times, not every frame."""
+    framing), not much wider, and the camera is framed again a few times, not every frame."""
     from motes.systems.record import blueprint
     from motes.systems.record.recorder import RerunRecorder
 
@@ -284,6 +284,12 @@ def test_a_live_camera_follows_a_scene_that_grows(name, steps, tmp_path, monkeyp
         points = frames[frame]
         slack = 1e-6 * (1.0 + np.abs(bounds).max())  # the points are float32, the bounds not
         assert np.all(points >= bounds[0] - slack) and np.all(points <= bounds[1] + slack), frame
+    # ...and no wider than a quarter of the extent each side (at least 0.1 m) beyond what was
+    # drawn: the margins do not compound over the framings (the cloth's was 25 times too far)
+    everything = np.concatenate(list(frames.values()))
+    extent = everything.max(axis=0) - everything.min(axis=0)
+    framed = live[-1][1][1] - live[-1][1][0]
+    assert np.all(framed <= 1.5 * extent + 0.2 + 1e-9)
 
 
 def test_orbits_draws_trails_in_each_body_s_colour(recordings):
@@ -369,3 +375,17 @@ def test_a_galaxy_gets_no_trails(tmp_path):
     assert read(out, "/world/trails") is None
     legend = read(out, "/legend", static=True).column("TextDocument:text")[0].as_py()[0]
     assert "trails" not in legend
+
+
+def test_the_plots_span_the_whole_timeline(recordings):
+    """Every plot's time axis is set to everything logged (stored as open ends), where the
+    viewer's own default watched live is a window of about a minute around the cursor."""
+    path = recordings["cradle"]  # energy and both contact plots
+    reader = rrc.RrdReader(path)
+    (store,) = reader.blueprints()
+    axes = [
+        pa.Table.from_batches([c.to_record_batch()]).column("TimeAxis:view_range")[-1].as_py()
+        for c in reader.stream(store=store)
+        if c.entity_path.endswith("/TimeAxis")
+    ]
+    assert len(axes) == 3 and all(a == [{"start": None, "end": None}] for a in axes)
