@@ -389,3 +389,25 @@ def test_the_plots_span_the_whole_timeline(recordings):
         if c.entity_path.endswith("/TimeAxis")
     ]
     assert len(axes) == 3 and all(a == [{"start": None, "end": None}] for a in axes)
+
+
+@pytest.mark.parametrize("name", ["cradle", "rope-bridge"])
+def test_a_frame_s_links_and_contacts_travel_with_its_points(name, recordings):
+    """The rods, cables and contact plots of a frame are in a file's chunks of the same frames
+    as its points, so a viewer that has loaded part of the file draws no rod away from its
+    ball. (Issue 24 item 5 saw rods away from their particles while loading; in a file they are
+    already aligned, so what it saw is elsewhere: this guards the file's part.)"""
+
+    def chunk_frames(entity: str) -> list[tuple[int, ...]]:
+        return sorted(
+            tuple(c.to_record_batch().column("frame").to_pylist())
+            for c in rrc.RrdReader(recordings[name]).stream()
+            if c.entity_path == entity and not c.is_static
+        )
+
+    points = chunk_frames("/world/particles")
+    assert points
+    for entity in ("/world/rods", "/world/cables", "/contacts/count"):
+        frames = chunk_frames(entity)
+        if frames:
+            assert frames == points, entity
