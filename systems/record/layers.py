@@ -1,5 +1,5 @@
 """What a recording shows that does not change every frame: particle sizes and colours, anchor
-points, liquid surfaces, the strain scale of the link colours, the legend.
+points, emitters, liquid surfaces, the strain scale of the link colours, the legend.
 
 Sizes: a sphere (:class:`~motes.components.Radius`) and a buoy (the sphere of its volume) are
 drawn true to size, in metres; a point particle has no size, so it is drawn a few points of the
@@ -9,8 +9,8 @@ cables hold to) are drawn smaller than the particles they hold.
 
 Colours (packed RGBA): movable particles light blue, immovable ones slate grey and larger,
 gravitating ones each a colour of its own (:data:`BODY_COLOURS`, orange first), anchor points
-green, liquid surfaces translucent blue; links grey at rest, red stretched, blue
-compressed, fully so from the strain :func:`strain_scale` picks for the world.
+green, emitters red-orange, liquid surfaces translucent blue; links grey at rest, red
+stretched, blue compressed, fully so from the strain :func:`strain_scale` picks for the world.
 """
 
 from __future__ import annotations
