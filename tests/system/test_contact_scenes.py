@@ -95,6 +95,8 @@ BAD = [
      "s.toml: rods[0]: b: give exactly one of b and point"),
     (replace('a = "bob"\nb = "post"', 'a = "bob"\nb = "post"\nlength = 0.0'),
      "s.toml: rods[0]: length: must be > 0, got 0.0"),
+    (replace('a = "bob"\nb = "post"', 'a = "bob"\npoint = [1.0, 0.0, 1.0]'),
+     "s.toml: rods[0]: length: missing, and the rod's ends coincide"),
     (replace('a = "bob"\nb = "post"', 'a = "post"\npoint = [0.0, 0.0, 0.0]'),
      "s.toml: rods[0]: a: the rod joins an immovable particle"),
     (replace("iterations = 2", "iterations = 0"),
@@ -122,6 +124,60 @@ def test_a_bad_scene_exits_2_and_writes_nothing(tmp_path, capsys):
     assert main(["run", str(scene), "--out", str(out)]) == 2
     assert not out.exists()
     assert "bad.toml: planes[0] (ground): normal" in capsys.readouterr().err
+
+
+FAR = textwrap.dedent(
+    """\
+    [world]
+    dt = 1.0
+    frames = 40
+    gravity = [0.0, 0.0, 0.0]
+
+    [[particles]]
+    name = "left"
+    position = [X, 0.0, 0.0]
+    velocity = [-V, 0.0, 0.0]
+    mass = 1.0
+    radius = 0.05
+
+    [[particles]]
+    name = "right"
+    position = [-X, 0.0, 0.0]
+    velocity = [V, 0.0, 0.0]
+    mass = 1.0
+    radius = 0.05
+
+    [[particles]]
+    name = "neighbour"
+    position = [-X, 0.0, 0.09]
+    mass = 1.0
+    radius = 0.05
+    """
+)
+
+
+def test_spheres_1e38_m_apart_simply_run(tmp_path, capsys):
+    # The grid clamps cell coordinates (grid.CELL_LIMIT): it used to raise "particle coordinates
+    # ... too far out for ... cells". The overlapping pair far out is still found and parted.
+    scene, out = tmp_path / "far.toml", tmp_path / "far.rrd"
+    scene.write_text(FAR.replace("-X", "-5e37").replace("X", "5e37").replace("V", "0.0"))
+    assert main(["run", str(scene), "--out", str(out)]) == 0
+    assert "Traceback" not in capsys.readouterr().err
+    world = build_world(parse_scene(scene.read_text(), str(scene)))[0]
+    world.run(3, 1.0)
+    x = world.positions
+    assert np.linalg.norm(x[2] - x[1]) >= 0.1 * (1 - 1e-12)  # the far pair no longer overlaps
+
+
+def test_spheres_flying_apart_blow_up_with_exit_3_and_keep_their_frames(tmp_path, capsys):
+    # 1e37 m/s apart: past float32 (3.4e38 m) after 34 steps. A blow-up (exit 3, one line),
+    # with the frames before it kept; not a traceback from the grid.
+    scene, out = tmp_path / "apart.toml", tmp_path / "apart.rrd"
+    scene.write_text(FAR.replace("X", "0.0").replace("V", "1e37"))
+    assert main(["run", str(scene), "--out", str(out)]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "blew up" in err[0] and "kept" in err[0]
+    assert out.exists()
 
 
 def test_the_box_scene_file_is_the_generators():
@@ -222,7 +278,7 @@ def test_the_camera_frames_the_planes_and_the_fixed_ends(name, tmp_path, monkeyp
 
     start, _ = build_world(load_scene(builtin.resolve(name)))  # the state the recorder begins at
     gathered = Gathered()
-    planes, links = gathered.planes(start.view), gathered.links(start.view)[0]
+    planes, links = gathered.planes(start.view), gathered.bonds(start.view)[0]
     fixed = [links.point[links.b < 0]]
     if planes.offset.shape[0]:
         fixed.append(plane_boxes(planes.normal, planes.offset, start.positions)[1])
@@ -249,3 +305,39 @@ def test_a_plane_box_corner_lies_on_its_plane():
     centres = centroid - ((normal @ centroid) - offset)[:, None] * normal
     distance = np.linalg.norm(corners - centres[planes], axis=1)
     assert np.allclose(distance, half * np.sqrt(2.0))
+
+
+def test_the_end_of_run_line_and_explain_say_what_the_solver_achieved(tmp_path, capsys):
+    # The rope bridge's links hold 1e-9 on every step; the box reports its deepest overlap; a
+    # triangle of rods that cannot close (3 m against 1 + 1) ends every step at its cap, and
+    # the line says so instead of staying silent.
+    assert main(["run", "rope-bridge", "--no-record", "--frames", "50"]) == 0
+    line = capsys.readouterr().out.strip()
+    residual = float(line.split("largest link residual ")[1].split()[0])
+    assert residual <= 1e-9 and "0 of 50 steps above the residual 1e-09 (0 at the cap)" in line
+    assert main(["run", "box", "--no-record", "--frames", "30", "--explain"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert any(s.startswith("  contacts: deepest overlap ") for s in out)  # --explain's line
+    assert "; contacts: deepest overlap " in out[-1] and "link residual" not in out[-1]
+    loop = tmp_path / "loop.toml"
+    loop.write_text(
+        textwrap.dedent(
+            """\
+            [world]
+            dt = 0.01
+            frames = 20
+            gravity = [0.0, 0.0, 0.0]
+            """
+        )
+        + "".join(
+            f'[[particles]]\nname = "p{k}"\nposition = [{x}, 0.0, 0.0]\nmass = 1.0\n'
+            for k, x in enumerate((0.0, 1.0, 2.0))
+        )
+        + "".join(
+            f'[[rods]]\na = "{a}"\nb = "{b}"\nlength = {length}\n'
+            for a, b, length in (("p0", "p1", 1.0), ("p1", "p2", 1.0), ("p0", "p2", 3.0))
+        )
+    )
+    assert main(["run", str(loop), "--no-record"]) == 0
+    line = capsys.readouterr().out.strip()
+    assert "20 of 20 steps above the residual 1e-09 (20 at the cap)" in line
