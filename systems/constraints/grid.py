@@ -1,6 +1,5 @@
 """Broadphase: a uniform grid built every step by counting sort, and the contact candidates
-(searched from the grid, or taken from the list :mod:`motes.systems.constraints.neighbours`
-keeps between steps: the same pairs in the same order).
+searched from it every step.
 
 Only spheres (radius > 0) enter the grid: points do not collide with each other. The cell is
 ``margin * 2 r_max``, so every pair closer than ``margin (r_a + r_b)`` lies in adjacent cells.
@@ -31,11 +30,6 @@ the middle one; the points (movable particles without a radius, which only meet 
 in halves of their list. The search runs in two parts, one per side's cells, and every pair is
 grouped stably into [both ends on side 0 | both on side 1 | crossing]. The sides are spatial, so
 few pairs cross (only those across the cut), whatever the id order.
-
-numba's disk cache keys a compiled function on its own file only: the kernels here call those
-of :mod:`~motes.systems.constraints.neighbours` and :mod:`~motes.systems.constraints.stencil`,
-so after editing either, touch this one (and neighbours after editing stencil) or clear
-``__pycache__``, or a stale caller may run against the new callee's arrays.
 """
 
 from __future__ import annotations
@@ -44,15 +38,6 @@ import math
 
 import numpy as np
 from numba import njit, prange
-
-from motes.systems.constraints.neighbours import (
-    mark_changed,
-    merge_part,
-    ranks,
-    search_changed,
-    search_keep,
-)
-from motes.systems.constraints.stencil import ROWS, row_offsets
 
 CELL_CAP_FACTOR = 2
 """A dense grid may have up to this many cells per grid particle (plus CELL_CAP_MIN)."""
@@ -149,6 +134,24 @@ def grid_layout(
 def cell_coordinate(x, cell):
     """floor(x / cell) with x / cell clamped to +-CELL_LIMIT, as an int64 (see CELL_LIMIT)."""
     return np.int64(np.floor(min(max(x / cell, -CELL_LIMIT), CELL_LIMIT)))
+
+
+ROWS = 5
+"""Rows of the half stencil. Cells are visited in index order (x fastest, z slowest); a cell
+meets its later particles and the cells after it once: its own x-row (row 0: its own later
+particles and the next cell in x), then four rows of three cells each in x (k0 - 1 to k0 + 1):
+the next y-row at the same z (row 1) and the three y-rows of the next z-layer (rows 2-4). Every
+pair of neighbouring cells is met exactly once, from the earlier cell."""
+
+
+@njit(inline="always")
+def row_offsets(row):
+    """(e1, e2): the y and z offsets (in cells) of half-stencil row ``row`` in [0, ROWS)."""
+    if row == 0:
+        return 0, 0
+    if row == 1:
+        return 1, 0
+    return row - 3, 1
 
 
 @njit(cache=True, nogil=True)
@@ -397,77 +400,6 @@ def search_planes(
     return count
 
 
-SEARCH, BUILD, REUSE = 0, 1, 2
-"""How a search part finds its pairs: the grid search alone; the grid search that also keeps
-the list for later steps; the kept list (:mod:`motes.systems.constraints.neighbours`). The same
-pairs in the same order every way."""
-
-
-@njit(cache=True, nogil=True)
-def _search_part(t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x, sorted_row,
-                 sorted_r, margin, raw_a, raw_b, mode, kept):  # fmt: skip
-    """Part t's pairs, the way ``mode`` says. kept: (sorted_rank, skin m, keep_a, keep_b,
-    keep_key, keep_counts int64 (2,), new_a, new_b, new_key, new count, changed, part bounds
-    int64 (3,) in keys): see :func:`~motes.systems.constraints.neighbours.merge_part`.
-    Returns (count, stored) as :func:`search_pairs`."""
-    (sorted_rank, skin, keep_a, keep_b, keep_key, keep_counts, new_a, new_b, new_key,
-     new_count, changed, bounds) = kept  # fmt: skip
-    if mode == REUSE:
-        return merge_part(
-            bounds[t], bounds[t + 1], keep_a, keep_b, keep_key, keep_counts, new_a, new_b,
-            new_key, new_count, x, radius, changed, margin, raw_a, raw_b,
-        )  # fmt: skip
-    if mode == BUILD:
-        half = keep_a.shape[0] // 2
-        lo, hi = t * half, (t + 1) * half
-        found, stored, held, held_stored = search_keep(
-            c_start, c_stop, dims, cell_start, sorted_x, sorted_row, sorted_r, sorted_rank,
-            margin, skin, raw_a, raw_b, keep_a[lo:hi], keep_b[lo:hi], keep_key[lo:hi],
-        )  # fmt: skip
-        keep_counts[t] = held if held_stored else -1 - held
-        return found, stored
-    return search_pairs(
-        c_start, c_stop, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r, margin, raw_a,
-        raw_b,
-    )  # fmt: skip
-
-
-NO_CHANGES, RANKS, CHANGES = 0, 1, 2
-"""What :func:`prepare_parallel` does for the kept list: nothing (the grid is searched afresh),
-the ranks a build keys its pairs by, or the change marks and the changed particles' pairs that
-a reuse merges (the ranks instead when the marks say build: see :func:`_changes`)."""
-
-
-@njit(cache=True, nogil=True)
-def _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x, sorted_row,
-             sorted_r, margin, work):  # fmt: skip
-    """The kept list's part of the preparation (``plan``: :data:`CHANGES`, ...).
-
-    work: (keep_rows, keep_r, keep_cell, keep_x, limit m, most, changed, changed_list,
-    rank_of_row, sorted_rank, new_a, new_b, new_key, outcome int64 (2,)): see
-    :mod:`~motes.systems.constraints.neighbours`. With CHANGES, outcome gets the number of
-    changed particles (-1: the rows are not those of the build) and, when that is at most
-    ``most``, the number of their pairs (the list will be reused); otherwise the ranks are
-    computed for a build.
-    """
-    (keep_rows, keep_r, keep_cell, keep_x, limit, most, changed, changed_list, rank_of_row,
-     sorted_rank, new_a, new_b, new_key, outcome) = work  # fmt: skip
-    outcome[0] = -1
-    outcome[1] = 0
-    if plan == CHANGES:
-        n = mark_changed(x, radius, rows, grid_count, cell_of, keep_rows, keep_r, keep_cell,
-                         keep_x, limit, changed, changed_list)  # fmt: skip
-        outcome[0] = n
-        if 0 <= n <= most:
-            outcome[1] = search_changed(
-                n, changed_list, rows, cell_of, dims, cell_start, sorted_x, sorted_row,
-                sorted_r, rank_of_row, x, radius, changed, margin, new_a, new_b, new_key,
-            )  # fmt: skip
-            return
-    if plan != NO_CHANGES:
-        ranks(rows, grid_count, rank_of_row, sorted_row, sorted_rank)
-
-
 @njit(cache=True, nogil=True)
 def _copies(r_start, r_stop, x, v, x_int, v_int, corrected):
     """The start-of-solve copies and the cleared flags of rows [r_start, r_stop)."""
@@ -494,27 +426,11 @@ def _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start, sor
 
 @njit(cache=True, nogil=True)
 def _prepare_part(
-    t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
-    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
-    v_int, corrected, cp, ci, counts, work,
+    t, x, v, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x, sorted_row,
+    sorted_r, point_count, points, margin, normal, offset, x_int, v_int, corrected, cp, ci,
+    counts,
 ):  # fmt: skip
     n = x.shape[0]
-    if plan == CHANGES:
-        # The change marks and the changed particles' pairs take about as long as the copies
-        # and the plane candidates of both sides together: one part each.
-        if t == 0:
-            _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
-                     sorted_row, sorted_r, margin, work)  # fmt: skip
-        else:
-            _copies(0, n, x, v, x_int, v_int, corrected)
-            for h in range(2):
-                _planes_side(h, x, radius, inverse_mass, grid_count, c_half, cell_start,
-                             sorted_x, sorted_row, sorted_r, point_count, points, margin,
-                             normal, offset, cp, ci, counts)  # fmt: skip
-        return
-    if t == 0:
-        _changes(plan, x, radius, rows, grid_count, cell_of, dims, cell_start, sorted_x,
-                 sorted_row, sorted_r, margin, work)  # fmt: skip
     half = n // 2
     r_start, r_stop = (0, half) if t == 0 else (half, n)
     _copies(r_start, r_stop, x, v, x_int, v_int, corrected)
@@ -525,44 +441,41 @@ def _prepare_part(
 
 @njit(cache=True, nogil=True, parallel=True)
 def prepare_parallel(
-    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
-    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
-    v_int, corrected, cp, ci, counts, work,
+    x, v, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x, sorted_row, sorted_r,
+    point_count, points, margin, normal, offset, x_int, v_int, corrected, cp, ci, counts,
 ):  # fmt: skip
-    """What the pair search needs, the plane candidates and the start-of-solve copies, in two
-    parts on a thread each: the kept list's part (``plan``, ``work``: :func:`_changes`), the
-    copies x_int, v_int of x, v (float64 (N, 3)) with the cleared ``corrected`` flags (uint8
-    (N,)), and each side's plane candidates into cp[h], ci[h] (int64 (2, cap)) and their count
-    into counts[h, 3] (more than ``cap``: grow and call again; the call can be repeated, it
-    only reads x and v). rows, cell_of: the grid rows and their cells, by rank (int64 (M,)).
+    """The plane candidates and the start-of-solve copies, in two parts on a thread each: the
+    copies x_int, v_int of half the rows of x, v (float64 (N, 3)) with their cleared
+    ``corrected`` flags (uint8 (N,)), and side t's plane candidates into cp[t], ci[t] (int64
+    (2, cap)) and their count into counts[t, 3] (more than ``cap``: grow and call again; the
+    call can be repeated, it only reads x and v).
     """
     for t in prange(2):
         _prepare_part(
-            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
-            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
-            x_int, v_int, corrected, cp, ci, counts, work,
+            t, x, v, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x, sorted_row,
+            sorted_r, point_count, points, margin, normal, offset, x_int, v_int, corrected, cp,
+            ci, counts,
         )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def prepare_serial(
-    plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
-    sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset, x_int,
-    v_int, corrected, cp, ci, counts, work,
+    x, v, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x, sorted_row, sorted_r,
+    point_count, points, margin, normal, offset, x_int, v_int, corrected, cp, ci, counts,
 ):  # fmt: skip
     """:func:`prepare_parallel` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _prepare_part(
-            t, plan, x, v, radius, inverse_mass, grid_count, c_half, dims, cell_start, sorted_x,
-            sorted_row, sorted_r, rows, cell_of, point_count, points, margin, normal, offset,
-            x_int, v_int, corrected, cp, ci, counts, work,
+            t, x, v, radius, inverse_mass, grid_count, c_half, cell_start, sorted_x, sorted_row,
+            sorted_r, point_count, points, margin, normal, offset, x_int, v_int, corrected, cp,
+            ci, counts,
         )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def _candidates_part(
-    t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-    sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+    t, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r,
+    side, margin, raw_a, raw_b, pa, pb, counts,
 ):  # fmt: skip
     counts[t, 0] = 0
     counts[t, 1] = 0
@@ -571,9 +484,9 @@ def _candidates_part(
     cells = dims[0] * dims[1] * dims[2]
     if grid_count > 0:
         c_start, c_stop = (0, c_half) if t == 0 else (c_half, cells)
-        found, stored = _search_part(
-            t, c_start, c_stop, x, radius, dims, wrap, cell_start, sorted_x, sorted_row,
-            sorted_r, margin, raw_a[t], raw_b[t], mode, kept,
+        found, stored = search_pairs(
+            c_start, c_stop, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r, margin,
+            raw_a[t], raw_b[t],
         )  # fmt: skip
         if stored:
             counts[t, 4] = found
@@ -586,34 +499,33 @@ def _candidates_part(
 
 @njit(cache=True, nogil=True, parallel=True)
 def candidates_parallel(
-    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
-    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+    inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r,
+    side, margin, raw_a, raw_b, pa, pb, counts,
 ):  # fmt: skip
     """The pair candidates in two parts on a thread each (after :func:`prepare_parallel`).
 
     Part t searches the pairs met from side t's cells. raw_a, raw_b: int64 (2, cap) working
     space. counts: int64 (2, 5) gets per part the pairs of groups 0, 1, 2 (see
     :func:`group_pairs`) and, in column 4, all the pairs found (more than ``cap``: nothing was
-    grouped, grow and search again). ``mode`` and ``kept``: how the pairs are found
-    (:func:`_search_part`).
+    grouped, grow and search again).
     """
     for t in prange(2):
         _candidates_part(
-            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+            t, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+            sorted_r, side, margin, raw_a, raw_b, pa, pb, counts,
         )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
 def candidates_serial(
-    x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
-    sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+    inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row, sorted_r,
+    side, margin, raw_a, raw_b, pa, pb, counts,
 ):  # fmt: skip
     """:func:`candidates_parallel` on one thread, part 0 then part 1: the same results."""
     for t in range(2):
         _candidates_part(
-            t, x, radius, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x,
-            sorted_row, sorted_r, side, margin, raw_a, raw_b, pa, pb, counts, mode, kept,
+            t, inverse_mass, grid_count, c_half, dims, wrap, cell_start, sorted_x, sorted_row,
+            sorted_r, side, margin, raw_a, raw_b, pa, pb, counts,
         )  # fmt: skip
 
 

@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from motes.systems.constraints import bond_solve, grid, neighbours, passes
+from motes.systems.constraints import bond_solve, grid, passes
 from motes.systems.constraints.bond_graph import (
     MEMBERS,
     SLOT_START,
@@ -136,15 +136,11 @@ class Scratch:
         self.k_lo = np.zeros(3, dtype=np.int64)
         self.dims = np.ones(3, dtype=np.int64)
         self.wrap = np.zeros(3, dtype=np.bool_)
-        self.cell = 0.0
-        self.plan = grid.NO_CHANGES
-        """What this step's preparation did for the kept list (:func:`_plan`)."""
         self.ensure_particles(0)
         self.ensure_cells(1)
         self.ensure_pairs(64)
         self.ensure_planes(64)
         self.ensure_bonds(pack(no_bond_graph()), no_bonds())
-        self.kept = VerletList()
         self.grow_events = 0
         """How many times a buffer had to grow (memory is flat once this stops rising)."""
 
@@ -205,88 +201,7 @@ class Scratch:
         self.bond = bond_solve.bond_work(bonds.a.shape[0], positions, slots, rows)
 
     def nbytes(self) -> int:
-        """Bytes held in the scratch arrays (the kept list's too)."""
-        own = sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
-        return own + self.kept.nbytes()
-
-
-class VerletList:
-    """The candidate list kept from the latest build (:mod:`~motes.systems.constraints.neighbours`)
-    and what it was built from. Only speed depends on it: a step that reuses it finds the pairs
-    a fresh search would, in the same order. Arrays grow and never shrink."""
-
-    REBUILD = 0.02
-    """Build anew when more than this fraction of the grid particles changed (their pairs are
-    searched one by one, which costs more per particle than the grid search). In the settling
-    pile of the contact benchmark about 1.5 % change cells per 60 Hz substep: 0.02 reuses a
-    list for about one step after its build, which measured best against 0.015-0.2 with skins
-    of 0.05-0.4."""
-    PAIRS_PER_CHANGE = 16
-    """Room for this many pairs per changed particle up to the rebuild fraction (equal spheres
-    have at most 12 neighbours within the margin); more just grows the buffer."""
-
-    def __init__(self) -> None:
-        self.valid = False
-        self.cell = 0.0
-        self.count = -1
-        self.fresh = 0
-        self.k_lo = np.zeros(3, dtype=np.int64)
-        self.dims = np.zeros(3, dtype=np.int64)
-        self.counts = np.zeros(2, dtype=np.int64)
-        self.bounds = np.zeros(3, dtype=np.int64)
-        self.outcome = np.zeros(2, dtype=np.int64)
-        """What the preparation found: changed particles, their pairs (grid._changes)."""
-        self.particles = -1
-        self.ensure_particles(0)
-        self.ensure_pairs(64)
-        self.ensure_new(64)
-
-    def ensure_particles(self, n: int) -> None:
-        if n <= self.particles:
-            return
-        self.valid = False  # what the list was built from is gone
-        self.particles = n
-        self.rank_of_row = np.zeros(n, dtype=np.int64)
-        self.sorted_rank = np.zeros(n, dtype=np.int64)
-        self.changed = np.zeros(n, dtype=np.uint8)
-        self.changed_list = np.zeros(n, dtype=np.int64)
-        self.rows = np.zeros(n, dtype=np.int64)
-        self.r = np.zeros(n)
-        self.cell_of = np.zeros(n, dtype=np.int64)
-        self.x = np.zeros((n, 3))
-
-    def ensure_pairs(self, cap: int) -> None:
-        """Room for ``cap`` kept pairs per search part."""
-        if 2 * cap <= getattr(self, "keep_a", np.zeros(0)).shape[0]:
-            return
-        self.keep_a = np.zeros(2 * cap, dtype=np.int64)
-        self.keep_b = np.zeros(2 * cap, dtype=np.int64)
-        self.keep_key = np.zeros(2 * cap, dtype=np.int64)
-
-    def ensure_new(self, cap: int) -> None:
-        if cap <= getattr(self, "new_a", np.zeros(0)).shape[0]:
-            return
-        self.new_a = np.zeros(cap, dtype=np.int64)
-        self.new_b = np.zeros(cap, dtype=np.int64)
-        self.new_key = np.zeros(cap, dtype=np.int64)
-
-    def args(self, skin: float) -> tuple:
-        """The ``kept`` argument of the candidate kernels."""
-        return (
-            self.sorted_rank, skin, self.keep_a, self.keep_b, self.keep_key, self.counts,
-            self.new_a, self.new_b, self.new_key, self.fresh, self.changed, self.bounds,
-        )  # fmt: skip
-
-    def work(self, limit: float, most: float) -> tuple:
-        """The ``work`` argument of the preparation kernels (grid._changes): ``limit`` m, the
-        move that marks a particle changed; ``most``, the most changed particles a reuse
-        takes."""
-        return (
-            self.rows, self.r, self.cell_of, self.x, limit, most, self.changed, self.changed_list,
-            self.rank_of_row, self.sorted_rank, self.new_a, self.new_b, self.new_key, self.outcome,
-        )  # fmt: skip
-
-    def nbytes(self) -> int:
+        """Bytes held in the scratch arrays."""
         return sum(a.nbytes for a in vars(self).values() if isinstance(a, np.ndarray))
 
 
@@ -304,7 +219,6 @@ def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int] | N
     c_half = 0
     if count > 0:
         cell = grid.grid_layout(s.bounds, MARGIN, count, s.k_lo, s.dims, s.wrap)
-        s.cell = cell
         cells = int(s.dims[0] * s.dims[1] * s.dims[2])
         if cells > s.cells:
             s.grow_events += 1
@@ -318,107 +232,32 @@ def _bin(x, radius, inverse_mass, order, s: Scratch) -> tuple[int, int, int] | N
     return count, point_count, c_half
 
 
-def _plan(x, count, s: Scratch) -> int:
-    """What the preparation does for the kept list this step (grid.NO_CHANGES, RANKS or
-    CHANGES): nothing where no list can be kept, the marks of what changed on the layout of the
-    latest build, the ranks for a build otherwise."""
-    k = s.kept
-    cells = int(s.dims[0] * s.dims[1] * s.dims[2])
-    # Plain Python on these few numbers: a numpy call on a 3-array costs more than the test.
-    if count == 0 or True in s.wrap.tolist() or not neighbours.key_fits(cells, count):
-        k.valid = False
-        return grid.NO_CHANGES
-    k.ensure_particles(x.shape[0])
-    same_grid = (
-        k.valid
-        and k.count == count
-        and k.cell == s.cell
-        and k.k_lo.tolist() == s.k_lo.tolist()
-        and k.dims.tolist() == s.dims.tolist()
-    )
-    return grid.CHANGES if same_grid else grid.RANKS
-
-
-def _mode(x, radius, count, c_half, s: Scratch) -> int:
-    """How this step finds its pairs (:data:`~motes.systems.constraints.grid.SEARCH`, BUILD or
-    REUSE), from what the preparation found; a matter of speed only."""
-    k = s.kept
-    if s.plan == grid.NO_CHANGES:
-        return grid.SEARCH
-    changed = int(k.outcome[0])
-    if s.plan == grid.CHANGES and 0 <= changed <= VerletList.REBUILD * count:
-        fresh = int(k.outcome[1])
-        while fresh > k.new_a.shape[0]:  # nothing was stored: grow and search them again
-            s.grow_events += 1
-            k.ensure_new(Scratch.GROWTH * fresh)
-            fresh = neighbours.search_changed(
-                changed, k.changed_list, s.rows, s.cell_of, s.dims, s.cell_start, s.sorted_x,
-                s.sorted_row, s.sorted_r, k.rank_of_row, x, radius, k.changed, MARGIN,
-                k.new_a, k.new_b, k.new_key,
-            )  # fmt: skip
-        k.fresh = fresh
-        cells = int(s.dims[0] * s.dims[1] * s.dims[2])
-        per_cell = 15 * count * count
-        k.bounds[:] = (0, c_half * per_cell, cells * per_cell)
-        return grid.REUSE
-    k.valid = False  # the preparation computed the ranks
-    return grid.BUILD
-
-
-def _keep(x, radius, count, s: Scratch) -> None:
-    """After a build: keep the list if it fitted, and remember what it was built from."""
-    k = s.kept
-    n0, n1 = int(k.counts[0]), int(k.counts[1])
-    if n0 < 0 or n1 < 0:  # overflow: no list this time, room for one next time
-        s.grow_events += 1
-        k.ensure_pairs(Scratch.GROWTH * max(-1 - n0, -1 - n1, n0, n1))
-        return
-    neighbours.remember(x, radius, s.rows, count, s.cell_of, k.rows, k.r, k.cell_of, k.x)
-    k.ensure_new(VerletList.PAIRS_PER_CHANGE * (int(VerletList.REBUILD * count) + 1))
-    k.count, k.cell = count, s.cell
-    k.k_lo[:], k.dims[:] = s.k_lo, s.dims
-    k.valid = True
-
-
 def _search(x, v, radius, inverse_mass, planes, count, points, c_half, s, threads) -> None:
-    """The candidate search (and start-of-solve copies), regrowing the buffers on overflow.
-
-    First the preparation: the kept list's marks and the changed particles' pairs (or the
-    ranks for a build) on one thread while the other copies the state and finds the plane
-    candidates; then the pair search in two parts."""
+    """The candidate search (and start-of-solve copies), regrowing the buffers on overflow:
+    first the copies and the plane candidates, then the pair search, in two parts each."""
     prepare = grid.prepare_parallel if threads else grid.prepare_serial
     search = grid.candidates_parallel if threads else grid.candidates_serial
-    s.plan = _plan(x, count, s)
-    k = s.kept
-    limit = neighbours.LIMIT * neighbours.SKIN * 2.0 * float(s.bounds[6])
-    work = k.work(limit, VerletList.REBUILD * count)
     while True:
         prepare(
-            s.plan, x, v, radius, inverse_mass, count, c_half, s.dims, s.cell_start, s.sorted_x,
-            s.sorted_row, s.sorted_r, s.rows, s.cell_of, points, s.points, MARGIN,
-            planes.normal, planes.offset, s.x_int, s.v_int, s.corrected, s.cp, s.ci, s.counts,
-            work,
+            x, v, radius, inverse_mass, count, c_half, s.cell_start, s.sorted_x, s.sorted_row,
+            s.sorted_r, points, s.points, MARGIN, planes.normal, planes.offset, s.x_int, s.v_int,
+            s.corrected, s.cp, s.ci, s.counts,
         )  # fmt: skip
         most_planes = max(int(s.counts[0, 3]), int(s.counts[1, 3]))
         if most_planes <= s.plane_cap:
             break
         s.grow_events += 1  # nothing was written to x or v: simply prepare again
         s.ensure_planes(Scratch.GROWTH * most_planes)
-    mode = _mode(x, radius, count, c_half, s)
-    skin = neighbours.SKIN * 2.0 * float(s.bounds[6])
     while True:
         search(
-            x, radius, inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x,
-            s.sorted_row, s.sorted_r, s.side, MARGIN, s.raw_a, s.raw_b, s.pa, s.pb, s.counts,
-            mode, k.args(skin),
+            inverse_mass, count, c_half, s.dims, s.wrap, s.cell_start, s.sorted_x, s.sorted_row,
+            s.sorted_r, s.side, MARGIN, s.raw_a, s.raw_b, s.pa, s.pb, s.counts,
         )  # fmt: skip
         most_pairs = max(int(s.counts[0, 4]), int(s.counts[1, 4]))
         if most_pairs <= s.pair_cap:
             break
         s.grow_events += 1
         s.ensure_pairs(Scratch.GROWTH * most_pairs)
-    if mode == grid.BUILD:
-        _keep(x, radius, count, s)
 
 
 PHASES = ("grid", "pairs", "bonds", "sweep", "velocity")
