@@ -31,8 +31,6 @@ VIEWPORT = {"width": 1280, "height": 720}
 def capture(name: str, out: Path, wait: float, port: int, web_port: int) -> Path:
     """Record built-in scene ``name``, serve it, screenshot the web viewer into
     ``out``/NAME-viewer.png."""
-    from playwright.sync_api import sync_playwright  # not a motes dependency
-
     with tempfile.TemporaryDirectory(prefix="motes-shot-") as folder:
         recording = Path(folder) / f"{name}.rrd"
         subprocess.run(["motes", "run", name, "--out", str(recording)], check=True,
@@ -48,15 +46,7 @@ def capture(name: str, out: Path, wait: float, port: int, web_port: int) -> Path
             address = line.split("open ", 1)[1].split(" ", 1)[0]
             time.sleep(3.0)  # the server binds its ports
             target = out / f"{name}-viewer.png"
-            with sync_playwright() as playwright:
-                browser = playwright.chromium.launch(
-                    executable_path=CHROMIUM, args=["--use-angle=swiftshader"]
-                )
-                page = browser.new_page(viewport=VIEWPORT)
-                page.goto(address)
-                page.wait_for_timeout(1000 * wait)
-                page.screenshot(path=str(target))
-                browser.close()
+            screenshot(address, target, wait)
         finally:
             server.terminate()
             server.wait(timeout=30)
@@ -64,11 +54,24 @@ def capture(name: str, out: Path, wait: float, port: int, web_port: int) -> Path
     return target
 
 
+def screenshot(address: str, target: Path, wait: float) -> None:
+    """Open ``address`` in headless Chromium and save what it shows ``wait`` seconds later."""
+    from playwright.sync_api import sync_playwright  # not a motes dependency
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=CHROMIUM, args=["--use-angle=swiftshader"]
+        )
+        page = browser.new_page(viewport=VIEWPORT)
+        page.goto(address)
+        page.wait_for_timeout(1000 * wait)
+        page.screenshot(path=str(target))
+        browser.close()
+
+
 def capture_live(name: str, out: Path, wait: float, port: int, web_port: int) -> Path:
     """Run built-in scene ``name`` served live, screenshot the web viewer into
     ``out``/NAME-live.png ``wait`` seconds after opening it."""
-    from playwright.sync_api import sync_playwright  # not a motes dependency
-
     run = subprocess.Popen(
         ["motes", "run", name, "--serve", "--no-record", "--grpc-port", str(port),
          "--web-port", str(web_port)],
@@ -79,15 +82,7 @@ def capture_live(name: str, out: Path, wait: float, port: int, web_port: int) ->
         assert run.stdout is not None
         address = next(line for line in run.stdout if "watch live at" in line)
         address = address.split("watch live at ", 1)[1].strip()
-        with sync_playwright() as playwright:
-            browser = playwright.chromium.launch(
-                executable_path=CHROMIUM, args=["--use-angle=swiftshader"]
-            )
-            page = browser.new_page(viewport=VIEWPORT)
-            page.goto(address)
-            page.wait_for_timeout(1000 * wait)
-            page.screenshot(path=str(target))
-            browser.close()
+        screenshot(address, target, wait)
     finally:
         run.send_signal(signal.SIGINT)  # the server keeps serving after the run until Ctrl-C
         run.wait(timeout=30)
